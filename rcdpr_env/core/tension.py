@@ -1,0 +1,334 @@
+"""Tension distribution (paper Sec. V-b, eqs. 24–26).
+
+Problem, for the task-space wrench map ``A = S J_Rᵀ`` (n×m) and wrench ``f = S f_d``::
+
+    minimise ½‖t − t_m‖²   subject to   A t = f,   t_min ≤ t ≤ t_max,
+
+with ``t_m = (t_min + t_max)/2``. Without bounds its solution is eq. (26) with the
+optimal λ; the paper's "without tension distribution" is λ = 0, the pseudo-inverse.
+
+When the bounded problem is infeasible, or the geometry is rank deficient, every
+solver here falls back to the *relaxed* problem::
+
+    minimise ½‖t − t_m‖² + (w/2)‖A t − f‖²   subject to   t_min ≤ t ≤ t_max,
+
+which always has a unique solution, keeps the tensions inside their bounds and
+degrades tracking gracefully (MODEL_NOTES: raw infeasible output wrecked tracking).
+
+Two solvers give the same answer: :class:`OsqpTensionSolver` (the reference, set up
+once and only ``update``-d and warm-started afterwards) and
+:class:`DualNewtonTensionSolver`, an exact semismooth Newton method on the dual,
+about 10× cheaper for the sizes here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from rcdpr_env.core.geometry import Array
+
+RANK_TOL = 1e-6
+"""Singular values below ``RANK_TOL × σ_max`` of ``A`` count as a lost wrench direction."""
+
+
+@dataclass(frozen=True)
+class TensionResult:
+    """Solution of one tension-distribution problem, with diagnostics.
+
+    ``feasible`` is True when the bounded problem had a solution (the returned
+    tensions then satisfy the wrench equality); otherwise ``method`` is
+    ``"relaxed"`` and ``wrench_residual`` says how much of the wrench was missed.
+    """
+
+    tensions: Array
+    feasible: bool
+    rank_deficient: bool
+    method: Literal["exact", "relaxed"]
+    wrench_residual: float
+    active_lower: Array
+    active_upper: Array
+    lower_margin: Array
+    upper_margin: Array
+    iterations: int
+
+    @property
+    def min_margin(self) -> float:
+        """Smallest distance of any tension to either bound (N)."""
+        return float(min(self.lower_margin.min(), self.upper_margin.min()))
+
+
+def pseudo_inverse_tensions(A: Array, f: Array) -> Array:
+    """The paper's λ = 0 solution ``(J_Rᵀ)† f_d`` of eq. (26); may be negative."""
+    return np.linalg.pinv(A) @ f
+
+
+def null_space_basis(A: Array) -> Array:
+    """Orthonormal Q (m×(m−rank)) whose columns span the null space of A (eq. 26)."""
+    _, s, Vt = np.linalg.svd(A)
+    rank = int(np.sum(s > RANK_TOL * max(s.max(initial=0.0), 1e-300)))
+    return Vt[rank:].T
+
+
+def unbounded_tensions(A: Array, f: Array, t_mid: Array) -> Array:
+    """Eq. (26) with the λ that minimises ½‖t − t_m‖², ignoring the bounds."""
+    t0 = pseudo_inverse_tensions(A, f)
+    Q = null_space_basis(A)
+    return t0 + Q @ (Q.T @ (t_mid - t0))
+
+
+def wrench_rank(A: Array) -> int:
+    """Numerical rank of the wrench map, relative tolerance :data:`RANK_TOL`."""
+    s = np.linalg.svd(A, compute_uv=False)
+    return int(np.sum(s > RANK_TOL * max(s.max(initial=0.0), 1e-300)))
+
+
+class TensionSolver(Protocol):
+    """Anything that solves the bounded problem for a new ``(A, f)`` each call."""
+
+    def solve(self, A: Array, f: Array) -> TensionResult: ...
+
+
+class _BoundedProblem:
+    """Shared bounds, sizes and result assembly of the concrete solvers."""
+
+    def __init__(self, num_cables: int, num_task_dofs: int, t_min: float, t_max: float,
+                 relax_weight: float = 1e4, bound_tol: float = 1e-7) -> None:
+        if num_task_dofs > num_cables:
+            raise ValueError(
+                f"num_task_dofs = {num_task_dofs} must be <= num_cables = {num_cables}"
+            )
+        if not 0.0 <= t_min < t_max:
+            raise ValueError(f"need 0 <= t_min < t_max, got t_min={t_min}, t_max={t_max}")
+        if relax_weight <= 0:
+            raise ValueError(f"relax_weight must be > 0, got {relax_weight}")
+        self.m, self.n = num_cables, num_task_dofs
+        self.t_min, self.t_max = float(t_min), float(t_max)
+        self.t_lo = np.full(num_cables, self.t_min)
+        self.t_hi = np.full(num_cables, self.t_max)
+        self.t_mid = np.full(num_cables, 0.5 * (self.t_min + self.t_max))
+        self.relax_weight = float(relax_weight)
+        self.bound_tol = bound_tol * self.t_max
+
+    def _check(self, A: Array, f: Array) -> None:
+        if A.shape != (self.n, self.m) or f.shape != (self.n,):
+            raise ValueError(
+                f"expected A of shape {(self.n, self.m)} and f of shape {(self.n,)}, "
+                f"got {A.shape} and {f.shape}"
+            )
+
+    def _result(self, A: Array, f: Array, t: Array, feasible: bool, rank_deficient: bool,
+                iterations: int) -> TensionResult:
+        t = np.clip(t, self.t_lo, self.t_hi)
+        lower = t - self.t_min
+        upper = self.t_max - t
+        return TensionResult(
+            tensions=t,
+            feasible=feasible,
+            rank_deficient=rank_deficient,
+            method="exact" if feasible else "relaxed",
+            wrench_residual=float(np.linalg.norm(A @ t - f)),
+            active_lower=lower <= self.bound_tol,
+            active_upper=upper <= self.bound_tol,
+            lower_margin=lower,
+            upper_margin=upper,
+            iterations=iterations,
+        )
+
+
+class OsqpTensionSolver(_BoundedProblem):
+    """Reference solver: OSQP, set up once, then ``update`` + warm start every call.
+
+    Two OSQP workspaces are built at construction with fixed sparsity patterns:
+    the exact problem (variables t; rows ``A t = f`` and the box) and the relaxed
+    one (variables ``(t, s)``; ``A t − s = f``, cost ``½‖t − t_m‖² + (w/2)‖s‖²``).
+    Polishing gives active-set accuracy (about 1e-10 N).
+    """
+
+    _SETTINGS = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True,
+                 "max_iter": 20000, "warm_starting": True}
+
+    def __init__(self, num_cables: int, num_task_dofs: int, t_min: float, t_max: float,
+                 relax_weight: float = 1e4) -> None:
+        super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+        m, n = self.m, self.n
+        # Exact: columns j hold rows [0..n-1] (A[:, j]) and row n + j (identity).
+        rows = np.concatenate([np.r_[np.arange(n), n + j] for j in range(m)])
+        indptr = np.arange(0, (n + 1) * (m + 1), n + 1)
+        ones = np.ones((n + 1) * m)
+        A0 = sp.csc_matrix((ones, rows, indptr), shape=(n + m, m))
+        self._exact = osqp.OSQP()
+        self._exact.setup(P=sp.identity(m, format="csc"), q=-self.t_mid, A=A0,
+                          l=np.r_[np.zeros(n), self.t_lo], u=np.r_[np.zeros(n), self.t_hi],
+                          **self._SETTINGS)
+        # Relaxed: t columns as above; slack column k holds -1 in row k.
+        rows_r = np.concatenate([rows, np.arange(n)])
+        indptr_r = np.r_[indptr, indptr[-1] + 1 + np.arange(n)]
+        A0_r = sp.csc_matrix((np.r_[ones, -np.ones(n)], rows_r, indptr_r), shape=(n + m, m + n))
+        P_r = sp.diags(np.r_[np.ones(m), np.full(n, self.relax_weight)], format="csc")
+        self._relaxed = osqp.OSQP()
+        self._relaxed.setup(P=P_r, q=np.r_[-self.t_mid, np.zeros(n)], A=A0_r,
+                            l=np.r_[np.zeros(n), self.t_lo], u=np.r_[np.zeros(n), self.t_hi],
+                            **self._SETTINGS)
+
+    def _a_values(self, A: Array) -> Array:
+        return np.vstack([A, np.ones((1, self.m))]).T.ravel()
+
+    def solve(self, A: Array, f: Array) -> TensionResult:
+        """Solve for one ``(A, f)``; falls back to the relaxed problem when infeasible."""
+        self._check(A, f)
+        ax = self._a_values(A)
+        rank_deficient = wrench_rank(A) < self.n
+        if not rank_deficient:
+            self._exact.update(Ax=ax, l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
+            res = self._exact.solve()
+            if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
+                return self._result(A, f, res.x, True, False, res.info.iter)
+        self._relaxed.update(Ax=np.r_[ax, -np.ones(self.n)],
+                             l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
+        res = self._relaxed.solve()
+        if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
+            raise RuntimeError(f"OSQP failed on the relaxed tension problem: {res.info.status}")
+        return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
+
+
+def dual_newton(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam: Array,
+                reg: float, max_iter: int = 100, tol: float = 1e-11) -> tuple[Array, Array, bool, int]:
+    """Semismooth Newton on the dual of the least-distance problem with box bounds.
+
+    The primal minimiser for multipliers λ is ``t(λ) = clip(t_m + Aᵀλ, t_lo, t_hi)``;
+    the concave dual has gradient ``f − A t(λ) − reg·λ`` and generalised Hessian
+    ``−(A D Aᵀ + reg I)`` with D the free-variable indicator. ``reg = 0`` is the exact
+    problem; ``reg = 1/w`` would be the relaxed one (slack ``−λ/w``), but that dual is
+    badly conditioned for large w, so the relaxed problem goes to :func:`box_qp`.
+    A backtracking (Armijo) line search globalises the iteration; on a piecewise
+    quadratic dual it converges in a few steps once the active set settles.
+
+    Returns ``(t, λ, converged, iterations)``. Non-convergence with ``reg = 0``
+    means the bounded problem is infeasible (the dual is unbounded above).
+    """
+    scale = 1.0 + float(np.abs(f).max(initial=0.0)) + float(np.abs(A).sum(axis=1).max()) * t_hi.max()
+    threshold = tol * scale
+
+    def evaluate(lam_: Array) -> tuple[Array, Array, Array, float]:
+        z = t_mid + A.T @ lam_
+        t = np.minimum(np.maximum(z, t_lo), t_hi)
+        grad = f - A @ t - reg * lam_
+        d = t - t_mid
+        value = 0.5 * d @ d - lam_ @ (A @ t - f) - 0.5 * reg * lam_ @ lam_
+        return z, t, grad, value
+
+    z, t, grad, value = evaluate(lam)
+    eye = np.eye(A.shape[0])
+    floor = 1e-10 * (1.0 + float(np.sum(A * A)))
+    for it in range(max_iter):
+        if np.abs(grad).max() <= threshold:
+            return t, lam, True, it
+        free = (z > t_lo) & (z < t_hi)
+        H = (A * free) @ A.T + reg * eye
+        if np.linalg.eigvalsh(H)[0] < floor:
+            H += floor * eye  # too few free tensions: Levenberg-regularised step
+        step = np.linalg.solve(H, grad)
+        slope = step @ grad
+        s = 1.0
+        while True:
+            lam_new = lam + s * step
+            z_new, t_new, grad_new, value_new = evaluate(lam_new)
+            if value_new >= value + 1e-4 * s * slope or s < 1e-30:
+                break
+            s *= 0.5
+        lam, z, t, grad, value = lam_new, z_new, t_new, grad_new, value_new
+        if not np.isfinite(value) or np.abs(lam).max() > 1e12:
+            break
+    return t, lam, bool(np.abs(grad).max() <= threshold), max_iter
+
+
+def box_qp(H: Array, q: Array, t_lo: Array, t_hi: Array, t0: Array,
+           max_iter: int = 200) -> tuple[Array, int]:
+    """Exact primal active-set method for ``min ½ tᵀHt + qᵀt`` with box bounds, H ≻ 0.
+
+    Starts from ``clip(t0)`` with the bounds it touches as the working set, and
+    terminates finitely (Nocedal & Wright, Alg. 16.3, specialised to bounds). Used
+    for the relaxed problem, whose Hessian ``I + w AᵀA`` is too ill-conditioned for
+    the dual iteration when w is large.
+    """
+    t = np.minimum(np.maximum(t0, t_lo), t_hi)
+    at_lo = t <= t_lo
+    at_hi = t >= t_hi
+    for it in range(max_iter):
+        free = ~(at_lo | at_hi)
+        target = t.copy()
+        if free.any():
+            rhs = -q[free] - H[np.ix_(free, ~free)] @ t[~free]
+            target[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        step = target - t
+        below = free & (target < t_lo)
+        above = free & (target > t_hi)
+        if not (below.any() or above.any()):
+            t = target
+            g = H @ t + q  # bound multipliers: g >= 0 at lower, g <= 0 at upper
+            wrong = np.where(at_lo, -g, 0.0) + np.where(at_hi, g, 0.0)
+            k = int(np.argmax(wrong))
+            if wrong[k] <= 1e-12 * (1.0 + np.abs(g).max()):
+                return t, it + 1
+            at_lo[k] = at_hi[k] = False
+            continue
+        # Longest feasible step towards the target; the blocking bound joins the set.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(below, (t_lo - t) / step, np.where(above, (t_hi - t) / step, np.inf))
+        k = int(np.argmin(ratio))
+        t = t + ratio[k] * step
+        if below[k]:
+            t[k] = t_lo[k]
+            at_lo[k] = True
+        else:
+            t[k] = t_hi[k]
+            at_hi[k] = True
+    raise RuntimeError("box QP active-set method did not terminate")
+
+
+class DualNewtonTensionSolver(_BoundedProblem):
+    """Exact, fast solver: :func:`dual_newton` warm-started from the previous multipliers,
+    and :func:`box_qp` warm-started from the previous solution for the relaxed problem."""
+
+    def __init__(self, num_cables: int, num_task_dofs: int, t_min: float, t_max: float,
+                 relax_weight: float = 1e4) -> None:
+        super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+        self._lam = np.zeros(self.n)
+        self._t_relaxed = self.t_mid.copy()
+
+    def solve(self, A: Array, f: Array) -> TensionResult:
+        """Solve for one ``(A, f)``; falls back to the relaxed problem when infeasible."""
+        self._check(A, f)
+        rank_deficient = wrench_rank(A) < self.n
+        if not rank_deficient:
+            t, lam, ok, iters = dual_newton(A, f, self.t_mid, self.t_lo, self.t_hi,
+                                            self._lam, reg=0.0)
+            if not ok:  # a stale warm start can stall; only a cold start decides
+                t, lam, ok, cold_iters = dual_newton(A, f, self.t_mid, self.t_lo, self.t_hi,
+                                                     np.zeros(self.n), reg=0.0)
+                iters += cold_iters
+            if ok:
+                self._lam = lam
+                return self._result(A, f, t, True, False, iters)
+        w = self.relax_weight
+        H = np.eye(self.m) + w * (A.T @ A)
+        q = -self.t_mid - w * (A.T @ f)
+        t, iters = box_qp(H, q, self.t_lo, self.t_hi, self._t_relaxed)
+        self._t_relaxed = t
+        return self._result(A, f, t, False, rank_deficient, iters)
+
+
+def make_tension_solver(kind: Literal["osqp", "dual_newton"], num_cables: int,
+                        num_task_dofs: int, t_min: float, t_max: float,
+                        relax_weight: float = 1e4) -> TensionSolver:
+    """Build the solver named by ``kind`` (config field ``tension.solver``)."""
+    if kind == "osqp":
+        return OsqpTensionSolver(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+    if kind == "dual_newton":
+        return DualNewtonTensionSolver(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+    raise ValueError(f"tension solver must be one of {{'osqp', 'dual_newton'}}, got {kind!r}")
