@@ -45,11 +45,12 @@ CableModel = Literal["slack", "rigid"]
 Integrator = Literal["implicitfast", "Euler", "RK4"]
 DroneYaw = Literal["fixed"]
 Layout = Literal["ring", "corners", "explicit"]
+TensionSolverName = Literal["osqp", "dual_newton"]
 
 DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 """Canonical order of the payload task-space DoF (rows of the 6x6 identity)."""
 
-_MAX_PHYSICS_DT = 0.002  # s; coarser steps make the stiff cable contacts unstable
+_MAX_PHYSICS_DT = 0.002  # s; largest supported physics step
 _MAX_CABLE_ANGLE_DEG = 85.0  # near-horizontal cables cannot hold the payload up
 _GEOM_TOL = 1e-9  # m; slack for points lying exactly on the box surface
 _MIN_ATTACH_SPACING = 1e-6  # m; closer attachments are treated as duplicates
@@ -180,7 +181,7 @@ class _ArrayFieldsEq:
         )
 
 
-def _values_equal(a: object, b: object) -> bool:
+def _values_equal(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return bool(np.array_equal(a, b))
     return bool(a == b)
@@ -188,7 +189,11 @@ def _values_equal(a: object, b: object) -> bool:
 
 @dataclass(frozen=True, eq=False, kw_only=True)
 class PayloadConfig(_ArrayFieldsEq):
-    """Rigid box payload; its geometry bounds the attachment points, its inertia the dynamics."""
+    """Rigid box payload; its geometry bounds the attachment points, its inertia the dynamics.
+
+    ``inertia`` is explicit here (the YAML loader defaults it to :func:`solid_box_inertia`), so
+    ``replace(p, mass=2.0)`` keeps the old inertia; pass a new one to change it.
+    """
 
     mass: float
     box_size: np.ndarray  # (3,) full extents, box centred at O_L
@@ -230,10 +235,15 @@ class DroneConfig(_ArrayFieldsEq):
 
 @dataclass(frozen=True, eq=False, kw_only=True)
 class TensionConfig(_ArrayFieldsEq):
-    """Admissible cable tensions t_min <= t <= t_max (cables can pull, never push)."""
+    """Admissible cable tensions t_min <= t <= t_max (cables can pull, never push).
+
+    ``solver`` picks the tension-distribution solver: ``osqp`` (the reference) or
+    ``dual_newton`` (exact and faster; see ``rcdpr_env.core.tension``).
+    """
 
     t_min: float
     t_max: float
+    solver: TensionSolverName = "osqp"
 
     def __post_init__(self) -> None:
         t_min = _number(self.t_min, "system.tension.t_min")
@@ -244,6 +254,7 @@ class TensionConfig(_ArrayFieldsEq):
             raise ConfigError("system.tension.t_max", f"must be > t_min = {t_min:g}, got {t_max:g}")
         _set(self, "t_min", t_min)
         _set(self, "t_max", t_max)
+        _choice(self.solver, get_args(TensionSolverName), "system.tension.solver")
 
     @property
     def t_mid(self) -> float:
@@ -362,8 +373,9 @@ class SystemConfig(_ArrayFieldsEq):
         _choice(self.drone_yaw, get_args(DroneYaw), "system.drone_yaw")
         _set(self, "gravity", _positive(self.gravity, "system.gravity"))
         _set(self, "td_relax_weight", _positive(self.td_relax_weight, "system.td_relax_weight"))
-        _set(self, "initial_position", _array(self.initial_position, (3,),
-                                              "system.initial_position"))
+        _set(
+            self, "initial_position", _array(self.initial_position, (3,), "system.initial_position")
+        )
         self._validate_cables()
         m, n = self.num_drones, self.num_task_dofs
         if m < n:
@@ -391,8 +403,8 @@ class SystemConfig(_ArrayFieldsEq):
         canonical = tuple(d for d in DOF_NAMES if d in dofs)
         if tuple(dofs) != canonical:
             raise ConfigError(
-                path, f"must be in canonical order {DOF_NAMES}, got {list(dofs)} "
-                f"(use {list(canonical)})"
+                path,
+                f"must be in canonical order {DOF_NAMES}, got {list(dofs)} (use {list(canonical)})",
             )
         _set(self, "task_dofs", canonical)
 
@@ -466,8 +478,16 @@ class SystemConfig(_ArrayFieldsEq):
 
 # ----------------------------------------------------------------------------- YAML schema
 
-_TEAM_KEYS = ("num_drones", "layout", "attach_scale", "cable_length", "cable_angle_deg",
-              "cable_twist_deg", "attach_points", "cable_dirs")
+_TEAM_KEYS = (
+    "num_drones",
+    "layout",
+    "attach_scale",
+    "cable_length",
+    "cable_angle_deg",
+    "cable_twist_deg",
+    "attach_points",
+    "cable_dirs",
+)
 _CABLE_FIELDS = ("attach_points", "cable_lengths", "cable_dirs")  # built from the team section
 _SCHEMA: dict[str, tuple[str, ...]] = {
     "": ("team", *(f.name for f in fields(SystemConfig) if f.name not in _CABLE_FIELDS)),
@@ -526,30 +546,35 @@ def _angled_dirs(points: np.ndarray, team: Mapping[str, Any]) -> np.ndarray:
     twist = math.radians(_number(team.get("cable_twist_deg", 0.0), f"{path}.cable_twist_deg"))
     polar = math.radians(angle)
     azimuth = np.arctan2(points[:, 1], points[:, 0]) + twist * (-1.0) ** np.arange(len(points))
-    return np.column_stack([
-        math.sin(polar) * np.cos(azimuth),
-        math.sin(polar) * np.sin(azimuth),
-        np.full(len(points), math.cos(polar)),
-    ])
+    return np.column_stack(
+        [
+            math.sin(polar) * np.cos(azimuth),
+            math.sin(polar) * np.sin(azimuth),
+            np.full(len(points), math.cos(polar)),
+        ]
+    )
 
 
-def _team_arrays(team_raw: object, box_size: np.ndarray) -> tuple[np.ndarray, object, object]:
+def _team_arrays(team_raw: object, box_size: np.ndarray) -> tuple[np.ndarray, Any, Any]:
     """Resolve the team section into (attach_points, cable_lengths, cable_dirs)."""
     path = "system.team"
     team = _check_keys(team_raw, _TEAM_KEYS, path, required=("layout", "cable_length"))
     layout = _choice(team["layout"], get_args(Layout), f"{path}.layout")
     given_dirs = layout == "explicit" and "cable_dirs" in team
+    unused: tuple[str, ...] = ("attach_scale",)
+    required: tuple[str, ...] = ("attach_points", "cable_angle_deg")
     if layout != "explicit":
         unused, required = ("attach_points", "cable_dirs"), ("num_drones", "cable_angle_deg")
     elif given_dirs:
-        unused, required = ("attach_scale", "cable_angle_deg", "cable_twist_deg"), ()
-    else:
-        unused, required = ("attach_scale",), ("cable_angle_deg",)
+        unused, required = (
+            ("attach_scale", "cable_angle_deg", "cable_twist_deg"),
+            ("attach_points",),
+        )
     context = f"layout {layout!r}" + (" with cable_dirs" if given_dirs else "")
     for key in unused:
         if key in team:
             raise ConfigError(f"{path}.{key}", f"is not used with {context}; remove it")
-    for key in (*required, "attach_points") if layout == "explicit" else required:
+    for key in required:
         if key not in team:
             raise ConfigError(f"{path}.{key}", f"is required with {context}")
 
@@ -580,8 +605,11 @@ def _unwrap(data: object, required: Sequence[str] = ()) -> Mapping[str, Any]:
 def system_config_from_dict(data: Mapping[str, Any]) -> SystemConfig:
     """Build and validate a SystemConfig from a plain (YAML-shaped) mapping."""
     raw = _unwrap(data, _REQUIRED_TOP)
-    payload_raw = dict(_check_keys(raw["payload"], _SCHEMA["payload"], "system.payload",
-                                   required=("mass", "box_size")))
+    payload_raw = dict(
+        _check_keys(
+            raw["payload"], _SCHEMA["payload"], "system.payload", required=("mass", "box_size")
+        )
+    )
     if "inertia" not in payload_raw:  # default: homogeneous solid box
         payload_raw["inertia"] = solid_box_inertia(
             _positive(payload_raw["mass"], "system.payload.mass"),
@@ -590,14 +618,16 @@ def system_config_from_dict(data: Mapping[str, Any]) -> SystemConfig:
     sections: dict[str, Any] = {"payload": PayloadConfig(**payload_raw)}
     for name in ("drone", "tension", "gains", "timing"):
         cls = _SECTIONS[name]
-        required = [f.name for f in fields(cls)
-                    if f.default is MISSING and f.default_factory is MISSING]
+        required = [
+            f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING
+        ]
         section = _check_keys(raw.get(name, {}), _SCHEMA[name], f"system.{name}", required)
         sections[name] = cls(**section)
     points, lengths, dirs = _team_arrays(raw["team"], sections["payload"].box_size)
     scalars = {k: v for k, v in raw.items() if k not in (*_SECTIONS, "team")}
-    return SystemConfig(**sections, **scalars, attach_points=points, cable_lengths=lengths,
-                        cable_dirs=dirs)
+    return SystemConfig(
+        **sections, **scalars, attach_points=points, cable_lengths=lengths, cable_dirs=dirs
+    )
 
 
 def _to_plain(value: object) -> Any:
@@ -615,8 +645,9 @@ def _to_plain(value: object) -> Any:
 
 def system_config_to_dict(cfg: SystemConfig) -> dict[str, Any]:
     """The config as a YAML-ready dict with an explicit team; loading it gives ``cfg`` back."""
-    data = {f.name: _to_plain(getattr(cfg, f.name)) for f in fields(cfg)
-            if f.name not in _CABLE_FIELDS}
+    data = {
+        f.name: _to_plain(getattr(cfg, f.name)) for f in fields(cfg) if f.name not in _CABLE_FIELDS
+    }
     data["team"] = {
         "num_drones": cfg.num_drones,
         "layout": "explicit",
@@ -640,8 +671,12 @@ def _read_source(source: str | Path | Mapping[str, Any]) -> Any:
     if isinstance(source, Mapping):
         return copy.deepcopy(dict(source))
     path = Path(source)
-    if not path.is_file() and isinstance(source, str) and path.suffix == "" \
-            and len(path.parts) == 1:
+    if (
+        not path.is_file()
+        and isinstance(source, str)
+        and path.suffix == ""
+        and len(path.parts) == 1
+    ):
         systems = config_dir() / "systems"
         path = systems / f"{source}.yaml"
         if not path.is_file():
@@ -689,15 +724,15 @@ def load_system_config(
     raw = dict(_unwrap(_read_source(source)))
     if isinstance(overrides, str):
         overrides = [overrides]
+    items: list[tuple[str, object]] = []
     if isinstance(overrides, Mapping):
-        items = list(overrides.items())
+        items.extend(overrides.items())
     else:
-        items = []
         for text in overrides or ():
-            key, sep, value = text.partition("=")
+            key, sep, value_text = text.partition("=")
             if not sep or not key.strip():
                 raise ConfigError("system", f"override {text!r} must look like 'dotted.key=value'")
-            items.append((key.strip(), yaml.safe_load(value)))
+            items.append((key.strip(), yaml.safe_load(value_text)))
     for key, value in items:
         _apply_override(raw, key, value)
     return system_config_from_dict(raw)

@@ -51,8 +51,14 @@ def explicit_team(points: list[list[float]], dirs: list[list[float]] | None = No
 
 
 # Six points on the payload's top face (box 0.40 x 0.31 x 0.20): enough for the 6-DoF task.
-TOP = [[0.2, 0.0, 0.1], [0.1, 0.15, 0.1], [-0.1, 0.15, 0.1], [-0.2, 0.0, 0.1],
-       [-0.1, -0.15, 0.1], [0.1, -0.15, 0.1]]
+TOP = [
+    [0.2, 0.0, 0.1],
+    [0.1, 0.15, 0.1],
+    [-0.1, 0.15, 0.1],
+    [-0.2, 0.0, 0.1],
+    [-0.1, -0.15, 0.1],
+    [0.1, -0.15, 0.1],
+]
 UP = [[0.3, 0.0, 1.0]] * 6
 
 # (source, overrides, dotted field that the message must name)
@@ -67,25 +73,52 @@ INVALID: list[tuple[str, dict[str, Any], str]] = [
     ("paper_sim", {"team.cable_length": 0.0}, "system.team.cable_length[0]"),
     ("paper_sim", {"team.cable_length": [1, 1, 1, -1, 1, 1, 1, 1]}, "system.team.cable_length[3]"),
     ("paper_sim", {"drone.inertia": [0.01, 0.0, 0.02]}, "system.drone.inertia"),
-    ("paper_sim", {"payload.inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, -0.01]]},
-     "system.payload.inertia"),
-    ("paper_sim", {"payload.inertia": [[0.01, 1e-3, 0], [0, 0.01, 0], [0, 0, 0.02]]},
-     "system.payload.inertia"),  # not symmetric
-    ("paper_sim", {"payload.inertia": [[0.01, 0.02, 0], [0.02, 0.01, 0], [0, 0, 0.02]]},
-     "system.payload.inertia"),  # positive diagonal, but not positive definite
-    ("paper_sim", {"payload.inertia": np.diag([0.01, 0.01, 0.03]).tolist()},
-     "system.payload.inertia"),  # I1 + I2 < I3
+    (
+        "paper_sim",
+        {"payload.inertia": [[0.01, 0, 0], [0, 0.01, 0], [0, 0, -0.01]]},
+        "system.payload.inertia",
+    ),
+    (
+        "paper_sim",
+        {"payload.inertia": [[0.01, 1e-3, 0], [0, 0.01, 0], [0, 0, 0.02]]},
+        "system.payload.inertia",
+    ),  # not symmetric
+    (
+        "paper_sim",
+        {"payload.inertia": [[0.01, 0.02, 0], [0.02, 0.01, 0], [0, 0, 0.02]]},
+        "system.payload.inertia",
+    ),  # positive diagonal, but not positive definite
+    (
+        "paper_sim",
+        {"payload.inertia": np.diag([0.01, 0.01, 0.03]).tolist()},
+        "system.payload.inertia",
+    ),  # I1 + I2 < I3
     ("paper_sim", {"team": explicit_team([*TOP[:5], TOP[0]])}, "system.team.attach_points[5]"),
-    ("paper_sim", {"team": explicit_team([*TOP[:5], [0.0, 0.0, 0.2]])},
-     "system.team.attach_points[5]"),  # above the box
-    ("paper_sim", {"team": explicit_team(TOP, [*UP[:5], [0.0, 0.0, 0.0]])},
-     "system.team.cable_dirs[5]"),
-    ("paper_sim", {"team": explicit_team(TOP, [*UP[:2], [0.5, 0.0, -0.5], *UP[3:]])},
-     "system.team.cable_dirs[2]"),  # downward
-    ("paper_sim", {"team": explicit_team(TOP, [*UP[:2], [0.5, 0.0, 0.0], *UP[3:]])},
-     "system.team.cable_dirs[2]"),  # horizontal
-    ("paper_sim", {"team": explicit_team(TOP, [*UP[:2], [float("nan"), 0, 1], *UP[3:]])},
-     "system.team.cable_dirs"),
+    (
+        "paper_sim",
+        {"team": explicit_team([*TOP[:5], [0.0, 0.0, 0.2]])},
+        "system.team.attach_points[5]",
+    ),  # above the box
+    (
+        "paper_sim",
+        {"team": explicit_team(TOP, [*UP[:5], [0.0, 0.0, 0.0]])},
+        "system.team.cable_dirs[5]",
+    ),
+    (
+        "paper_sim",
+        {"team": explicit_team(TOP, [*UP[:2], [0.5, 0.0, -0.5], *UP[3:]])},
+        "system.team.cable_dirs[2]",
+    ),  # downward
+    (
+        "paper_sim",
+        {"team": explicit_team(TOP, [*UP[:2], [0.5, 0.0, 0.0], *UP[3:]])},
+        "system.team.cable_dirs[2]",
+    ),  # horizontal
+    (
+        "paper_sim",
+        {"team": explicit_team(TOP, [*UP[:2], [float("nan"), 0, 1], *UP[3:]])},
+        "system.team.cable_dirs",
+    ),
     ("paper_sim", {"drone_controller": "pid"}, "system.drone_controller"),
     ("paper_sim", {"cable_model": "elastic"}, "system.cable_model"),
     ("paper_sim", {"timing.integrator": "euler"}, "system.timing.integrator"),
@@ -97,8 +130,11 @@ INVALID: list[tuple[str, dict[str, Any], str]] = [
     ("paper_sim", {"task_dofs": []}, "system.task_dofs"),
     ("paper_sim", {"timing.control_dt": 0.0105}, "system.timing.control_dt"),
     ("paper_sim", {"timing.control_dt": 0.0005}, "system.timing.control_dt"),  # < physics_dt
-    ("paper_sim", {"timing.physics_dt": 0.005, "timing.control_dt": 0.01},
-     "system.timing.physics_dt"),
+    (
+        "paper_sim",
+        {"timing.physics_dt": 0.005, "timing.control_dt": 0.01},
+        "system.timing.physics_dt",
+    ),
     ("paper_sim", {"timing.physics_dt": 0.0}, "system.timing.physics_dt"),
     ("paper_sim", {"payload.box_size": [0.4, 0.31]}, "system.payload.box_size"),
     ("paper_sim", {"drone.max_torque": [1.0, 1.0, 1.0, 1.0]}, "system.drone.max_torque"),
@@ -123,21 +159,27 @@ INVALID: list[tuple[str, dict[str, Any], str]] = [
 ]
 
 
-@pytest.mark.parametrize(("source", "overrides", "path"), INVALID,
-                         ids=[f"{p}-{i}" for i, (_, _, p) in enumerate(INVALID)])
+@pytest.mark.parametrize(
+    ("source", "overrides", "path"),
+    INVALID,
+    ids=[f"{p}-{i}" for i, (_, _, p) in enumerate(INVALID)],
+)
 def test_invalid_value_names_its_field(source: str, overrides: dict[str, Any], path: str) -> None:
     with pytest.raises(ConfigError, match=re.escape(path)) as info:
         load_system_config(source, overrides)
     assert info.value.path == path
 
 
-@pytest.mark.parametrize(("mutate", "path"), [
-    (lambda d: d.update(colour="red"), "system.colour"),
-    (lambda d: d["payload"].update(colour="red"), "system.payload.colour"),
-    (lambda d: d["team"].update(spacing=1.0), "system.team.spacing"),
-    (lambda d: d["gains"].update(kp=1.0), "system.gains.kp"),
-    (lambda d: d["timing"].update(dt=0.001), "system.timing.dt"),
-])
+@pytest.mark.parametrize(
+    ("mutate", "path"),
+    [
+        (lambda d: d.update(colour="red"), "system.colour"),
+        (lambda d: d["payload"].update(colour="red"), "system.payload.colour"),
+        (lambda d: d["team"].update(spacing=1.0), "system.team.spacing"),
+        (lambda d: d["gains"].update(kp=1.0), "system.gains.kp"),
+        (lambda d: d["timing"].update(dt=0.001), "system.timing.dt"),
+    ],
+)
 def test_unknown_key_is_named_with_allowed_keys(mutate: Any, path: str) -> None:
     data = raw()
     mutate(data)
@@ -153,9 +195,13 @@ def test_unknown_key_lists_allowed_keys() -> None:
         system_config_from_dict(data)
 
 
-@pytest.mark.parametrize(("drop", "path"), [
-    ("payload", "system.payload"), ("team", "system.team"),
-])
+@pytest.mark.parametrize(
+    ("drop", "path"),
+    [
+        ("payload", "system.payload"),
+        ("team", "system.team"),
+    ],
+)
 def test_missing_required_section(drop: str, path: str) -> None:
     data = raw()
     del data[drop]
@@ -170,12 +216,15 @@ def test_missing_required_key() -> None:
         system_config_from_dict(data)
 
 
-@pytest.mark.parametrize(("overrides", "path"), [
-    (["payload.colour=red"], "system.payload.colour"),
-    ({"nosuch": 1}, "system.nosuch"),
-    (["team.cable_length.first=1"], "system.team.cable_length"),
-    (["payload.mass"], "system"),  # no '='
-])
+@pytest.mark.parametrize(
+    ("overrides", "path"),
+    [
+        (["payload.colour=red"], "system.payload.colour"),
+        ({"nosuch": 1}, "system.nosuch"),
+        (["team.cable_length.first=1"], "system.team.cable_length"),
+        (["payload.mass"], "system"),  # no '='
+    ],
+)
 def test_bad_override_is_an_error(overrides: Any, path: str) -> None:
     with pytest.raises(ConfigError, match=re.escape(path)):
         load_system_config("paper_sim", overrides)
@@ -189,8 +238,12 @@ def test_direct_construction_validates_and_replace_revalidates() -> None:
         dataclasses.replace(timing, control_dt=0.0123)
     cfg = load_system_config("paper_sim")
     with pytest.raises(ConfigError, match=re.escape("system.team.num_drones")):
-        dataclasses.replace(cfg, attach_points=cfg.attach_points[:4], cable_lengths=np.ones(4),
-                            cable_dirs=cfg.cable_dirs[:4])
+        dataclasses.replace(
+            cfg,
+            attach_points=cfg.attach_points[:4],
+            cable_lengths=np.ones(4),
+            cable_dirs=cfg.cable_dirs[:4],
+        )
     assert dataclasses.replace(cfg, task_dofs=("x", "y", "z")).num_task_dofs == 3
 
 
@@ -241,9 +294,14 @@ def test_paper_experiment_values() -> None:
     corners = half * np.array([[1, 1, 1], [-1, 1, 1], [-1, -1, 1], [1, -1, 1]])
     np.testing.assert_allclose(cfg.attach_points, corners, atol=1e-15)
     # twist 0: each cable leans radially outward through its corner, 45 deg from vertical
-    np.testing.assert_allclose(cfg.cable_dirs[0], [math.cos(math.atan2(0.155, 0.2)) * 0.5**0.5,
-                                                   math.sin(math.atan2(0.155, 0.2)) * 0.5**0.5,
-                                                   0.5**0.5])
+    np.testing.assert_allclose(
+        cfg.cable_dirs[0],
+        [
+            math.cos(math.atan2(0.155, 0.2)) * 0.5**0.5,
+            math.sin(math.atan2(0.155, 0.2)) * 0.5**0.5,
+            0.5**0.5,
+        ],
+    )
 
 
 def test_ring_layout_geometry() -> None:
@@ -283,8 +341,12 @@ def test_selection_matrix() -> None:
 def test_overrides_as_strings_and_mapping() -> None:
     cfg = load_system_config(
         "paper_sim",
-        ["tension.t_max=12", "system.timing.physics_dt=5e-4", "task_dofs=[x, y, z]",
-         "drone_controller=near_hover"],
+        [
+            "tension.t_max=12",
+            "system.timing.physics_dt=5e-4",
+            "task_dofs=[x, y, z]",
+            "drone_controller=near_hover",
+        ],
     )
     assert cfg.tension.t_max == 12.0
     assert cfg.timing.physics_dt == 5e-4 and cfg.timing.substeps == 20
@@ -312,14 +374,26 @@ def test_gain_forms_expand_to_six() -> None:
     assert listed.tolist() == [1, 2, 3, 4, 5, 6]
     defaults = GainsConfig()
     assert (defaults.drone_kp, defaults.drone_kd, defaults.att_kR, defaults.att_kOmega) == (
-        25.0, 10.0, 2.0, 0.25)
+        25.0,
+        10.0,
+        2.0,
+        0.25,
+    )
     assert (defaults.hover_kp, defaults.hover_kd) == (100.0, 20.0)
 
 
 def test_optional_sections_and_keys_take_defaults() -> None:
     data = raw()
-    for key in ("gains", "timing", "drone_controller", "cable_model", "gravity",
-                "initial_position", "td_relax_weight", "drone_yaw"):
+    for key in (
+        "gains",
+        "timing",
+        "drone_controller",
+        "cable_model",
+        "gravity",
+        "initial_position",
+        "td_relax_weight",
+        "drone_yaw",
+    ):
         del data[key]
     cfg = system_config_from_dict({"system": data})
     assert cfg.gains == GainsConfig() and cfg.timing == TimingConfig()
@@ -360,9 +434,20 @@ def test_arrays_are_read_only_float64_copies() -> None:
     box[0] = 9.0  # the caller's array stays writeable and is not shared
     assert payload.box_size[0] == 0.4
     cfg = load_system_config("paper_sim")
-    arrays = [cfg.attach_points, cfg.cable_lengths, cfg.cable_dirs, cfg.initial_position,
-              cfg.selection, cfg.payload.box_size, cfg.payload.com, cfg.payload.inertia,
-              cfg.drone.inertia, cfg.drone.max_torque, cfg.gains.payload_kp, cfg.gains.payload_kd]
+    arrays = [
+        cfg.attach_points,
+        cfg.cable_lengths,
+        cfg.cable_dirs,
+        cfg.initial_position,
+        cfg.selection,
+        cfg.payload.box_size,
+        cfg.payload.com,
+        cfg.payload.inertia,
+        cfg.drone.inertia,
+        cfg.drone.max_torque,
+        cfg.gains.payload_kp,
+        cfg.gains.payload_kd,
+    ]
     for array in arrays:
         assert array.dtype == np.float64
         with pytest.raises(ValueError, match="read-only"):

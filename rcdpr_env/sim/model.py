@@ -129,6 +129,7 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
         body.add_freejoint(name=f"drone_{i}_root")
         body.explicitinertial = True
         body.mass = d.mass
+        body.ipos = [0.0, 0.0, 0.0]  # set explicitly: MjSpec would copy ``pos`` here
         body.inertia = list(d.inertia)
         # Drones touch the floor and the payload but not each other: a drone-drone
         # overlap is detected by distance and ends an episode instead.

@@ -1,0 +1,121 @@
+"""Stepping and readout of the MuJoCo model: the physics side of the closed loop.
+
+States are read from ``qpos``/``qvel`` (exact for the current instant). Measured
+tensions come from the ``tendonlimitfrc`` sensors (or the rigid-link equality
+forces), which MuJoCo computes inside ``mj_step`` for the state *before* that step's
+integration: they lag the state by one physics step (MODEL_NOTES).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from rcdpr_env.config import SystemConfig
+from rcdpr_env.core.control import DroneCommand, DroneStates, PayloadState
+from rcdpr_env.core.geometry import Array
+from rcdpr_env.sim.model import ModelIndex, build_model
+
+MAX_SPEED = 50.0
+"""Any linear (m/s) or angular (rad/s) speed above this counts as a blow-up."""
+
+
+def _quat_rotations(q: Array) -> Array:
+    """Rotation matrices of ``(k, 4)`` unit quaternions (w, x, y, z)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-2,
+    )
+
+
+class Simulator:
+    """Owns ``MjModel``/``MjData`` built from a :class:`SystemConfig`; named getters on top."""
+
+    def __init__(self, cfg: SystemConfig) -> None:
+        self.cfg = cfg
+        self.model, self.index = build_model(cfg)
+        self.data = mujoco.MjData(self.model)
+        idx: ModelIndex = self.index
+        self._payload_q = slice(idx.payload_qpos, idx.payload_qpos + 7)
+        self._payload_v = slice(idx.payload_qvel, idx.payload_qvel + 6)
+        self._drone_q = idx.drone_qpos[:, None] + np.arange(7)
+        self._drone_v = idx.drone_qvel[:, None] + np.arange(6)
+        self._attach_local = np.asarray(cfg.attach_points)
+        self._eq_to_cable = {int(e): i for i, e in enumerate(self.index.cable_equalities)}
+        self.reset()
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s)."""
+        return float(self.data.time)
+
+    def reset(self, drone_quats: Array | None = None) -> None:
+        """Return to the ``hover`` keyframe, optionally with given drone attitudes (m, 4)."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
+        if drone_quats is not None:
+            self.data.qpos[self._drone_q[:, 3:]] = drone_quats
+        mujoco.mj_forward(self.model, self.data)
+
+    def payload_state(self) -> PayloadState:
+        """Pose of O_L and its world-frame twist ``(ṗ, ω)``."""
+        q = self.data.qpos[self._payload_q]
+        v = self.data.qvel[self._payload_v]
+        R = _quat_rotations(q[None, 3:])[0]
+        return PayloadState(q[:3].copy(), R, np.concatenate([v[:3], R @ v[3:]]))
+
+    def payload_quat(self) -> Array:
+        """Payload orientation quaternion (w, x, y, z)."""
+        return self.data.qpos[self._payload_q][3:].copy()
+
+    def drone_states(self) -> DroneStates:
+        """Positions, velocities, rotations and body rates of the m drones."""
+        q = self.data.qpos[self._drone_q]
+        v = self.data.qvel[self._drone_v]
+        return DroneStates(q[:, :3].copy(), v[:, :3].copy(), _quat_rotations(q[:, 3:]),
+                           v[:, 3:].copy())
+
+    def attachment_points(self, payload: PayloadState) -> Array:
+        """World positions of the attachment points B_i for a payload pose."""
+        return payload.position + self._attach_local @ payload.rotation.T
+
+    def measured_tensions(self) -> Array:
+        """Cable tensions (N, >= 0) from the last physics step."""
+        if self.cfg.cable_model == "slack":
+            return self.data.sensordata[self.index.tension_sensors].copy()
+        return self._rigid_tensions()
+
+    def _rigid_tensions(self) -> Array:
+        d = self.data
+        rows = np.nonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)[0]
+        tensions = np.zeros(self.cfg.num_drones)
+        for r in rows:
+            i = self._eq_to_cable.get(int(d.efc_id[r]))
+            if i is not None:
+                # Equality force acts to shorten a stretched tendon: tension = -efc_force.
+                tensions[i] = -d.efc_force[r]
+        return tensions
+
+    def apply(self, command: DroneCommand) -> None:
+        """Write thrusts and body torques into ``ctrl``."""
+        self.data.ctrl[self.index.thrust_actuators] = command.thrust
+        self.data.ctrl[self.index.torque_actuators] = command.torque
+
+    def step(self, substeps: int) -> bool:
+        """Advance ``substeps`` physics steps; False (and state untouched after) on blow-up."""
+        for _ in range(substeps):
+            mujoco.mj_step(self.model, self.data)
+        return self.is_stable()
+
+    def is_stable(self) -> bool:
+        """True while the state is finite, speeds are bounded and MuJoCo raised no bad-acc."""
+        d = self.data
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            return False
+        if np.abs(d.qvel).max(initial=0.0) > MAX_SPEED:
+            return False
+        return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
