@@ -20,12 +20,14 @@ system:
     cable_twist_deg: 10.0
   task_dofs: [x, y, z, roll, pitch, yaw]
   gains:
-    payload_kp: 16.0
-    payload_kd: 8.0
+    # Measured on paper_sim1 at 100 Hz: the prototype's softer 16/8 and 2/0.25 tracked the
+    # fast 6-DoF trajectory at 1.4 cm RMS, and a cable at t_min then went slack.
+    payload_kp: 64.0
+    payload_kd: 16.0
     drone_kp: 25.0
     drone_kd: 10.0
-    att_kR: 2.0
-    att_kOmega: 0.25
+    att_kR: 8.0
+    att_kOmega: 0.5
     hover_kp: 100.0
     hover_kd: 20.0
   timing: {physics_dt: 0.001, control_dt: 0.01, integrator: implicitfast}

@@ -25,8 +25,8 @@ system:
     payload_kd: 8.0
     drone_kp: 25.0
     drone_kd: 10.0
-    att_kR: 2.0
-    att_kOmega: 0.25
+    att_kR: 1.0                   # half the drone inertia of paper_sim: same attitude bandwidth
+    att_kOmega: 0.125
     hover_kp: 100.0
     hover_kd: 20.0
   timing: {physics_dt: 0.001, control_dt: 0.05, integrator: implicitfast}
