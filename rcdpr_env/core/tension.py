@@ -185,12 +185,12 @@ class OsqpTensionSolver(_BoundedProblem):
         rank_deficient = wrench_rank(A) < self.n
         if not rank_deficient:
             self._exact.update(Ax=ax, l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
-            res = self._exact.solve()
+            res = self._exact.solve(raise_error=False)
             if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
                 return self._result(A, f, res.x, True, False, res.info.iter)
         self._relaxed.update(Ax=np.r_[ax, -np.ones(self.n)],
                              l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
-        res = self._relaxed.solve()
+        res = self._relaxed.solve(raise_error=False)
         if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
             raise RuntimeError(f"OSQP failed on the relaxed tension problem: {res.info.status}")
         return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)

@@ -149,7 +149,9 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
         else:
             eq = spec.add_equality(name=f"cable_{i}_rigid", type=mujoco.mjtEq.mjEQ_TENDON,
                                    name1=f"cable_{i}")
-            eq.data[0] = float(cfg.cable_lengths[i])
+            # polycoef a0 is the offset from the length at qpos0, which is ρ_i by
+            # construction (bodies are placed at the keyframe): hold it there.
+            eq.data[0] = 0.0
             eq.solref = list(CABLE_SOLREF)
 
     for i in range(m):

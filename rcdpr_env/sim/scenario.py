@@ -50,8 +50,12 @@ class Scenario:
                           make_strategy(self.internal_motion, self.system.num_drones))
 
 
-def load_scenario(source: str | Path, system_overrides: Sequence[str] = ()) -> Scenario:
-    """Load ``configs/scenarios/NAME.yaml`` (or a path); errors name the offending key."""
+def load_scenario(source: str | Path, system_overrides: Sequence[str] = (),
+                  duration: float | None = None) -> Scenario:
+    """Load ``configs/scenarios/NAME.yaml`` (or a path); errors name the offending key.
+
+    ``duration`` (s), when given, replaces the scenario's own (short test runs).
+    """
     path = Path(source)
     if not path.suffix:
         path = config_dir() / "scenarios" / f"{source}.yaml"
@@ -72,7 +76,7 @@ def load_scenario(source: str | Path, system_overrides: Sequence[str] = ()) -> S
     overrides = dict(data.get("system_overrides") or {})
     overrides.update(dict(o.split("=", 1) for o in system_overrides))
     system = load_system_config(data["system"], overrides or None)
-    duration = float(data["duration"])
+    duration = float(data["duration"] if duration is None else duration)
     if not duration > 0:
         raise ValueError(f"scenario.duration: must be > 0, got {duration}")
     return Scenario(path.stem, system, duration, data["reference"], data["internal_motion"])
@@ -83,17 +87,21 @@ def _at_lower(tension: TensionResult) -> int:
 
 
 def run_scenario(scenario: Scenario,
-                 on_tick: Callable[[int, int], None] | None = None) -> dict[str, Array]:
-    """Run the closed loop for the scenario's duration; return the recorded time series."""
+                 on_tick: Callable[[ClosedLoop, TickOutput], None] | None = None
+                 ) -> dict[str, Array]:
+    """Run the closed loop for the scenario's duration; return the recorded time series.
+
+    ``on_tick(loop, output)`` is called after every tick (progress, video frames).
+    """
     loop = scenario.build_loop()
     cfg = scenario.system
     num_ticks = round(scenario.duration / cfg.timing.control_dt)
     ticks: list[TickOutput] = []
-    for k in range(num_ticks):
+    for _ in range(num_ticks):
         out = loop.tick()
         ticks.append(out)
         if on_tick is not None:
-            on_tick(k + 1, num_ticks)
+            on_tick(loop, out)
         if not out.stable:
             break
     return _timeseries(ticks, cfg)
