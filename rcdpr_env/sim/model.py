@@ -118,8 +118,8 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
     for i, b in enumerate(cfg.attach_points):
         payload.add_site(name=f"attach_{i}", pos=list(b), size=[0.012, 0.012, 0.012],
                          rgba=[0.1, 0.1, 0.1, 1])
-    cam_pos = [0.0, -4.0, 2.5]
-    world.add_camera(name="track", pos=cam_pos, xyaxes=[1, 0, 0, 0, 0.53, 0.85],
+    # 4.5 m behind, looking 12 degrees down at the payload's start height.
+    world.add_camera(name="track", pos=[0.0, -4.5, 1.9], xyaxes=[1, 0, 0, 0, 0.208, 0.978],
                      mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
 
     anchors = anchor_positions(cfg)
