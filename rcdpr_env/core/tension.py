@@ -197,7 +197,7 @@ class OsqpTensionSolver(_BoundedProblem):
 
 
 def dual_newton(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam: Array,
-                reg: float, max_iter: int = 100, tol: float = 1e-11) -> tuple[Array, Array, bool, int]:
+                reg: float, max_iter: int = 40, tol: float = 1e-11) -> tuple[Array, Array, bool, int]:
     """Semismooth Newton on the dual of the least-distance problem with box bounds.
 
     The primal minimiser for multipliers λ is ``t(λ) = clip(t_m + Aᵀλ, t_lo, t_hi)``;
