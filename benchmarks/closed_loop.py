@@ -29,15 +29,20 @@ def raw_step_seconds(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> 
 
 
 def main() -> None:
-    print(f"{'m':>3} {'solver':>12} {'mj_step us':>11} {'substeps':>9} {'tick us':>9} "
-          f"{'control us':>11} {'tick/physics':>13}")
+    print(
+        f"{'m':>3} {'solver':>12} {'mj_step us':>11} {'substeps':>9} {'tick us':>9} "
+        f"{'control us':>11} {'tick/physics':>13}"
+    )
     for m in (4, 8):
         dofs = "[x, y, z]" if m < 6 else "[x, y, z, roll, pitch, yaw]"
         for solver in ("osqp", "dual_newton"):
-            cfg = load_system_config("paper_sim", [f"team.num_drones={m}", f"task_dofs={dofs}",
-                                                   f"tension.solver={solver}"])
-            loop = ClosedLoop(cfg, HoldReference(np.asarray(cfg.initial_position)),
-                              FixedInPayloadFrame())
+            cfg = load_system_config(
+                "paper_sim",
+                [f"team.num_drones={m}", f"task_dofs={dofs}", f"tension.solver={solver}"],
+            )
+            loop = ClosedLoop(
+                cfg, HoldReference(np.asarray(cfg.initial_position)), FixedInPayloadFrame()
+            )
             substeps = cfg.timing.substeps
             for _ in range(50):
                 loop.tick()
@@ -49,8 +54,10 @@ def main() -> None:
                 loop.tick()
             tick = (time.perf_counter() - start) / TICKS
             control = tick - substeps * step
-            print(f"{m:>3} {solver:>12} {1e6 * step:>11.1f} {substeps:>9d} {1e6 * tick:>9.1f} "
-                  f"{1e6 * control:>11.1f} {tick / (substeps * step):>13.2f}")
+            print(
+                f"{m:>3} {solver:>12} {1e6 * step:>11.1f} {substeps:>9d} {1e6 * tick:>9.1f} "
+                f"{1e6 * control:>11.1f} {tick / (substeps * step):>13.2f}"
+            )
 
 
 if __name__ == "__main__":

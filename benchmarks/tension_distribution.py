@@ -44,8 +44,10 @@ def time_solver(solver, seq) -> tuple[float, np.ndarray, np.ndarray]:
 
 def main() -> None:
     rng = np.random.default_rng(0)
-    print(f"{'m':>3} {'OSQP us':>9} {'dual Newton us':>15} {'ratio':>6} {'max |dt| N':>11} "
-          f"{'active %':>9} {'infeasible %':>13} {'flag mismatch':>14}")
+    print(
+        f"{'m':>3} {'OSQP us':>9} {'dual Newton us':>15} {'ratio':>6} {'max |dt| N':>11} "
+        f"{'active %':>9} {'infeasible %':>13} {'flag mismatch':>14}"
+    )
     for m in (4, 8, 16):
         seq = problems(m, rng)
         n = seq[0][0].shape[0]
@@ -53,9 +55,11 @@ def main() -> None:
         t_dn, s_dn, f_dn = time_solver(DualNewtonTensionSolver(m, n, 0.1, 10.0), seq)
         active = np.mean(np.any((s_osqp < 0.1 + 1e-6) | (s_osqp > 10 - 1e-6), axis=1))
         same = f_osqp == f_dn
-        print(f"{m:>3} {1e6 * t_osqp:>9.1f} {1e6 * t_dn:>15.1f} {t_dn / t_osqp:>6.2f} "
-              f"{np.abs(s_osqp - s_dn)[same].max():>11.2e} {100 * active:>9.1f} "
-              f"{100 * np.mean(~f_osqp):>13.1f} {np.count_nonzero(~same):>14d}")
+        print(
+            f"{m:>3} {1e6 * t_osqp:>9.1f} {1e6 * t_dn:>15.1f} {t_dn / t_osqp:>6.2f} "
+            f"{np.abs(s_osqp - s_dn)[same].max():>11.2e} {100 * active:>9.1f} "
+            f"{100 * np.mean(~f_osqp):>13.1f} {np.count_nonzero(~same):>14d}"
+        )
 
 
 if __name__ == "__main__":

@@ -55,8 +55,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     table = metrics_table(results)
     (args.out / "results.md").write_text("# Paper reproduction (rcdpr-reproduce)\n\n" + table)
     print(table)
-    print(f"[demo] wrote {args.out}/results.md, plots and timeseries per scenario, "
-          f"video {args.out}/paper_sim1/paper_sim1.mp4")
+    print(
+        f"[demo] wrote {args.out}/results.md, plots and timeseries per scenario, "
+        f"video {args.out}/paper_sim1/paper_sim1.mp4"
+    )
     return 0
 
 

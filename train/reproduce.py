@@ -33,9 +33,13 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], object]) -> None:
             os.remove(tmp)
 
 
-def reproduce(scenario_name: str, out_dir: Path, video: bool = False,
-              overrides: tuple[str, ...] = (), duration: float | None = None
-              ) -> dict[str, float]:
+def reproduce(
+    scenario_name: str,
+    out_dir: Path,
+    video: bool = False,
+    overrides: tuple[str, ...] = (),
+    duration: float | None = None,
+) -> dict[str, float]:
     """Run ``scenario_name`` and write its files into ``out_dir``; return the metrics."""
     from train.plots import plot_paper_figures
 
@@ -55,14 +59,17 @@ def reproduce(scenario_name: str, out_dir: Path, video: bool = False,
             if renderer is None:
                 renderer = FrameRenderer(loop.sim.model)
             if len(frames) * every <= round(out.time / scenario.system.timing.control_dt):
-                frames.append(renderer.render(loop.sim.data, out.tension_meas,
-                                              tension.t_min, tension.t_max))
+                frames.append(
+                    renderer.render(loop.sim.data, out.tension_meas, tension.t_min, tension.t_max)
+                )
 
     ts = run_scenario(scenario, on_tick)
     metrics = scenario_metrics(ts)
-    atomic_write(out_dir / "timeseries.npz", lambda fh: np.savez_compressed(fh, **ts))
-    atomic_write(out_dir / "metrics.json",
-                 lambda fh: fh.write((json.dumps(metrics, indent=2) + "\n").encode()))
+    atomic_write(out_dir / "timeseries.npz", lambda fh: np.savez_compressed(fh, **ts))  # type: ignore[arg-type]
+    atomic_write(
+        out_dir / "metrics.json",
+        lambda fh: fh.write((json.dumps(metrics, indent=2) + "\n").encode()),
+    )
     plot_paper_figures(ts, out_dir, scenario.name)
     if video and frames:
         from rcdpr_env.sim.render import write_video

@@ -88,7 +88,9 @@ def drone_force(
     ``ÿ_i = ä_di + k1 (ȧ_di − ȧ_i) + k2 (a_di − a_i)`` (eq. 27); ``n_i`` is the cable
     direction (from attachment to drone), along which the cable pulls the drone down.
     """
-    y_ddot = anchor_acc_d + kd * (anchor_vel_d - drones.velocity) + kp * (anchor_pos_d - drones.position)
+    y_ddot = (
+        anchor_acc_d + kd * (anchor_vel_d - drones.velocity) + kp * (anchor_pos_d - drones.position)
+    )
     return mass[:, None] * (y_ddot + gravity * E3) + tension_d[:, None] * cable_dir
 
 

@@ -45,7 +45,7 @@ def payload_acceleration(
 ) -> Array:
     """Forward dynamics: ``ẍ = B_L⁻¹ (w − C_L ẋ + g_L)`` for a wrench ``w`` about O_L."""
     B, bias, g_L = payload_terms(body, rotation, omega, gravity)
-    return np.linalg.solve(B, wrench - bias + g_L)
+    return np.asarray(np.linalg.solve(B, wrench - bias + g_L), dtype=np.float64)
 
 
 def quadrotor_acceleration(
@@ -54,4 +54,4 @@ def quadrotor_acceleration(
     """``ä_i = −g e3 + (τ_i R_Qi e3 − t_i n_i) / m_i`` (eq. 20 with z up), batched over drones."""
     thrust_dir = drone_rotation[:, :, 2]
     force = thrust[:, None] * thrust_dir - tension[:, None] * n
-    return -gravity * E3 + force / np.asarray(mass)[..., None]
+    return np.asarray(-gravity * E3 + force / np.asarray(mass)[..., None], dtype=np.float64)

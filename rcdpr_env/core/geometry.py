@@ -112,8 +112,9 @@ def rotation_to_quat(R: Array) -> Array:
     tr = np.trace(R)
     if tr > 0:
         s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s])
+        q = np.array(
+            [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+        )
     else:
         k = int(np.argmax(np.diag(R)))
         i, j = (k + 1) % 3, (k + 2) % 3
@@ -153,9 +154,9 @@ def tangent_basis(n: Array) -> tuple[Array, Array]:
 
     ``u`` is the azimuth direction ``normalize(e3 × n)`` (horizontal: moving along it
     turns the cable counter-clockwise about the vertical) and ``v = u × n`` the
-    elevation direction (moving along it tilts the cable away from vertical). When ``n`` is within 1e-6
-    of vertical the azimuth is undefined and ``u`` falls back to the world y axis
-    projected on the plane, so the basis stays continuous and well defined.
+    elevation direction (moving along it tilts the cable away from vertical). When
+    ``n`` is within 1e-6 of vertical the azimuth is undefined and ``u`` falls back to
+    the world y axis projected on the plane, so the basis stays well defined.
     """
     n = np.asarray(n, dtype=float)
     u = cross(np.broadcast_to(E3, n.shape), n)

@@ -111,8 +111,15 @@ class AnchorDecomposition:
 
 
 def proposition1(
-    n: Array, n_dot: Array, n_ddot: Array, b: Array, lengths: Array,
-    twist: Array, accel: Array, xi_dot: Array, chi_dot: Array,
+    n: Array,
+    n_dot: Array,
+    n_ddot: Array,
+    b: Array,
+    lengths: Array,
+    twist: Array,
+    accel: Array,
+    xi_dot: Array,
+    chi_dot: Array,
 ) -> AnchorDecomposition:
     """Eqs. (8)–(11) with the centripetal term ``c_i = ω × (ω × b_i)`` restored.
 
@@ -134,7 +141,10 @@ def proposition1(
         velocity_range=N @ J_R @ twist,
         velocity_null=N_dot @ lengths + J_K @ twist,
         acceleration_range=N @ J_R @ accel + apparent + P_range @ c,
-        acceleration_null=N_ddot @ lengths + J_K @ accel - apparent + (np.eye(len(c)) - P_range) @ c,
+        acceleration_null=N_ddot @ lengths
+        + J_K @ accel
+        - apparent
+        + (np.eye(len(c)) - P_range) @ c,
     )
 
 

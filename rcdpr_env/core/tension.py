@@ -24,11 +24,12 @@ about 10× cheaper for the sizes here.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import ClassVar, Literal, Protocol
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
+from numpy.typing import NDArray
 
 from rcdpr_env.core.geometry import Array
 
@@ -50,8 +51,8 @@ class TensionResult:
     rank_deficient: bool
     method: Literal["exact", "relaxed"]
     wrench_residual: float
-    active_lower: Array
-    active_upper: Array
+    active_lower: NDArray[np.bool_]
+    active_upper: NDArray[np.bool_]
     lower_margin: Array
     upper_margin: Array
     iterations: int
@@ -96,8 +97,15 @@ class TensionSolver(Protocol):
 class _BoundedProblem:
     """Shared bounds, sizes and result assembly of the concrete solvers."""
 
-    def __init__(self, num_cables: int, num_task_dofs: int, t_min: float, t_max: float,
-                 relax_weight: float = 1e4, bound_tol: float = 1e-7) -> None:
+    def __init__(
+        self,
+        num_cables: int,
+        num_task_dofs: int,
+        t_min: float,
+        t_max: float,
+        relax_weight: float = 1e4,
+        bound_tol: float = 1e-7,
+    ) -> None:
         if num_task_dofs > num_cables:
             raise ValueError(
                 f"num_task_dofs = {num_task_dofs} must be <= num_cables = {num_cables}"
@@ -121,8 +129,9 @@ class _BoundedProblem:
                 f"got {A.shape} and {f.shape}"
             )
 
-    def _result(self, A: Array, f: Array, t: Array, feasible: bool, rank_deficient: bool,
-                iterations: int) -> TensionResult:
+    def _result(
+        self, A: Array, f: Array, t: Array, feasible: bool, rank_deficient: bool, iterations: int
+    ) -> TensionResult:
         t = np.clip(t, self.t_lo, self.t_hi)
         lower = t - self.t_min
         upper = self.t_max - t
@@ -149,11 +158,23 @@ class OsqpTensionSolver(_BoundedProblem):
     Polishing gives active-set accuracy (about 1e-10 N).
     """
 
-    _SETTINGS = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": True,
-                 "max_iter": 20000, "warm_starting": True}
+    _SETTINGS: ClassVar[dict[str, object]] = {
+        "verbose": False,
+        "eps_abs": 1e-9,
+        "eps_rel": 1e-9,
+        "polishing": True,
+        "max_iter": 20000,
+        "warm_starting": True,
+    }
 
-    def __init__(self, num_cables: int, num_task_dofs: int, t_min: float, t_max: float,
-                 relax_weight: float = 1e4) -> None:
+    def __init__(
+        self,
+        num_cables: int,
+        num_task_dofs: int,
+        t_min: float,
+        t_max: float,
+        relax_weight: float = 1e4,
+    ) -> None:
         super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
         m, n = self.m, self.n
         # Exact: columns j hold rows [0..n-1] (A[:, j]) and row n + j (identity).
@@ -162,18 +183,28 @@ class OsqpTensionSolver(_BoundedProblem):
         ones = np.ones((n + 1) * m)
         A0 = sp.csc_matrix((ones, rows, indptr), shape=(n + m, m))
         self._exact = osqp.OSQP()
-        self._exact.setup(P=sp.identity(m, format="csc"), q=-self.t_mid, A=A0,
-                          l=np.r_[np.zeros(n), self.t_lo], u=np.r_[np.zeros(n), self.t_hi],
-                          **self._SETTINGS)
+        self._exact.setup(
+            P=sp.identity(m, format="csc"),
+            q=-self.t_mid,
+            A=A0,
+            l=np.r_[np.zeros(n), self.t_lo],
+            u=np.r_[np.zeros(n), self.t_hi],
+            **self._SETTINGS,
+        )
         # Relaxed: t columns as above; slack column k holds -1 in row k.
         rows_r = np.concatenate([rows, np.arange(n)])
         indptr_r = np.r_[indptr, indptr[-1] + 1 + np.arange(n)]
         A0_r = sp.csc_matrix((np.r_[ones, -np.ones(n)], rows_r, indptr_r), shape=(n + m, m + n))
         P_r = sp.diags(np.r_[np.ones(m), np.full(n, self.relax_weight)], format="csc")
         self._relaxed = osqp.OSQP()
-        self._relaxed.setup(P=P_r, q=np.r_[-self.t_mid, np.zeros(n)], A=A0_r,
-                            l=np.r_[np.zeros(n), self.t_lo], u=np.r_[np.zeros(n), self.t_hi],
-                            **self._SETTINGS)
+        self._relaxed.setup(
+            P=P_r,
+            q=np.r_[-self.t_mid, np.zeros(n)],
+            A=A0_r,
+            l=np.r_[np.zeros(n), self.t_lo],
+            u=np.r_[np.zeros(n), self.t_hi],
+            **self._SETTINGS,
+        )
 
     def _a_values(self, A: Array) -> Array:
         return np.vstack([A, np.ones((1, self.m))]).T.ravel()
@@ -188,16 +219,26 @@ class OsqpTensionSolver(_BoundedProblem):
             res = self._exact.solve(raise_error=False)
             if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
                 return self._result(A, f, res.x, True, False, res.info.iter)
-        self._relaxed.update(Ax=np.r_[ax, -np.ones(self.n)],
-                             l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
+        self._relaxed.update(
+            Ax=np.r_[ax, -np.ones(self.n)], l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi]
+        )
         res = self._relaxed.solve(raise_error=False)
         if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
             raise RuntimeError(f"OSQP failed on the relaxed tension problem: {res.info.status}")
         return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
 
 
-def dual_newton(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam: Array,
-                reg: float, max_iter: int = 40, tol: float = 1e-11) -> tuple[Array, Array, bool, int]:
+def dual_newton(
+    A: Array,
+    f: Array,
+    t_mid: Array,
+    t_lo: Array,
+    t_hi: Array,
+    lam: Array,
+    reg: float,
+    max_iter: int = 40,
+    tol: float = 1e-11,
+) -> tuple[Array, Array, bool, int]:
     """Semismooth Newton on the dual of the least-distance problem with box bounds.
 
     The primal minimiser for multipliers λ is ``t(λ) = clip(t_m + Aᵀλ, t_lo, t_hi)``;
@@ -211,7 +252,9 @@ def dual_newton(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam:
     Returns ``(t, λ, converged, iterations)``. Non-convergence with ``reg = 0``
     means the bounded problem is infeasible (the dual is unbounded above).
     """
-    scale = 1.0 + float(np.abs(f).max(initial=0.0)) + float(np.abs(A).sum(axis=1).max()) * t_hi.max()
+    scale = (
+        1.0 + float(np.abs(f).max(initial=0.0)) + float(np.abs(A).sum(axis=1).max()) * t_hi.max()
+    )
     threshold = tol * scale
 
     def evaluate(lam_: Array) -> tuple[Array, Array, Array, float]:
@@ -247,8 +290,9 @@ def dual_newton(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam:
     return t, lam, bool(np.abs(grad).max() <= threshold), max_iter
 
 
-def box_qp(H: Array, q: Array, t_lo: Array, t_hi: Array, t0: Array,
-           max_iter: int = 200) -> tuple[Array, int]:
+def box_qp(
+    H: Array, q: Array, t_lo: Array, t_hi: Array, t0: Array, max_iter: int = 200
+) -> tuple[Array, int]:
     """Exact primal active-set method for ``min ½ tᵀHt + qᵀt`` with box bounds, H ≻ 0.
 
     Starts from ``clip(t0)`` with the bounds it touches as the working set, and
@@ -295,8 +339,14 @@ class DualNewtonTensionSolver(_BoundedProblem):
     """Exact, fast solver: :func:`dual_newton` warm-started from the previous multipliers,
     and :func:`box_qp` warm-started from the previous solution for the relaxed problem."""
 
-    def __init__(self, num_cables: int, num_task_dofs: int, t_min: float, t_max: float,
-                 relax_weight: float = 1e4) -> None:
+    def __init__(
+        self,
+        num_cables: int,
+        num_task_dofs: int,
+        t_min: float,
+        t_max: float,
+        relax_weight: float = 1e4,
+    ) -> None:
         super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
         self._lam = np.zeros(self.n)
         self._t_relaxed = self.t_mid.copy()
@@ -306,11 +356,13 @@ class DualNewtonTensionSolver(_BoundedProblem):
         self._check(A, f)
         rank_deficient = wrench_rank(A) < self.n
         if not rank_deficient:
-            t, lam, ok, iters = dual_newton(A, f, self.t_mid, self.t_lo, self.t_hi,
-                                            self._lam, reg=0.0)
+            t, lam, ok, iters = dual_newton(
+                A, f, self.t_mid, self.t_lo, self.t_hi, self._lam, reg=0.0
+            )
             if not ok:  # a stale warm start can stall; only a cold start decides
-                t, lam, ok, cold_iters = dual_newton(A, f, self.t_mid, self.t_lo, self.t_hi,
-                                                     np.zeros(self.n), reg=0.0)
+                t, lam, ok, cold_iters = dual_newton(
+                    A, f, self.t_mid, self.t_lo, self.t_hi, np.zeros(self.n), reg=0.0
+                )
                 iters += cold_iters
             if ok:
                 self._lam = lam
@@ -323,9 +375,14 @@ class DualNewtonTensionSolver(_BoundedProblem):
         return self._result(A, f, t, False, rank_deficient, iters)
 
 
-def make_tension_solver(kind: Literal["osqp", "dual_newton"], num_cables: int,
-                        num_task_dofs: int, t_min: float, t_max: float,
-                        relax_weight: float = 1e4) -> TensionSolver:
+def make_tension_solver(
+    kind: Literal["osqp", "dual_newton"],
+    num_cables: int,
+    num_task_dofs: int,
+    t_min: float,
+    t_max: float,
+    relax_weight: float = 1e4,
+) -> TensionSolver:
     """Build the solver named by ``kind`` (config field ``tension.solver``)."""
     if kind == "osqp":
         return OsqpTensionSolver(num_cables, num_task_dofs, t_min, t_max, relax_weight)

@@ -77,17 +77,24 @@ def drone_attitude_for_force(force: Array, yaw: float = 0.0) -> Array:
 class ClosedLoop:
     """Runs the dual-space controller of the paper on a :class:`Simulator`."""
 
-    def __init__(self, cfg: SystemConfig, reference: ReferenceSource,
-                 strategy: InternalMotionStrategy, sim: Simulator | None = None) -> None:
+    def __init__(
+        self,
+        cfg: SystemConfig,
+        reference: ReferenceSource,
+        strategy: InternalMotionStrategy,
+        sim: Simulator | None = None,
+    ) -> None:
         self.cfg = cfg
         self.reference = reference
         self.strategy = strategy
         self.sim = sim if sim is not None else Simulator(cfg)
         m, n = cfg.num_drones, cfg.num_task_dofs
-        self.body = RigidBodyParams(cfg.payload.mass, np.asarray(cfg.payload.com),
-                                    np.asarray(cfg.payload.inertia))
-        self.solver = make_tension_solver(cfg.tension.solver, m, n, cfg.tension.t_min,
-                                          cfg.tension.t_max, cfg.td_relax_weight)
+        self.body = RigidBodyParams(
+            cfg.payload.mass, np.asarray(cfg.payload.com), np.asarray(cfg.payload.inertia)
+        )
+        self.solver = make_tension_solver(
+            cfg.tension.solver, m, n, cfg.tension.t_min, cfg.tension.t_max, cfg.td_relax_weight
+        )
         self.selection = np.asarray(cfg.selection)
         self.attach_local = np.asarray(cfg.attach_points)
         self.lengths = np.asarray(cfg.cable_lengths)
@@ -131,25 +138,42 @@ class ClosedLoop:
         ref = self.reference.sample(t)
         omega_n, omega_n_dot = self.strategy.rates(t, self.n_ref, self.n_dot_ref, ref)
         n_dot, n_ddot = cable_direction_rates(self.n_ref, omega_n, omega_n_dot)
-        attach_d = attachment_kinematics(ref.position, ref.rotation, ref.velocity,
-                                         ref.acceleration, self.attach_local)
+        attach_d = attachment_kinematics(
+            ref.position, ref.rotation, ref.velocity, ref.acceleration, self.attach_local
+        )
         anchors_d = anchor_kinematics(attach_d, self.n_ref, n_dot, n_ddot, self.lengths)
 
         payload = sim.payload_state()
         drones = sim.drone_states()
         attach = sim.attachment_points(payload)
         n_meas, dists = cable_directions(drones.position, attach)
-        wrench_d = task_space_wrench(self.body, payload, ref.position, ref.rotation,
-                                     ref.velocity, ref.acceleration,
-                                     np.asarray(cfg.gains.payload_kp),
-                                     np.asarray(cfg.gains.payload_kd), cfg.gravity)
+        wrench_d = task_space_wrench(
+            self.body,
+            payload,
+            ref.position,
+            ref.rotation,
+            ref.velocity,
+            ref.acceleration,
+            np.asarray(cfg.gains.payload_kp),
+            np.asarray(cfg.gains.payload_kd),
+            cfg.gravity,
+        )
         J = wrench_matrix(n_meas, attach - payload.position)
         A = self.selection @ J.T
         f = self.selection @ wrench_d
         tension = self.solver.solve(A, f)
-        force = drone_force(self.drone_mass, anchors_d.position, anchors_d.velocity,
-                            anchors_d.acceleration, drones, tension.tensions, n_meas,
-                            cfg.gains.drone_kp, cfg.gains.drone_kd, cfg.gravity)
+        force = drone_force(
+            self.drone_mass,
+            anchors_d.position,
+            anchors_d.velocity,
+            anchors_d.acceleration,
+            drones,
+            tension.tensions,
+            n_meas,
+            cfg.gains.drone_kp,
+            cfg.gains.drone_kd,
+            cfg.gravity,
+        )
         command = self._attitude(force, drones)
         sim.apply(command)
         stable = sim.step(cfg.timing.substeps)
@@ -158,17 +182,42 @@ class ClosedLoop:
         self.n_ref = integrate_directions(self.n_ref, omega_n, cfg.timing.control_dt)
         self.n_dot_ref = cross(omega_n, self.n_ref)
         return TickOutput(
-            time=t, reference=ref, payload=payload, drones=drones,
-            cable_dirs_ref=cable_dirs_ref, cable_dirs=n_meas, cable_dists=dists,
-            anchors_ref=anchors_d, wrench_d=wrench_d, tension=tension,
-            tension_no_td=pseudo_inverse_tensions(A, f), command=command,
-            tension_meas=sim.measured_tensions(), stable=stable,
+            time=t,
+            reference=ref,
+            payload=payload,
+            drones=drones,
+            cable_dirs_ref=cable_dirs_ref,
+            cable_dirs=n_meas,
+            cable_dists=dists,
+            anchors_ref=anchors_d,
+            wrench_d=wrench_d,
+            tension=tension,
+            tension_no_td=pseudo_inverse_tensions(A, f),
+            command=command,
+            tension_meas=sim.measured_tensions(),
+            stable=stable,
         )
 
     def _attitude(self, force: Array, drones: DroneStates) -> DroneCommand:
         cfg, g = self.cfg, self.cfg.gains
         if cfg.drone_controller == "geometric":
-            return geometric_attitude(force, drones, self.yaw_d, self.drone_inertia, g.att_kR,
-                                      g.att_kOmega, cfg.drone.max_thrust, self.max_torque)
-        return near_hover_attitude(force, drones, self.yaw_d, self.drone_inertia, g.hover_kp,
-                                   g.hover_kd, cfg.drone.max_thrust, self.max_torque)
+            return geometric_attitude(
+                force,
+                drones,
+                self.yaw_d,
+                self.drone_inertia,
+                g.att_kR,
+                g.att_kOmega,
+                cfg.drone.max_thrust,
+                self.max_torque,
+            )
+        return near_hover_attitude(
+            force,
+            drones,
+            self.yaw_d,
+            self.drone_inertia,
+            g.hover_kp,
+            g.hover_kd,
+            cfg.drone.max_thrust,
+            self.max_torque,
+        )

@@ -66,8 +66,8 @@ def check_geometry(cfg: SystemConfig) -> None:
     points = cfg.attach_points + s * cfg.cable_lengths[:, None] * cfg.cable_dirs  # (200, m, 3)
     inside = np.all(np.abs(points) < half - 1e-9, axis=-1)
     if inside.any():
-        i = int(np.nonzero(inside.any(axis=0))[0][0])
-        raise GeometryError(f"system.team: cable {i} passes through the payload box")
+        cable = int(np.nonzero(inside.any(axis=0))[0][0])
+        raise GeometryError(f"system.team: cable {cable} passes through the payload box")
     anchors = anchor_positions(cfg) - cfg.initial_position
     r = cfg.drone.radius
     gap = np.linalg.norm(anchors[:, None] - anchors[None], axis=-1) + np.eye(len(anchors)) * 1e9
@@ -100,10 +100,15 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
     spec.visual.global_.offheight = 720
 
     world = spec.worldbody
-    world.add_light(name="sun", pos=[0, 0, 6], dir=[0, 0, -1],
-                    type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1],
-                   rgba=[0.85, 0.85, 0.8, 1])
+    world.add_light(
+        name="sun", pos=[0, 0, 6], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    )
+    world.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[10, 10, 0.1],
+        rgba=[0.85, 0.85, 0.8, 1],
+    )
 
     payload = world.add_body(name="payload", pos=list(cfg.initial_position))
     payload.add_freejoint(name="payload_root")
@@ -111,16 +116,25 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
     payload.mass = cfg.payload.mass
     payload.ipos = list(cfg.payload.com)
     payload.fullinertia = _fullinertia(np.asarray(cfg.payload.inertia))
-    payload.add_geom(name="payload_box", type=mujoco.mjtGeom.mjGEOM_BOX,
-                     size=list(np.asarray(cfg.payload.box_size) / 2), density=0.0,
-                     rgba=[0.8, 0.55, 0.25, 1])
+    payload.add_geom(
+        name="payload_box",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=list(np.asarray(cfg.payload.box_size) / 2),
+        density=0.0,
+        rgba=[0.8, 0.55, 0.25, 1],
+    )
     payload.add_site(name="payload_origin", size=[0.01, 0.01, 0.01])
     for i, b in enumerate(cfg.attach_points):
-        payload.add_site(name=f"attach_{i}", pos=list(b), size=[0.012, 0.012, 0.012],
-                         rgba=[0.1, 0.1, 0.1, 1])
+        payload.add_site(
+            name=f"attach_{i}", pos=list(b), size=[0.012, 0.012, 0.012], rgba=[0.1, 0.1, 0.1, 1]
+        )
     # 4.5 m behind, looking 12 degrees down at the payload's start height.
-    world.add_camera(name="track", pos=[0.0, -4.5, 1.9], xyaxes=[1, 0, 0, 0, 0.208, 0.978],
-                     mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM)
+    world.add_camera(
+        name="track",
+        pos=[0.0, -4.5, 1.9],
+        xyaxes=[1, 0, 0, 0, 0.208, 0.978],
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+    )
 
     anchors = anchor_positions(cfg)
     d = cfg.drone
@@ -133,9 +147,15 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
         body.inertia = list(d.inertia)
         # Drones touch the floor and the payload but not each other: a drone-drone
         # overlap is detected by distance and ends an episode instead.
-        body.add_geom(name=f"drone_{i}_frame", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                      size=[d.radius, 0.02, 0], density=0.0, contype=2, conaffinity=1,
-                      rgba=[0.2, 0.3, 0.8, 1])
+        body.add_geom(
+            name=f"drone_{i}_frame",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[d.radius, 0.02, 0],
+            density=0.0,
+            contype=2,
+            conaffinity=1,
+            rgba=[0.2, 0.3, 0.8, 1],
+        )
         body.add_site(name=f"drone_{i}_anchor", size=[0.01, 0.01, 0.01])
 
     for i in range(m):
@@ -147,8 +167,9 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
             tendon.range = [0.0, float(cfg.cable_lengths[i])]
             tendon.solref_limit = list(CABLE_SOLREF)
         else:
-            eq = spec.add_equality(name=f"cable_{i}_rigid", type=mujoco.mjtEq.mjEQ_TENDON,
-                                   name1=f"cable_{i}")
+            eq = spec.add_equality(
+                name=f"cable_{i}_rigid", type=mujoco.mjtEq.mjEQ_TENDON, name1=f"cable_{i}"
+            )
             # polycoef a0 is the offset from the length at qpos0, which is ρ_i by
             # construction (bodies are placed at the keyframe): hold it there.
             eq.data[0] = 0.0
@@ -156,28 +177,42 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
 
     for i in range(m):
         site = f"drone_{i}_anchor"
-        act = spec.add_actuator(name=f"drone_{i}_thrust", target=site,
-                                trntype=mujoco.mjtTrn.mjTRN_SITE)
+        act = spec.add_actuator(
+            name=f"drone_{i}_thrust", target=site, trntype=mujoco.mjtTrn.mjTRN_SITE
+        )
         act.gear = [0, 0, 1, 0, 0, 0]
         act.ctrlrange = [0.0, d.max_thrust]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         for k, axis in enumerate("xyz"):
-            act = spec.add_actuator(name=f"drone_{i}_torque_{axis}", target=site,
-                                    trntype=mujoco.mjtTrn.mjTRN_SITE)
+            act = spec.add_actuator(
+                name=f"drone_{i}_torque_{axis}", target=site, trntype=mujoco.mjtTrn.mjTRN_SITE
+            )
             gear = [0.0] * 6
             gear[3 + k] = 1.0
             act.gear = gear
             act.ctrlrange = [-d.max_torque[k], d.max_torque[k]]
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
-    spec.add_sensor(name="payload_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
-                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname="payload_origin")
-    spec.add_sensor(name="payload_quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
-                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname="payload_origin")
+    spec.add_sensor(
+        name="payload_pos",
+        type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="payload_origin",
+    )
+    spec.add_sensor(
+        name="payload_quat",
+        type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="payload_origin",
+    )
     if cfg.cable_model == "slack":
         for i in range(m):
-            spec.add_sensor(name=f"cable_{i}_tension", type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
-                            objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=f"cable_{i}")
+            spec.add_sensor(
+                name=f"cable_{i}_tension",
+                type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
+                objtype=mujoco.mjtObj.mjOBJ_TENDON,
+                objname=f"cable_{i}",
+            )
 
     qpos = np.concatenate(
         [np.r_[cfg.initial_position, 1.0, 0.0, 0.0, 0.0]]
@@ -204,18 +239,23 @@ def build_model(cfg: SystemConfig) -> tuple[mujoco.MjModel, ModelIndex]:
     payload = body_id("payload")
     drones = np.array([body_id(f"drone_{i}") for i in range(m)])
     if cfg.cable_model == "slack":
-        sensors = np.array([
-            model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR,
-                                               f"cable_{i}_tension")]
-            for i in range(m)
-        ])
+        sensors = np.array(
+            [
+                model.sensor_adr[
+                    mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"cable_{i}_tension")
+                ]
+                for i in range(m)
+            ]
+        )
         equalities = np.zeros(0, dtype=int)
     else:
         sensors = np.zeros(0, dtype=int)
-        equalities = np.array([
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, f"cable_{i}_rigid")
-            for i in range(m)
-        ])
+        equalities = np.array(
+            [
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, f"cable_{i}_rigid")
+                for i in range(m)
+            ]
+        )
     index = ModelIndex(
         payload_body=payload,
         payload_qpos=int(model.jnt_qposadr[joint_of(payload)]),
@@ -223,12 +263,14 @@ def build_model(cfg: SystemConfig) -> tuple[mujoco.MjModel, ModelIndex]:
         drone_bodies=drones,
         drone_qpos=np.array([model.jnt_qposadr[joint_of(b)] for b in drones]),
         drone_qvel=np.array([model.jnt_dofadr[joint_of(b)] for b in drones]),
-        cables=np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"cable_{i}")
-                         for i in range(m)]),
+        cables=np.array(
+            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, f"cable_{i}") for i in range(m)]
+        ),
         cable_equalities=equalities,
         thrust_actuators=np.array([act_id(f"drone_{i}_thrust") for i in range(m)]),
-        torque_actuators=np.array([[act_id(f"drone_{i}_torque_{a}") for a in "xyz"]
-                                   for i in range(m)]),
+        torque_actuators=np.array(
+            [[act_id(f"drone_{i}_torque_{a}") for a in "xyz"] for i in range(m)]
+        ),
         tension_sensors=sensors,
     )
     return model, index

@@ -26,8 +26,13 @@ class FrameRenderer:
         self.renderer = mujoco.Renderer(model, height=height, width=width)
         self.camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "track")
 
-    def render(self, data: mujoco.MjData, tensions: Array | None = None,
-               t_min: float = 0.0, t_max: float = 1.0) -> Array:
+    def render(
+        self,
+        data: mujoco.MjData,
+        tensions: Array | None = None,
+        t_min: float = 0.0,
+        t_max: float = 1.0,
+    ) -> Array:
         """One ``(height, width, 3)`` uint8 frame; cables coloured when tensions are given."""
         if tensions is not None:
             self.model.tendon_rgba[:] = tension_colours(tensions, t_min, t_max)
@@ -44,8 +49,9 @@ def write_video(frames: list[Array], path: Path, fps: float) -> Path:
     import imageio.v2 as imageio
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    with imageio.get_writer(path, fps=fps, codec="libx264", quality=7,
-                            macro_block_size=8) as writer:
+    with imageio.get_writer(
+        path, fps=fps, codec="libx264", quality=7, macro_block_size=8
+    ) as writer:
         for frame in frames:
-            writer.append_data(frame)
+            writer.append_data(frame)  # type: ignore[attr-defined]
     return path

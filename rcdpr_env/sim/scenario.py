@@ -46,12 +46,16 @@ class Scenario:
 
     def build_loop(self) -> ClosedLoop:
         """A fresh closed loop for this scenario."""
-        return ClosedLoop(self.system, make_reference(self.reference),
-                          make_strategy(self.internal_motion, self.system.num_drones))
+        return ClosedLoop(
+            self.system,
+            make_reference(self.reference),
+            make_strategy(self.internal_motion, self.system.num_drones),
+        )
 
 
-def load_scenario(source: str | Path, system_overrides: Sequence[str] = (),
-                  duration: float | None = None) -> Scenario:
+def load_scenario(
+    source: str | Path, system_overrides: Sequence[str] = (), duration: float | None = None
+) -> Scenario:
     """Load ``configs/scenarios/NAME.yaml`` (or a path); errors name the offending key.
 
     ``duration`` (s), when given, replaces the scenario's own (short test runs).
@@ -68,8 +72,9 @@ def load_scenario(source: str | Path, system_overrides: Sequence[str] = (),
         raise ValueError(f"{path}: expected a mapping under 'scenario'")
     unknown = set(data) - _SCENARIO_KEYS
     if unknown:
-        raise ValueError(f"scenario.{sorted(unknown)[0]}: unknown key; allowed: "
-                         f"{sorted(_SCENARIO_KEYS)}")
+        raise ValueError(
+            f"scenario.{sorted(unknown)[0]}: unknown key; allowed: {sorted(_SCENARIO_KEYS)}"
+        )
     for key in ("system", "duration", "reference", "internal_motion"):
         if key not in data:
             raise ValueError(f"scenario.{key}: missing")
@@ -86,9 +91,9 @@ def _at_lower(tension: TensionResult) -> int:
     return int(np.count_nonzero(tension.active_lower))
 
 
-def run_scenario(scenario: Scenario,
-                 on_tick: Callable[[ClosedLoop, TickOutput], None] | None = None
-                 ) -> dict[str, Array]:
+def run_scenario(
+    scenario: Scenario, on_tick: Callable[[ClosedLoop, TickOutput], None] | None = None
+) -> dict[str, Array]:
     """Run the closed loop for the scenario's duration; return the recorded time series.
 
     ``on_tick(loop, output)`` is called after every tick (progress, video frames).
@@ -155,8 +160,12 @@ def scenario_metrics(ts: Mapping[str, Array], settle_time: float = 1.0) -> dict[
     controlled = [k for k, dof in enumerate("xyz") if dof in set(ts["task_dofs"].tolist())]
     task_err = np.linalg.norm(pos_diff[:, controlled], axis=1)
     q, q_ref = ts["payload_quat"][keep], ts["payload_quat_ref"][keep]
-    rot_err = np.array([np.linalg.norm(rotation_error(quat_to_rotation(b), quat_to_rotation(a)))
-                        for a, b in zip(q, q_ref, strict=True)])
+    rot_err = np.array(
+        [
+            np.linalg.norm(rotation_error(quat_to_rotation(b), quat_to_rotation(a)))
+            for a, b in zip(q, q_ref, strict=True)
+        ]
+    )
     dirs = ts["cable_dirs_local"][keep]
     drift = _angle_between(dirs, dirs[0][None])
     cmd, meas = ts["tension_cmd"][keep], ts["tension_meas"][keep]
@@ -171,8 +180,9 @@ def scenario_metrics(ts: Mapping[str, Array], settle_time: float = 1.0) -> dict[
         "payload_task_pos_max_cm": float(100 * task_err.max()),
         "payload_rot_rms_deg": float(np.degrees(np.sqrt(np.mean(rot_err**2)))),
         "payload_rot_max_deg": float(np.degrees(rot_err.max())),
-        "payload_drift_cm": float(100 * np.linalg.norm(
-            ts["payload_pos"][keep] - ts["payload_pos"][keep][0], axis=1).max()),
+        "payload_drift_cm": float(
+            100 * np.linalg.norm(ts["payload_pos"][keep] - ts["payload_pos"][keep][0], axis=1).max()
+        ),
         "tension_cmd_min": float(cmd.min()),
         "tension_cmd_max": float(cmd.max()),
         "tension_no_td_min": float(ts["tension_cmd_no_td"][keep].min()),

@@ -76,8 +76,9 @@ class Simulator:
         """Positions, velocities, rotations and body rates of the m drones."""
         q = self.data.qpos[self._drone_q]
         v = self.data.qvel[self._drone_v]
-        return DroneStates(q[:, :3].copy(), v[:, :3].copy(), _quat_rotations(q[:, 3:]),
-                           v[:, 3:].copy())
+        return DroneStates(
+            q[:, :3].copy(), v[:, :3].copy(), _quat_rotations(q[:, 3:]), v[:, 3:].copy()
+        )
 
     def attachment_points(self, payload: PayloadState) -> Array:
         """World positions of the attachment points B_i for a payload pose."""

@@ -22,8 +22,9 @@ class InternalMotionStrategy(Protocol):
 
     def reset(self) -> None: ...
 
-    def rates(self, t: float, n: Array, n_dot: Array,
-              ref: PayloadReference) -> tuple[Array, Array]: ...
+    def rates(
+        self, t: float, n: Array, n_dot: Array, ref: PayloadReference
+    ) -> tuple[Array, Array]: ...
 
 
 class FixedInPayloadFrame:
@@ -32,8 +33,7 @@ class FixedInPayloadFrame:
     def reset(self) -> None:
         """Stateless."""
 
-    def rates(self, t: float, n: Array, n_dot: Array,
-              ref: PayloadReference) -> tuple[Array, Array]:
+    def rates(self, t: float, n: Array, n_dot: Array, ref: PayloadReference) -> tuple[Array, Array]:
         """ω_n = ω_d and ω̇_n = ω̇_d for every cable."""
         return fixed_in_payload_frame(ref.velocity[3:], ref.acceleration[3:], n.shape[0])
 
@@ -69,8 +69,7 @@ class ShrinkBloom:
             rate += amp * (float(dup) * float(down) - float(up) * float(ddown)) / self.ramp
         return value, rate
 
-    def rates(self, t: float, n: Array, n_dot: Array,
-              ref: PayloadReference) -> tuple[Array, Array]:
+    def rates(self, t: float, n: Array, n_dot: Array, ref: PayloadReference) -> tuple[Array, Array]:
         """ω_ni = α (n_i × e3) and its exact derivative."""
         a, a_dot = self.alpha(t)
         return shrink_bloom(n, n_dot, a, a_dot)
@@ -93,8 +92,7 @@ class GivenRates:
         self._omega[:] = omega
         self._omega_dot[:] = omega_dot
 
-    def rates(self, t: float, n: Array, n_dot: Array,
-              ref: PayloadReference) -> tuple[Array, Array]:
+    def rates(self, t: float, n: Array, n_dot: Array, ref: PayloadReference) -> tuple[Array, Array]:
         """The rates last given."""
         return self._omega.copy(), self._omega_dot.copy()
 

@@ -37,8 +37,7 @@ def test_every_element_is_named_and_parameters_come_from_the_config(cfg) -> None
     assert payload.mass[0] == pytest.approx(cfg.payload.mass)
     # MuJoCo stores principal moments and their frame; rebuild the full inertia about the COM.
     R = quat_to_rotation(payload.iquat)
-    np.testing.assert_allclose(R @ np.diag(payload.inertia) @ R.T, cfg.payload.inertia,
-                               atol=1e-12)
+    np.testing.assert_allclose(R @ np.diag(payload.inertia) @ R.T, cfg.payload.inertia, atol=1e-12)
     np.testing.assert_allclose(payload.ipos, cfg.payload.com)
     assert model.key("hover").qpos.shape == (7 * (m + 1),)
     assert model.opt.timestep == cfg.timing.physics_dt
@@ -89,8 +88,13 @@ def _explicit(**team) -> dict:
     base = load_system_config("paper_sim")
     return {
         "payload": {"mass": 1.0, "box_size": list(base.payload.box_size)},
-        "drone": {"mass": 1.0, "inertia": [0.01, 0.01, 0.02], "radius": 0.12,
-                  "max_thrust": 40.0, "max_torque": [2, 2, 1]},
+        "drone": {
+            "mass": 1.0,
+            "inertia": [0.01, 0.01, 0.02],
+            "radius": 0.12,
+            "max_thrust": 40.0,
+            "max_torque": [2, 2, 1],
+        },
         "tension": {"t_min": 0.1, "t_max": 10.0},
         "team": team,
         "task_dofs": ["x", "y", "z"],
@@ -103,8 +107,9 @@ def test_cable_through_the_payload_is_refused() -> None:
 
     points = [[0.2, 0.0, -0.05], [-0.2, 0.0, 0.1], [0.0, 0.155, 0.1], [0.0, -0.155, 0.1]]
     dirs = [[-0.9, 0.0, 0.2], [-0.5, 0, 0.8], [0, 0.5, 0.8], [0, -0.5, 0.8]]
-    cfg = system_config_from_dict(_explicit(layout="explicit", attach_points=points,
-                                            cable_dirs=dirs, cable_length=1.0))
+    cfg = system_config_from_dict(
+        _explicit(layout="explicit", attach_points=points, cable_dirs=dirs, cable_length=1.0)
+    )
     with pytest.raises(GeometryError, match="cable 0 passes through the payload"):
         build_model(cfg)
 

@@ -102,16 +102,36 @@ def test_experiment_follows_the_joypad_in_xy() -> None:
 def test_reproduce_cli_writes_timeseries_metrics_plots_and_video(tmp_path: Path) -> None:
     """``rcdpr-reproduce`` writes the npz with the documented keys, metrics, PNGs and an MP4."""
     out = tmp_path / "exp"
-    cmd = [sys.executable, "-m", "train.cli", "paper_experiment", "--out", str(out),
-           "--duration", "2", "--video"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "train.cli",
+        "paper_experiment",
+        "--out",
+        str(out),
+        "--duration",
+        "2",
+        "--video",
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=300)
     ts = np.load(out / "timeseries.npz")
     T = ts["t"].shape[0]
     m = ts["attach_points"].shape[0]
-    shapes = {"payload_pos": (T, 3), "payload_pos_ref": (T, 3), "payload_quat": (T, 4),
-              "payload_quat_ref": (T, 4), "drone_pos": (T, m, 3), "drone_pos_ref": (T, m, 3),
-              "tension_cmd": (T, m), "tension_meas": (T, m), "tension_cmd_no_td": (T, m),
-              "attach_points": (m, 3), "cable_length": (m,), "t_min": (), "t_max": ()}
+    shapes = {
+        "payload_pos": (T, 3),
+        "payload_pos_ref": (T, 3),
+        "payload_quat": (T, 4),
+        "payload_quat_ref": (T, 4),
+        "drone_pos": (T, m, 3),
+        "drone_pos_ref": (T, m, 3),
+        "tension_cmd": (T, m),
+        "tension_meas": (T, m),
+        "tension_cmd_no_td": (T, m),
+        "attach_points": (m, 3),
+        "cable_length": (m,),
+        "t_min": (),
+        "t_max": (),
+    }
     for key, shape in shapes.items():
         assert ts[key].shape == shape, key
     assert T == 40  # 2 s at 20 Hz
@@ -122,7 +142,11 @@ def test_reproduce_cli_writes_timeseries_metrics_plots_and_video(tmp_path: Path)
 
 def test_reproduce_cli_unknown_scenario_is_a_one_line_error(tmp_path: Path) -> None:
     """A wrong name exits 2 with a message listing the available scenarios."""
-    proc = subprocess.run([sys.executable, "-m", "train.cli", "nope", "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "train.cli", "nope", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2
     assert "available" in proc.stderr and "paper_sim1" in proc.stderr

@@ -1,0 +1,1 @@
+"""Policies that choose the internal motions (baselines and learned); filled by the env issue."""
