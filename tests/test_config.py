@@ -191,7 +191,7 @@ def test_unknown_key_is_named_with_allowed_keys(mutate: Any, path: str) -> None:
 def test_unknown_key_lists_allowed_keys() -> None:
     data = raw()
     data["tension"]["t_mean"] = 1.0
-    with pytest.raises(ConfigError, match=r"allowed keys: t_max, t_min"):
+    with pytest.raises(ConfigError, match=r"allowed keys: solver, t_max, t_min"):
         system_config_from_dict(data)
 
 
@@ -478,3 +478,10 @@ def test_solid_box_inertia_is_always_valid(mass: float, box: tuple[float, float,
     moments = np.linalg.eigvalsh(payload.inertia)
     assert np.all(moments > 0)
     assert moments[0] + moments[1] >= moments[2] * (1 - 1e-12)
+
+
+def test_unknown_tension_solver_names_field_and_choices() -> None:
+    data = raw()
+    data["tension"]["solver"] = "cvxpy"
+    with pytest.raises(ConfigError, match=r"system\.tension\.solver.*'osqp', 'dual_newton'"):
+        system_config_from_dict(data)

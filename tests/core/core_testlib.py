@@ -8,6 +8,7 @@ real cross-check, not the same computation done twice.
 from __future__ import annotations
 
 import itertools
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,9 +21,11 @@ from scipy.spatial.transform import Rotation
 GRAVITY = 9.81
 E3 = np.array([0.0, 0.0, 1.0])
 
-# Moderate example counts keep the whole core suite well under a minute.
-HYP = settings(deadline=None, max_examples=50)
-HYP_FEW = settings(deadline=None, max_examples=25)
+# Moderate example counts keep the whole core suite well under a minute; set
+# RCDPR_CORE_EXAMPLES (e.g. 2000) for a soak run.
+_EXAMPLES = int(os.environ.get("RCDPR_CORE_EXAMPLES", "50"))
+HYP = settings(deadline=None, max_examples=_EXAMPLES)
+HYP_FEW = settings(deadline=None, max_examples=max(1, _EXAMPLES // 2))
 
 
 # --------------------------------------------------------------------- strategies
@@ -319,10 +322,14 @@ def slsqp_oracle(A, f, t_min, t_max):
         method="SLSQP",
         bounds=[(t_min, t_max)] * m,
         constraints=[{"type": "eq", "fun": lambda t: A @ t - f, "jac": lambda t: A}],
-        options={"ftol": 1e-15, "maxiter": 1000},
+        options={"ftol": 1e-13, "maxiter": 1000},
     )
-    assert res.success, res.message
-    return res.x
+    # SLSQP may stop with "positive directional derivative" once it cannot improve in
+    # floating point; accept that only if the point is feasible to round-off.
+    t = res.x
+    assert res.success or (res.status == 8 and np.abs(A @ t - f).max() < 1e-9), res.message
+    assert np.all(t >= t_min - 1e-12) and np.all(t <= t_max + 1e-12)
+    return t
 
 
 def relaxed_oracle(A, f, t_min, t_max, w=1e4):

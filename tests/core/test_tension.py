@@ -227,12 +227,14 @@ def test_relaxed_weight_is_used():
 
 
 # ------------------------------------------------------------------ rank deficiency
-def _ring(m: int, twist_deg: float):
-    """Attachments on a horizontal ring; cable azimuth = attachment azimuth ± twist."""
-    az = np.linspace(0, 2 * np.pi, m, endpoint=False)
-    b = 0.3 * np.stack([np.cos(az), np.sin(az), np.zeros(m)], axis=1)
-    signs = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
-    n = spherical(np.full(m, np.deg2rad(40.0)), az + signs * np.deg2rad(twist_deg))
+def _box_corners(twist_deg: float):
+    """The prototype's 8 attachments at the corners of a 0.40 × 0.31 × 0.20 m box, cables
+    40° from vertical with azimuth = the corner's azimuth, alternately twisted ±twist."""
+    b = np.array([[sx * 0.2, sy * 0.155, sz * 0.1]
+                  for sz in (1, -1) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+    az = np.arctan2(b[:, 1], b[:, 0])
+    signs = np.where(np.arange(8) % 2 == 0, 1.0, -1.0)
+    n = spherical(np.full(8, np.deg2rad(40.0)), az + signs * np.deg2rad(twist_deg))
     return np.vstack([n.T, np.cross(b, n).T])
 
 
@@ -241,7 +243,7 @@ def test_radial_cables_cannot_make_yaw_torque():
     6-DoF task: flagged rank_deficient (and relaxed, BVLS-optimal); a ±10° twist restores
     rank 6 and a hover wrench becomes exactly feasible."""
     m, t_min, t_max = 8, 0.1, 10.0
-    A = _ring(m, 0.0)
+    A = _box_corners(0.0)
     np.testing.assert_allclose(A[5], 0.0, atol=1e-15)
     assert np.linalg.matrix_rank(A) == 5 == wrench_rank(A)
     f = np.array([0.0, 0.0, 9.81, 0.0, 0.0, 0.0])
@@ -250,7 +252,7 @@ def test_radial_cables_cannot_make_yaw_torque():
         r = cls(m, 6, t_min, t_max).solve(A, f)
         assert r.rank_deficient and not r.feasible and r.method == "relaxed"
         np.testing.assert_allclose(r.tensions, ref, atol=1e-6 * t_max)
-    A_tw = _ring(m, 10.0)
+    A_tw = _box_corners(10.0)
     assert np.linalg.matrix_rank(A_tw) == 6 == wrench_rank(A_tw)
     for cls in SOLVERS:
         r = cls(m, 6, t_min, t_max).solve(A_tw, f)
@@ -262,11 +264,12 @@ def test_radial_cables_cannot_make_yaw_torque():
 @given(
     seed=st.integers(0, 2**32 - 1),
     m=st.integers(3, 12),
-    rows=st.sampled_from([(0, 1, 2), (0, 1, 2, 3, 4, 5), (2, 3, 4)]),
+    rows=st.sampled_from([(0, 1, 2), (0, 1, 2, 3, 4, 5), (0, 2, 5)]),
 )
 def test_parallel_cables_are_rank_deficient(seed, m, rows):
     """All cables parallel: forces span one line, moments a plane ⊥ n, so the force task
-    has rank 1 and the full task rank 3 — flagged rank_deficient, relaxed, BVLS-optimal."""
+    has rank 1, the full task rank 3 and (f_x, f_z, τ_z) rank 2 — flagged rank_deficient,
+    relaxed, BVLS-optimal."""
     assume(len(rows) <= m)
     rng = np.random.default_rng(seed)
     n = np.tile(spherical(rng.uniform(0.1, 1.2), rng.uniform(-np.pi, np.pi)), (m, 1))
