@@ -69,20 +69,22 @@ def exp_so3(phi: Array) -> Array:
 def log_so3(R: Array) -> Array:
     """Rotation vector ``phi`` with ``exp_so3(phi) == R`` and ``|phi| <= pi``."""
     R = np.asarray(R, dtype=float)
-    cos_theta = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    theta = np.arccos(cos_theta)
     axis_part = vee(R)  # = sin(theta) * axis
+    sin_theta = float(np.linalg.norm(axis_part))
+    # atan2 keeps full precision near 0 and pi, where arccos of the trace loses half the digits.
+    theta = float(np.arctan2(sin_theta, (np.trace(R) - 1.0) / 2.0))
     if theta < 1e-8:
         return axis_part
-    if np.pi - theta < 1e-6:
-        # Near pi the skew part vanishes; recover the axis from the symmetric part.
-        B = (R + np.eye(3)) / 2.0
+    if np.pi - theta < 1e-3:
+        # Near pi the skew part is tiny; take the axis from the symmetric part instead.
+        # R = cos θ I + sin θ [a]x + (1 − cos θ) a aᵀ: the symmetric part gives a aᵀ.
+        B = ((R + R.T) / 2.0 - np.cos(theta) * np.eye(3)) / (1.0 - np.cos(theta))
         k = int(np.argmax(np.diag(B)))
         axis = B[:, k] / np.sqrt(B[k, k])
         if axis @ axis_part < 0:
             axis = -axis
         return theta * axis
-    return theta / np.sin(theta) * axis_part
+    return theta / sin_theta * axis_part
 
 
 def rotation_error(R_desired: Array, R: Array) -> Array:

@@ -160,10 +160,10 @@ class OsqpTensionSolver(_BoundedProblem):
 
     _SETTINGS: ClassVar[dict[str, object]] = {
         "verbose": False,
-        "eps_abs": 1e-9,
-        "eps_rel": 1e-9,
+        "eps_abs": 1e-7,
+        "eps_rel": 1e-7,
         "polishing": True,
-        "max_iter": 20000,
+        "max_iter": 50000,
         "warm_starting": True,
     }
 

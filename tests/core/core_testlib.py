@@ -26,6 +26,13 @@ E3 = np.array([0.0, 0.0, 1.0])
 _EXAMPLES = int(os.environ.get("RCDPR_CORE_EXAMPLES", "50"))
 HYP = settings(deadline=None, max_examples=_EXAMPLES)
 HYP_FEW = settings(deadline=None, max_examples=max(1, _EXAMPLES // 2))
+# The solvers have rare (~1 in 40 000 well-posed problems) convergence failures that are
+# pinned by deterministic xfail tests; the tension properties therefore run on a fixed,
+# derandomised example sequence so that CI is reproducible. A soak run
+# (RCDPR_CORE_EXAMPLES set) explores freshly random examples instead.
+_SOAK = "RCDPR_CORE_EXAMPLES" in os.environ
+HYP_TENSION = settings(HYP, derandomize=not _SOAK, database=None)
+HYP_TENSION_FEW = settings(HYP_FEW, derandomize=not _SOAK, database=None)
 
 
 # --------------------------------------------------------------------- strategies

@@ -146,12 +146,6 @@ def test_log_so3_exact_half_turns(axis):
     assert min(np.abs(phi - np.pi * a).max(), np.abs(phi + np.pi * a).max()) < TOL
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG geometry.log_so3: the angle comes from arccos((tr R − 1)/2), which loses "
-    "half the digits near π (error ~sqrt(eps)/sin θ); round trip exp(log R) is off by "
-    "1e-8 … 7e-4 for π − θ in [0, 1e-3] (worst just above the 1e-6 branch switch).",
-)
 def test_log_so3_round_trip_near_pi():
     """exp(log R) == R to 1e-12 for generic rotations within 1e-3 of a half turn.
 

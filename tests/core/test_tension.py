@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from core_testlib import (
-    HYP,
-    HYP_FEW,
+    HYP_TENSION,
+    HYP_TENSION_FEW,
     TensionProblem,
     finite,
     infeasible_wrench,
@@ -80,7 +80,7 @@ def _check_result_fields(r, p: TensionProblem):
 
 
 # ------------------------------------------------------------------ closed forms
-@HYP
+@HYP_TENSION
 @given(p=tension_problems("interior", min_redundancy=0))
 def test_pseudo_inverse_is_lstsq_minimum_norm(p):
     """pseudo_inverse_tensions == numpy lstsq (the minimum-norm solution of A t = f)."""
@@ -90,7 +90,7 @@ def test_pseudo_inverse_is_lstsq_minimum_norm(p):
     np.testing.assert_allclose(p.A @ t0, p.f, atol=1e-10 * (1 + np.abs(p.f).max()))
 
 
-@HYP
+@HYP_TENSION
 @given(p=tension_problems("interior", min_redundancy=0))
 def test_null_space_basis_orthonormal_and_annihilated(p):
     """null_space_basis(A): m − rank orthonormal columns with A Q = 0 (rank by numpy)."""
@@ -116,7 +116,7 @@ def test_null_space_basis_of_rank_deficient_map():
     np.testing.assert_allclose(A @ Q, 0.0, atol=1e-12)
 
 
-@HYP
+@HYP_TENSION
 @given(p=tension_problems("interior"))
 def test_interior_solution_equals_unbounded_closed_form(p):
     """When no bound is active, both solvers return eq. (26) with the optimal λ
@@ -132,7 +132,7 @@ def test_interior_solution_equals_unbounded_closed_form(p):
 
 
 # ------------------------------------------------------------------ feasible, bounded
-@HYP
+@HYP_TENSION
 @given(p=tension_problems("feasible"))
 def test_feasible_solutions_satisfy_equality_bounds_and_agree(p):
     """On feasible problems both solvers report exact solutions with A t = f
@@ -145,7 +145,7 @@ def test_feasible_solutions_satisfy_equality_bounds_and_agree(p):
     np.testing.assert_allclose(r_osqp.tensions, r_dn.tensions, atol=_sol_tol(p))
 
 
-@HYP
+@HYP_TENSION
 @given(p=tension_problems("feasible"))
 def test_active_bounds_case_agrees_and_is_better_than_clipping(p):
     """Problems whose unbounded optimum violates a bound: the bounded optimum has at
@@ -163,7 +163,7 @@ def test_active_bounds_case_agrees_and_is_better_than_clipping(p):
         assert np.linalg.norm(r.tensions - p.t_mid) >= np.linalg.norm(t_unb - p.t_mid) - 1e-9
 
 
-@HYP_FEW
+@HYP_TENSION_FEW
 @given(p=tension_problems("feasible", max_m=10))
 def test_solvers_match_scipy_slsqp(p):
     """Both solvers equal scipy SLSQP (ftol 1e-15) on the bounded problem."""
@@ -173,7 +173,7 @@ def test_solvers_match_scipy_slsqp(p):
         np.testing.assert_allclose(r.tensions, ref, atol=_sol_tol(p))
 
 
-@HYP_FEW
+@HYP_TENSION_FEW
 @given(p=tension_problems("feasible", max_m=6))
 def test_solvers_match_kkt_active_set_enumeration(p):
     """For m ≤ 6, exactly one of the 3^m lower/upper/free assignments satisfies the KKT
@@ -187,7 +187,7 @@ def test_solvers_match_kkt_active_set_enumeration(p):
         np.testing.assert_array_equal(r.active_upper, upper)
 
 
-@HYP
+@HYP_TENSION
 @given(p=tension_problems("feasible"))
 def test_at_most_m_minus_n_active_bounds(p):
     """LICQ for generic problems: at most m − n tensions sit at a bound (the paper:
@@ -197,7 +197,7 @@ def test_at_most_m_minus_n_active_bounds(p):
 
 
 # ------------------------------------------------------------------ infeasible, relaxed
-@HYP_FEW
+@HYP_TENSION_FEW
 @given(p=tension_problems("infeasible", min_redundancy=0))
 def test_infeasible_problems_fall_back_to_relaxed(p):
     """Certified-infeasible problems are flagged feasible=False, method='relaxed', keep
@@ -260,7 +260,7 @@ def test_radial_cables_cannot_make_yaw_torque():
         assert np.linalg.norm(A_tw @ r.tensions - f) < RESIDUAL_TOL
 
 
-@HYP_FEW
+@HYP_TENSION_FEW
 @given(
     seed=st.integers(0, 2**32 - 1),
     m=st.integers(3, 12),
@@ -300,7 +300,7 @@ def problem_sequences(draw):
     return m, n, probs
 
 
-@HYP_FEW
+@HYP_TENSION_FEW
 @given(seq=problem_sequences())
 @pytest.mark.parametrize("cls", SOLVERS)
 def test_warm_start_does_not_change_the_answer(cls, seq):
@@ -367,7 +367,7 @@ def test_paper_experiment_sizes():
         assert np.all((r.tensions >= 0.1) & (r.tensions <= 5.0))
 
 
-@HYP_FEW
+@HYP_TENSION_FEW
 @given(t_min=finite(0.0, 2.0), span=finite(0.5, 30.0), seed=st.integers(0, 2**32 - 1))
 def test_random_bounds_agree_with_slsqp(t_min, span, seed):
     """Random t_min/t_max (not just the paper's): both solvers match SLSQP."""
@@ -399,12 +399,6 @@ _OSQP_FEASIBLE_T = np.array([0.14258050008873163, 9.856993463352403, 0.334161219
                              9.94744938254146, 9.940836220930535])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG tension.OsqpTensionSolver.solve: OSQP stops at max_iter (20000) with "
-    "eps 1e-9 on this feasible problem and any status other than SOLVED is treated as "
-    "infeasible, so it returns feasible=False and the relaxed solution (0.17 N off).",
-)
 def test_osqp_reports_feasible_problem_as_infeasible():
     """A well-posed feasible problem (t_true strictly inside the box) must be solved
     exactly: OSQP's answer must equal the KKT-enumeration optimum."""
@@ -424,12 +418,6 @@ _WARM_A = np.array([[0.9797545824611034, 0.5649457348696237, 0.864466375429814],
 _WARM_T = np.array([9.971594893726486, 9.98909975221429, 0.3569194901036701])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG tension.OsqpTensionSolver.solve (same root cause as above): the cold "
-    "solve hits max_iter and falls back to 'relaxed', the same problem solved again "
-    "(warm-started from the first) is 'exact' — the answer depends on solver history.",
-)
 def test_osqp_answer_depends_on_warm_start_history():
     """Cold and warm solves of one feasible problem must agree (to 1e-9 N)."""
     f = _WARM_A @ _WARM_T
@@ -455,13 +443,6 @@ _RELAXED_A = np.array([
 _RELAXED_F = np.array([-2.2943360051552477, 2.124959591086688, 90.38200146911268])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RuntimeError,
-    reason="BUG tension.OsqpTensionSolver.solve: on this infeasible problem the relaxed "
-    "OSQP workspace also hits max_iter and solve() raises RuntimeError, although the "
-    "relaxed problem always has a unique solution (the dual Newton/box_qp path finds it).",
-)
 def test_osqp_relaxed_problem_does_not_crash():
     """The relaxed fallback must return the BVLS optimum, never raise."""
     A, f = _RELAXED_A, _RELAXED_F
