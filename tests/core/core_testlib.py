@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.optimize import lsq_linear, minimize
@@ -31,8 +31,13 @@ HYP_FEW = settings(deadline=None, max_examples=max(1, _EXAMPLES // 2))
 # derandomised example sequence so that CI is reproducible. A soak run
 # (RCDPR_CORE_EXAMPLES set) explores freshly random examples instead.
 _SOAK = "RCDPR_CORE_EXAMPLES" in os.environ
-HYP_TENSION = settings(HYP, derandomize=not _SOAK, database=None)
-HYP_TENSION_FEW = settings(HYP_FEW, derandomize=not _SOAK, database=None)
+# Some tension strategies reject most draws (e.g. "a bound must be active"): that is by
+# design, so the filtering health check is off for them.
+_FILTERED = [HealthCheck.filter_too_much]
+HYP_TENSION = settings(HYP, derandomize=not _SOAK, database=None, suppress_health_check=_FILTERED)
+HYP_TENSION_FEW = settings(
+    HYP_FEW, derandomize=not _SOAK, database=None, suppress_health_check=_FILTERED
+)
 
 
 # --------------------------------------------------------------------- strategies
