@@ -129,8 +129,12 @@ def bodies(draw, max_offset: float = 0.3) -> Body:
     triangle inequality, as MuJoCo requires) with random axes and an off-origin COM."""
     mass = draw(finite(0.2, 5.0))
     dims = draw(hnp.arrays(np.float64, 3, elements=finite(0.05, 0.6)))
-    principal = mass / 12.0 * np.array(
-        [dims[1] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[1] ** 2]
+    principal = (
+        mass
+        / 12.0
+        * np.array(
+            [dims[1] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[2] ** 2, dims[0] ** 2 + dims[1] ** 2]
+        )
     )
     Rp = draw(rotations())
     inertia = Rp @ np.diag(principal) @ Rp.T
@@ -257,8 +261,9 @@ class TensionProblem:
 
 
 @st.composite
-def tension_problems(draw, kind: str = "feasible", min_m: int = 3, max_m: int = 16,
-                     min_redundancy: int = 1) -> TensionProblem:
+def tension_problems(
+    draw, kind: str = "feasible", min_m: int = 3, max_m: int = 16, min_redundancy: int = 1
+) -> TensionProblem:
     """Random tension-distribution problems. Hypothesis picks the sizes, the bounds and
     a seed; numpy draws the geometry from the seed, so the matrices are generic (no
     hypothesis-style repeated or zero entries that would make degenerate problems).

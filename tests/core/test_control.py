@@ -59,8 +59,15 @@ gains = hnp.arrays(np.float64, 6, elements=finite(0.5, 30.0))
 
 # ------------------------------------------------------------------ task space (eq. 23)
 @HYP
-@given(body=bodies(), R=rotations(), p=vectors(3, 2.0), twist=vectors(6, 2.0),
-       accel_d=vectors(6, 5.0), kp=gains, kd=gains)
+@given(
+    body=bodies(),
+    R=rotations(),
+    p=vectors(3, 2.0),
+    twist=vectors(6, 2.0),
+    accel_d=vectors(6, 5.0),
+    kp=gains,
+    kd=gains,
+)
 def test_wrench_at_reference_is_inverse_dynamics(body, R, p, twist, accel_d, kp, kd):
     """State == reference: f_d == B ẍ_d + C ẋ − g (the Newton–Euler wrench for ẍ_d),
     and feeding f_d to payload_acceleration returns ẍ_d."""
@@ -72,11 +79,21 @@ def test_wrench_at_reference_is_inverse_dynamics(body, R, p, twist, accel_d, kp,
 
 
 @HYP
-@given(body=bodies(), R=rotations(), Rd=rotations(), p=vectors(3, 2.0), pd=vectors(3, 2.0),
-       twist=vectors(6, 2.0), twist_d=vectors(6, 2.0), accel_d=vectors(6, 5.0), kp=gains,
-       kd=gains)
-def test_wrench_with_errors_is_inverse_dynamics_of_pd_command(body, R, Rd, p, pd, twist,
-                                                              twist_d, accel_d, kp, kd):
+@given(
+    body=bodies(),
+    R=rotations(),
+    Rd=rotations(),
+    p=vectors(3, 2.0),
+    pd=vectors(3, 2.0),
+    twist=vectors(6, 2.0),
+    twist_d=vectors(6, 2.0),
+    accel_d=vectors(6, 5.0),
+    kp=gains,
+    kd=gains,
+)
+def test_wrench_with_errors_is_inverse_dynamics_of_pd_command(
+    body, R, Rd, p, pd, twist, twist_d, accel_d, kp, kd
+):
     """General state: f_d is the Newton–Euler wrench of ẍ_cmd = ẍ_d + K1(ẋ_d − ẋ) + K2 e,
     e = (p_d − p, rotvec(R_d Rᵀ)) with the rotation vector from scipy."""
     rel = Rotation.from_matrix(Rd @ R.T).as_rotvec()
@@ -85,8 +102,9 @@ def test_wrench_with_errors_is_inverse_dynamics_of_pd_command(body, R, Rd, p, pd
     err = np.r_[pd - p, rel]
     np.testing.assert_allclose(pose_error(pd, Rd, p, R), err, atol=1e-10)
     cmd = accel_d + kd * (twist_d - twist) + kp * err
-    f_d = task_space_wrench(_params(body), PayloadState(p, R, twist), pd, Rd, twist_d, accel_d,
-                            kp, kd, GRAVITY)
+    f_d = task_space_wrench(
+        _params(body), PayloadState(p, R, twist), pd, Rd, twist_d, accel_d, kp, kd, GRAVITY
+    )
     _close(f_d, inverse_dynamics_wrench(body, R, twist[3:], cmd))
 
 
@@ -94,32 +112,41 @@ def test_wrench_with_errors_is_inverse_dynamics_of_pd_command(body, R, Rd, p, pd
 @given(body=bodies(), R=rotations(), p=vectors(3, 2.0), kp=gains, kd=gains)
 def test_hover_wrench_is_gravity_compensation(body, R, p, kp, kd):
     """At rest on the reference: f_d = (0, 0, m g, c × (0, 0, m g)) with c = R c^L."""
-    f_d = task_space_wrench(_params(body), PayloadState(p, R, np.zeros(6)), p, R, np.zeros(6),
-                            np.zeros(6), kp, kd, GRAVITY)
+    f_d = task_space_wrench(
+        _params(body),
+        PayloadState(p, R, np.zeros(6)),
+        p,
+        R,
+        np.zeros(6),
+        np.zeros(6),
+        kp,
+        kd,
+        GRAVITY,
+    )
     weight = np.array([0.0, 0.0, body.mass * GRAVITY])
     c = R @ body.com_local
     np.testing.assert_allclose(f_d, np.r_[weight, np.cross(c, weight)], atol=1e-12)
 
 
 @HYP
-@given(body=bodies(), R=rotations(), p=vectors(3, 2.0), depth=finite(1e-3, 1.0),
-       kp=gains, kd=gains)
+@given(body=bodies(), R=rotations(), p=vectors(3, 2.0), depth=finite(1e-3, 1.0), kp=gains, kd=gains)
 def test_error_feedback_signs(body, R, p, depth, kp, kd):
     """Below the reference, or sinking, gives more upward force than m g (by exactly
     m K2 δ and m K1 v); a payload rolled by −ε about x (COM at O_L) gets a +x torque."""
     params, zero = _params(body), np.zeros(6)
     mg = body.mass * GRAVITY
-    below = task_space_wrench(params, PayloadState(p - depth * E3, R, zero), p, R, zero, zero,
-                              kp, kd, GRAVITY)
+    below = task_space_wrench(
+        params, PayloadState(p - depth * E3, R, zero), p, R, zero, zero, kp, kd, GRAVITY
+    )
     assert below[2] > mg
     np.testing.assert_allclose(below[2], mg + body.mass * kp[2] * depth, rtol=1e-12)
-    sinking = task_space_wrench(params, PayloadState(p, R, np.r_[-depth * E3, 0, 0, 0]), p, R,
-                                zero, zero, kp, kd, GRAVITY)
+    sinking = task_space_wrench(
+        params, PayloadState(p, R, np.r_[-depth * E3, 0, 0, 0]), p, R, zero, zero, kp, kd, GRAVITY
+    )
     np.testing.assert_allclose(sinking[2], mg + body.mass * kd[2] * depth, rtol=1e-12)
     centred = RigidBodyParams(body.mass, np.zeros(3), body.inertia_com)
     rolled = rotvec_matrix(-depth * np.array([1.0, 0, 0])) @ R
-    w = task_space_wrench(centred, PayloadState(p, rolled, zero), p, R, zero, zero, kp, kd,
-                          GRAVITY)
+    w = task_space_wrench(centred, PayloadState(p, rolled, zero), p, R, zero, zero, kp, kd, GRAVITY)
     assert w[3] > 0.0  # torque about +x pushes the roll back
     np.testing.assert_allclose(w[:3], [0, 0, mg], atol=1e-10)
 
@@ -160,8 +187,7 @@ def hover_scenarios(draw):
 def _hover_force(s):
     zero = np.zeros((s["m"], 3))
     states = DroneStates(s["pos"], zero, np.tile(np.eye(3), (s["m"], 1, 1)), zero)
-    return drone_force(s["mass"], s["pos"], zero, zero, states, s["t"], s["n"], 10.0, 25.0,
-                       GRAVITY)
+    return drone_force(s["mass"], s["pos"], zero, zero, states, s["t"], s["n"], 10.0, 25.0, GRAVITY)
 
 
 @HYP
@@ -186,18 +212,32 @@ def test_geometric_hover_equilibrium(s):
     """Hover: F = m g e3 + t n; with R e3 ∥ F (R = R_d) the thrust balances exactly,
     τ R e3 − t n − m g e3 = 0 (and quadrotor_acceleration = 0), and the torque is zero."""
     F = _hover_force(s)
-    np.testing.assert_allclose(F, s["mass"][:, None] * GRAVITY * E3 + s["t"][:, None] * s["n"],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        F, s["mass"][:, None] * GRAVITY * E3 + s["t"][:, None] * s["n"], atol=1e-12
+    )
     R = np.array([_desired_attitude(Fi, y) for Fi, y in zip(F, s["yaw"], strict=True)])
     zero = np.zeros((s["m"], 3))
-    cmd = geometric_attitude(F, DroneStates(s["pos"], zero, R, zero), s["yaw"],
-                             np.array([0.01, 0.01, 0.02]), 2.0, 0.25, BIG, np.full(3, BIG))
-    residual = cmd.thrust[:, None] * R[:, :, 2] - s["t"][:, None] * s["n"] \
+    cmd = geometric_attitude(
+        F,
+        DroneStates(s["pos"], zero, R, zero),
+        s["yaw"],
+        np.array([0.01, 0.01, 0.02]),
+        2.0,
+        0.25,
+        BIG,
+        np.full(3, BIG),
+    )
+    residual = (
+        cmd.thrust[:, None] * R[:, :, 2]
+        - s["t"][:, None] * s["n"]
         - s["mass"][:, None] * GRAVITY * E3
+    )
     np.testing.assert_allclose(residual, 0.0, atol=1e-12 * np.abs(F).max())
     np.testing.assert_allclose(
-        quadrotor_acceleration(s["mass"], cmd.thrust, R, s["t"], s["n"], GRAVITY), 0.0,
-        atol=1e-12 * np.abs(F).max())
+        quadrotor_acceleration(s["mass"], cmd.thrust, R, s["t"], s["n"], GRAVITY),
+        0.0,
+        atol=1e-12 * np.abs(F).max(),
+    )
     np.testing.assert_allclose(cmd.torque, 0.0, atol=1e-12)
 
 
@@ -218,19 +258,30 @@ def test_near_hover_desired_angles_and_equilibrium(s):
         z = rotation_from_rpy(nu_d[i]) @ E3
         np.testing.assert_allclose(z, F[i] / np.linalg.norm(F[i]), atol=1e-10)
     R = np.array([Rotation.from_euler("ZYX", nu[::-1]).as_matrix() for nu in nu_d])
-    cmd = near_hover_attitude(F, DroneStates(s["pos"], zero, R, zero), s["yaw"],
-                              np.array([0.01, 0.01, 0.02]), 20.0, 4.0, BIG, np.full(3, BIG))
+    cmd = near_hover_attitude(
+        F,
+        DroneStates(s["pos"], zero, R, zero),
+        s["yaw"],
+        np.array([0.01, 0.01, 0.02]),
+        20.0,
+        4.0,
+        BIG,
+        np.full(3, BIG),
+    )
     np.testing.assert_allclose(
-        quadrotor_acceleration(s["mass"], cmd.thrust, R, s["t"], s["n"], GRAVITY), 0.0,
-        atol=1e-10)
+        quadrotor_acceleration(s["mass"], cmd.thrust, R, s["t"], s["n"], GRAVITY), 0.0, atol=1e-10
+    )
     np.testing.assert_allclose(cmd.torque, 0.0, atol=1e-12)
 
 
 # ------------------------------------------------------------------ attitude laws
 @HYP
-@given(F=vectors(3, 20.0).filter(lambda f: f[2] > 1.0), yaw=finite(-3.0, 3.0),
-       phi=vectors(3, 1.7).filter(lambda p: 1e-6 < np.linalg.norm(p) < np.pi - 0.1),
-       rate=vectors(3, 3.0))
+@given(
+    F=vectors(3, 20.0).filter(lambda f: f[2] > 1.0),
+    yaw=finite(-3.0, 3.0),
+    phi=vectors(3, 1.7).filter(lambda p: 1e-6 < np.linalg.norm(p) < np.pi - 0.1),
+    rate=vectors(3, 3.0),
+)
 def test_geometric_attitude_torque_closed_form(F, yaw, phi, rate):
     """With R = R_d exp([φ]x): e_R = ½ vee(R_dᵀR − RᵀR_d) = sin|φ| φ/|φ|, so the torque
     is −k_R sin|φ| φ̂ − k_Ω Ω + Ω × JΩ; the thrust is F · R e3 (clipped at 0)."""
@@ -238,9 +289,16 @@ def test_geometric_attitude_torque_closed_form(F, yaw, phi, rate):
     R = Rd @ rotvec_matrix(phi)
     J = np.array([0.01, 0.012, 0.02])
     k_R, k_W = 2.0, 0.25
-    cmd = geometric_attitude(F[None], DroneStates(np.zeros((1, 3)), np.zeros((1, 3)), R[None],
-                                                  rate[None]),
-                             np.array([yaw]), J, k_R, k_W, BIG, np.full(3, BIG))
+    cmd = geometric_attitude(
+        F[None],
+        DroneStates(np.zeros((1, 3)), np.zeros((1, 3)), R[None], rate[None]),
+        np.array([yaw]),
+        J,
+        k_R,
+        k_W,
+        BIG,
+        np.full(3, BIG),
+    )
     angle = np.linalg.norm(phi)
     expected = -k_R * np.sin(angle) * phi / angle - k_W * rate + np.cross(rate, J * rate)
     np.testing.assert_allclose(cmd.torque[0], expected, atol=1e-10)
@@ -252,9 +310,16 @@ def test_geometric_attitude_error_sign_small_roll():
     of −k_R sin ε and nothing about y, z."""
     F, eps = np.array([0.0, 0.0, 10.0]), 1e-3
     R = rotvec_matrix([eps, 0.0, 0.0])
-    cmd = geometric_attitude(F[None], DroneStates(np.zeros((1, 3)), np.zeros((1, 3)), R[None],
-                                                  np.zeros((1, 3))),
-                             np.zeros(1), np.full(3, 0.01), 2.0, 0.25, BIG, np.full(3, BIG))
+    cmd = geometric_attitude(
+        F[None],
+        DroneStates(np.zeros((1, 3)), np.zeros((1, 3)), R[None], np.zeros((1, 3))),
+        np.zeros(1),
+        np.full(3, 0.01),
+        2.0,
+        0.25,
+        BIG,
+        np.full(3, BIG),
+    )
     assert cmd.torque[0, 0] < 0
     np.testing.assert_allclose(cmd.torque[0], [-2.0 * np.sin(eps), 0, 0], atol=1e-15)
 
@@ -270,16 +335,27 @@ rpy_strategy = st.tuples(finite(-1.2, 1.2), finite(-1.2, 1.2), finite(-3.0, 3.0)
 
 
 @HYP
-@given(rpy=rpy_strategy, rate=vectors(3, 3.0), F=vectors(3, 20.0).filter(lambda f: f[2] > 1.0),
-       yaw_d=finite(-3.0, 3.0))
+@given(
+    rpy=rpy_strategy,
+    rate=vectors(3, 3.0),
+    F=vectors(3, 20.0).filter(lambda f: f[2] > 1.0),
+    yaw_d=finite(-3.0, 3.0),
+)
 def test_near_hover_torque_and_thrust_formula(rpy, rate, F, yaw_d):
     """ζ = J(−k_d ω + k_p E(ν)⁻¹(ν_d − ν)) with E from the brief (inverted by numpy), ν
     from scipy, ν_d solved here, yaw error wrapped to (−π, π]; τ = F_z / (R e3)_z."""
     R = Rotation.from_euler("ZYX", rpy[::-1]).as_matrix()
     J, kp, kd = np.array([0.01, 0.012, 0.02]), 20.0, 4.0
-    cmd = near_hover_attitude(F[None], DroneStates(np.zeros((1, 3)), np.zeros((1, 3)), R[None],
-                                                   rate[None]),
-                              np.array([yaw_d]), J, kp, kd, BIG, np.full(3, BIG))
+    cmd = near_hover_attitude(
+        F[None],
+        DroneStates(np.zeros((1, 3)), np.zeros((1, 3)), R[None], rate[None]),
+        np.array([yaw_d]),
+        J,
+        kp,
+        kd,
+        BIG,
+        np.full(3, BIG),
+    )
     nu = Rotation.from_matrix(R).as_euler("ZYX")[::-1]
     err = _rpy_for_force(F, yaw_d) - nu
     err[2] = np.angle(np.exp(1j * err[2]))
@@ -335,5 +411,4 @@ def test_euler_rate_inverse_matches_finite_differences(rpy, rpy_rate):
 
     W = R_of(0.0).T @ (R_of(h) - R_of(-h)) / (2 * h)
     omega_body = np.array([W[2, 1], W[0, 2], W[1, 0]])
-    np.testing.assert_allclose(euler_rate_inverse(rpy[None])[0] @ rpy_rate, omega_body,
-                               atol=1e-7)
+    np.testing.assert_allclose(euler_rate_inverse(rpy[None])[0] @ rpy_rate, omega_body, atol=1e-7)

@@ -69,9 +69,14 @@ def test_attachment_and_anchor_kinematics_vs_loop(cfg):
         ndd = np.cross(cfg.omega_n_dot[i], cfg.n[i]) + np.cross(cfg.omega_n[i], nd)
         rho = cfg.lengths[i]
         for got, ref in [
-            (att.position[i], xi), (att.velocity[i], xi_d), (att.acceleration[i], xi_dd),
-            (n_dot[i], nd), (n_ddot[i], ndd), (anc.position[i], xi + rho * cfg.n[i]),
-            (anc.velocity[i], xi_d + rho * nd), (anc.acceleration[i], xi_dd + rho * ndd),
+            (att.position[i], xi),
+            (att.velocity[i], xi_d),
+            (att.acceleration[i], xi_dd),
+            (n_dot[i], nd),
+            (n_ddot[i], ndd),
+            (anc.position[i], xi + rho * cfg.n[i]),
+            (anc.velocity[i], xi_d + rho * nd),
+            (anc.acceleration[i], xi_dd + rho * ndd),
         ]:
             np.testing.assert_allclose(got, ref, atol=ATOL)
     np.testing.assert_allclose(
@@ -119,8 +124,9 @@ def test_wrench_is_sum_of_cable_forces_and_moments(cfg, t):
         f_i = tensions[i] * cfg.n[i]
         force += f_i
         moment += np.cross(b[i], f_i)
-    np.testing.assert_allclose(wrench_matrix(cfg.n, b).T @ tensions, np.r_[force, moment],
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        wrench_matrix(cfg.n, b).T @ tensions, np.r_[force, moment], atol=1e-10
+    )
 
 
 @HYP
@@ -133,8 +139,9 @@ def test_attachment_jacobian_and_JK(cfg):
     N = block_N(cfg.n)
     P_null = np.eye(3 * cfg.m) - N @ N.T
     np.testing.assert_allclose(attachment_jacobian(b) @ cfg.twist, xi_dot, atol=ATOL)
-    np.testing.assert_allclose(null_space_jacobian(cfg.n, b) @ cfg.twist, P_null @ xi_dot,
-                               atol=ATOL)
+    np.testing.assert_allclose(
+        null_space_jacobian(cfg.n, b) @ cfg.twist, P_null @ xi_dot, atol=ATOL
+    )
     np.testing.assert_allclose(null_space_jacobian(cfg.n, b), P_null @ J_xi_oracle(b), atol=ATOL)
 
 
@@ -160,14 +167,17 @@ def test_proposition1_decomposition(cfg):
     anchor_kinematics; range parts lie in R(N) ((I − NNᵀ)·x = 0), null parts in K(N)
     (Nᵀ·x = 0)."""
     att, n_dot, n_ddot, anc = _state(cfg)
-    d = proposition1(cfg.n, n_dot, n_ddot, cfg.b, cfg.lengths, cfg.twist, cfg.accel,
-                     att.velocity, anc.velocity)
+    d = proposition1(
+        cfg.n, n_dot, n_ddot, cfg.b, cfg.lengths, cfg.twist, cfg.accel, att.velocity, anc.velocity
+    )
     N = block_N(cfg.n)
     P_null = np.eye(3 * cfg.m) - N @ N.T
-    np.testing.assert_allclose(d.velocity_range + d.velocity_null, anc.velocity.reshape(-1),
-                               atol=ATOL)
-    np.testing.assert_allclose(d.acceleration_range + d.acceleration_null,
-                               anc.acceleration.reshape(-1), atol=ATOL)
+    np.testing.assert_allclose(
+        d.velocity_range + d.velocity_null, anc.velocity.reshape(-1), atol=ATOL
+    )
+    np.testing.assert_allclose(
+        d.acceleration_range + d.acceleration_null, anc.acceleration.reshape(-1), atol=ATOL
+    )
     for x in (d.velocity_range, d.acceleration_range):
         np.testing.assert_allclose(P_null @ x, 0.0, atol=ATOL)
     for x in (d.velocity_null, d.acceleration_null):
@@ -202,8 +212,9 @@ def test_printed_eq9_is_wrong_when_omega_nonzero():
     zero = np.zeros((1, 3))
     n_dot, n_ddot = cable_direction_rates(n, zero, zero)
     anc = anchor_kinematics(att, n, n_dot, n_ddot, np.array([1.0]))
-    d = proposition1(n, n_dot, n_ddot, b_local, np.array([1.0]), twist, accel,
-                     att.velocity, anc.velocity)
+    d = proposition1(
+        n, n_dot, n_ddot, b_local, np.array([1.0]), twist, accel, att.velocity, anc.velocity
+    )
     expected = -np.sqrt(2.0) * n[0]
     np.testing.assert_allclose(d.acceleration_range, expected, atol=1e-14)
     printed = block_N(n) @ (block_N(n).T @ J_xi_oracle(b_local)) @ accel  # Ṅ = 0 here
@@ -325,8 +336,9 @@ def test_integrate_directions_first_order(n, omega):
     """One step differs from n + dt ω×n by the second-order term ½ dt² ω×(ω×n) and
     higher, so the gap is ≤ ½|ω|²dt² (+ |ω|³dt³/6 and round-off)."""
     for dt in (1e-2, 1e-3, 1e-4):
-        gap = np.linalg.norm(integrate_directions(n, omega, dt) - (n + dt * np.cross(omega, n)),
-                             axis=1)
+        gap = np.linalg.norm(
+            integrate_directions(n, omega, dt) - (n + dt * np.cross(omega, n)), axis=1
+        )
         w = np.linalg.norm(omega, axis=1)
         assert np.all(gap <= 0.5 * w**2 * dt**2 + w**3 * dt**3 / 6 + 1e-15)
         second = 0.5 * dt**2 * np.cross(omega, np.cross(omega, n))

@@ -230,8 +230,13 @@ def test_relaxed_weight_is_used():
 def _box_corners(twist_deg: float):
     """The prototype's 8 attachments at the corners of a 0.40 × 0.31 × 0.20 m box, cables
     40° from vertical with azimuth = the corner's azimuth, alternately twisted ±twist."""
-    b = np.array([[sx * 0.2, sy * 0.155, sz * 0.1]
-                  for sz in (1, -1) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+    b = np.array(
+        [
+            [sx * 0.2, sy * 0.155, sz * 0.1]
+            for sz in (1, -1)
+            for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+        ]
+    )
     az = np.arctan2(b[:, 1], b[:, 0])
     signs = np.where(np.arange(8) % 2 == 0, 1.0, -1.0)
     n = spherical(np.full(8, np.deg2rad(40.0)), az + signs * np.deg2rad(twist_deg))
@@ -294,8 +299,11 @@ def problem_sequences(draw):
     probs = []
     for kind in ["feasible"] + [draw(st.sampled_from(["feasible", "infeasible"])) for _ in "ab"]:
         A = wrench_map(rng, m, n)
-        f = (A @ interior_tensions(rng, m, 0.1, 10.0) if kind == "feasible"
-             else infeasible_wrench(rng, A, 0.1, 10.0))
+        f = (
+            A @ interior_tensions(rng, m, 0.1, 10.0)
+            if kind == "feasible"
+            else infeasible_wrench(rng, A, 0.1, 10.0)
+        )
         probs.append((A, f))
     return m, n, probs
 
@@ -322,8 +330,14 @@ def test_wrong_shapes_raise(cls):
     """A of the wrong shape, f of the wrong length or rank: ValueError."""
     s = cls(5, 3, 0.1, 10.0)
     A, f = np.ones((3, 5)), np.ones(3)
-    for bad_A, bad_f in [(np.ones((3, 6)), f), (np.ones((4, 5)), f), (np.ones((5, 3)), f),
-                         (A, np.ones(4)), (A, np.ones((3, 1))), (A[None], f)]:
+    for bad_A, bad_f in [
+        (np.ones((3, 6)), f),
+        (np.ones((4, 5)), f),
+        (np.ones((5, 3)), f),
+        (A, np.ones(4)),
+        (A, np.ones((3, 1))),
+        (A[None], f),
+    ]:
         with pytest.raises(ValueError):
             s.solve(bad_A, bad_f)
 
@@ -387,16 +401,40 @@ def test_random_bounds_agree_with_slsqp(t_min, span, seed):
 # printed with 17 significant digits, so they reproduce the float64 problems exactly.
 
 # m = 5, n = 3: feasible with a full-dimensional feasible set (t_true inside the box).
-_OSQP_FEASIBLE_A = np.array([
-    [-0.23615999512063596, -0.36107426278509197, -0.3277909591984348, 0.5910293477084719,
-     -0.129254737137149],
-    [0.23998307445323724, -0.11821026425910099, 0.04259718957493533, 0.166352848601733,
-     0.2768145148623098],
-    [-0.07166605859387658, 0.12434184760478378, 0.08684960003601223, 0.44748901722981094,
-     0.0038748742600754893],
-])
-_OSQP_FEASIBLE_T = np.array([0.14258050008873163, 9.856993463352403, 0.33416121952619715,
-                             9.94744938254146, 9.940836220930535])
+_OSQP_FEASIBLE_A = np.array(
+    [
+        [
+            -0.23615999512063596,
+            -0.36107426278509197,
+            -0.3277909591984348,
+            0.5910293477084719,
+            -0.129254737137149,
+        ],
+        [
+            0.23998307445323724,
+            -0.11821026425910099,
+            0.04259718957493533,
+            0.166352848601733,
+            0.2768145148623098,
+        ],
+        [
+            -0.07166605859387658,
+            0.12434184760478378,
+            0.08684960003601223,
+            0.44748901722981094,
+            0.0038748742600754893,
+        ],
+    ]
+)
+_OSQP_FEASIBLE_T = np.array(
+    [
+        0.14258050008873163,
+        9.856993463352403,
+        0.33416121952619715,
+        9.94744938254146,
+        9.940836220930535,
+    ]
+)
 
 
 def test_osqp_reports_feasible_problem_as_infeasible():
@@ -404,7 +442,7 @@ def test_osqp_reports_feasible_problem_as_infeasible():
     exactly: OSQP's answer must equal the KKT-enumeration optimum."""
     A, t_true = _OSQP_FEASIBLE_A, _OSQP_FEASIBLE_T
     f = A @ t_true
-    (t_ref, _, _), = kkt_enumeration(A, f, 0.1, 10.0)
+    ((t_ref, _, _),) = kkt_enumeration(A, f, 0.1, 10.0)
     r_dn = DualNewtonTensionSolver(5, 3, 0.1, 10.0).solve(A, f)
     np.testing.assert_allclose(r_dn.tensions, t_ref, atol=1e-8)  # DN gets it right
     r = OsqpTensionSolver(5, 3, 0.1, 10.0).solve(A, f)
@@ -413,8 +451,12 @@ def test_osqp_reports_feasible_problem_as_infeasible():
 
 
 # m = 3, n = 2: first (cold) OSQP solve fails to converge, a warm second solve succeeds.
-_WARM_A = np.array([[0.9797545824611034, 0.5649457348696237, 0.864466375429814],
-                    [-0.14546121656949867, 0.20270721379325513, 0.3149889524553238]])
+_WARM_A = np.array(
+    [
+        [0.9797545824611034, 0.5649457348696237, 0.864466375429814],
+        [-0.14546121656949867, 0.20270721379325513, 0.3149889524553238],
+    ]
+)
 _WARM_T = np.array([9.971594893726486, 9.98909975221429, 0.3569194901036701])
 
 
@@ -429,17 +471,52 @@ def test_osqp_answer_depends_on_warm_start_history():
 
 
 # m = 12, n = 3: an infeasible problem (HiGHS certifies it).
-_RELAXED_A = np.array([
-    [-0.3189916950432392, -0.059013097946715484, -0.20016316125567468, 0.4292340927745846,
-     -0.555868149588677, -0.09317320759789605, -0.17376327854178475, 0.1716512757290572,
-     0.16152245243044822, -0.16238588559648368, 0.20768765264129896, 0.1102926234804288],
-    [0.013232408879369398, 0.27895720617596553, -0.48534544070210883, 0.1347050087577708,
-     0.14331788000754628, 0.36333017266338946, -0.2681767533440528, 0.03986694998199067,
-     0.05592791630176233, 0.2548078165042242, 0.22131877775221043, -0.3227743950660523],
-    [0.8047202524126205, 0.9458471323573958, 0.843341025211194, 0.9714841626761015,
-     0.9252798624255517, 0.9868427503915903, 0.654165013525683, 0.48270292328877556,
-     0.7048201857940248, 0.5772580226543148, 0.8846845044814976, 0.891120919704314],
-])
+_RELAXED_A = np.array(
+    [
+        [
+            -0.3189916950432392,
+            -0.059013097946715484,
+            -0.20016316125567468,
+            0.4292340927745846,
+            -0.555868149588677,
+            -0.09317320759789605,
+            -0.17376327854178475,
+            0.1716512757290572,
+            0.16152245243044822,
+            -0.16238588559648368,
+            0.20768765264129896,
+            0.1102926234804288,
+        ],
+        [
+            0.013232408879369398,
+            0.27895720617596553,
+            -0.48534544070210883,
+            0.1347050087577708,
+            0.14331788000754628,
+            0.36333017266338946,
+            -0.2681767533440528,
+            0.03986694998199067,
+            0.05592791630176233,
+            0.2548078165042242,
+            0.22131877775221043,
+            -0.3227743950660523,
+        ],
+        [
+            0.8047202524126205,
+            0.9458471323573958,
+            0.843341025211194,
+            0.9714841626761015,
+            0.9252798624255517,
+            0.9868427503915903,
+            0.654165013525683,
+            0.48270292328877556,
+            0.7048201857940248,
+            0.5772580226543148,
+            0.8846845044814976,
+            0.891120919704314,
+        ],
+    ]
+)
 _RELAXED_F = np.array([-2.2943360051552477, 2.124959591086688, 90.38200146911268])
 
 
@@ -458,8 +535,12 @@ def test_osqp_relaxed_problem_does_not_crash():
 
 # m = 3, n = 2, t_true with two tensions exactly at t_max (a degenerate, LICQ-violating
 # but feasible problem: the feasible set is a 7.5 mN segment ending at t_true).
-_DEGENERATE_A = np.array([[-0.18213566152347235, 0.8014609515723421, 0.037654764447932615],
-                          [0.021508296510927026, -0.13643308112824828, 0.009599899526194472]])
+_DEGENERATE_A = np.array(
+    [
+        [-0.18213566152347235, 0.8014609515723421, 0.037654764447932615],
+        [0.021508296510927026, -0.13643308112824828, 0.009599899526194472],
+    ]
+)
 _DEGENERATE_T = np.array([0.10751365796667459, 10.0, 10.0])
 
 
