@@ -43,13 +43,17 @@ def test_fixed_in_payload_frame_rates(nl, omega, omega_dot):
     n_dot, n_ddot = cable_direction_rates(n, w, wd)
     nd_ref = np.cross(omega, n)
     np.testing.assert_allclose(n_dot, nd_ref, atol=1e-14)
-    np.testing.assert_allclose(n_ddot, np.cross(omega_dot, n) + np.cross(omega, nd_ref),
-                               atol=1e-13)
+    np.testing.assert_allclose(n_ddot, np.cross(omega_dot, n) + np.cross(omega, nd_ref), atol=1e-13)
 
 
 @HYP
-@given(R0=rotations(), omega=vectors(3, 2.0), nl=polars, dt=finite(1e-3, 0.02),
-       steps=st.integers(1, 150))
+@given(
+    R0=rotations(),
+    omega=vectors(3, 2.0),
+    nl=polars,
+    dt=finite(1e-3, 0.02),
+    steps=st.integers(1, 150),
+)
 def test_fixed_in_payload_frame_keeps_cables_fixed_in_L(R0, omega, nl, dt, steps):
     """Integrating n with integrate_directions and the fixed-in-L rates under a constant
     payload ω gives n(t) = R(t) n^L with R(t) = exp(t[ω]x) R0 (scipy): the cable
@@ -90,8 +94,9 @@ def _analytic(theta0, phi0, a0, a1, t):
     theta = 2 * np.arctan(np.tan(theta0 / 2) * np.exp(-A))
     n = spherical(theta, phi0)
     theta_dot = -(a0 + a1 * t) * np.sin(theta)
-    e_theta = np.stack([np.cos(theta) * np.cos(phi0), np.cos(theta) * np.sin(phi0),
-                        -np.sin(theta)], axis=-1)
+    e_theta = np.stack(
+        [np.cos(theta) * np.cos(phi0), np.cos(theta) * np.sin(phi0), -np.sin(theta)], axis=-1
+    )
     return n, theta_dot[..., None] * e_theta
 
 
@@ -174,11 +179,13 @@ def test_rates_to_omega(nl, data):
     n = spherical(polar, azimuth)
     rates = data.draw(vectors((n.shape[0], 2), 3.0))
     e_phi = np.stack([-np.sin(azimuth), np.cos(azimuth), 0 * azimuth], axis=1)
-    e_theta = np.stack([np.cos(polar) * np.cos(azimuth), np.cos(polar) * np.sin(azimuth),
-                        -np.sin(polar)], axis=1)
+    e_theta = np.stack(
+        [np.cos(polar) * np.cos(azimuth), np.cos(polar) * np.sin(azimuth), -np.sin(polar)], axis=1
+    )
     requested = rates[:, :1] * e_phi + rates[:, 1:] * e_theta
     w = rates_to_omega(n, rates)
     np.testing.assert_allclose(np.sum(w * n, axis=1), 0.0, atol=1e-13)
     np.testing.assert_allclose(np.cross(w, n), requested, atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(w, axis=1), np.linalg.norm(requested, axis=1),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(w, axis=1), np.linalg.norm(requested, axis=1), atol=1e-12
+    )
