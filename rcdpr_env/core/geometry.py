@@ -158,7 +158,7 @@ def tangent_basis(n: Array) -> tuple[Array, Array]:
     turns the cable counter-clockwise about the vertical) and ``v = u × n`` the
     elevation direction (moving along it tilts the cable away from vertical). When
     ``n`` is within 1e-6 of vertical the azimuth is undefined and ``u`` falls back to
-    the world y axis projected on the plane, so the basis stays well defined.
+    the world y axis projected on the plane (a jump in u, but always well defined).
     """
     n = np.asarray(n, dtype=float)
     u = cross(np.broadcast_to(E3, n.shape), n)

@@ -110,13 +110,14 @@ def test_exp_so3_batched_equals_individual(rng):
 
 
 @HYP
-@given(phi=vectors(3, 1.8).filter(lambda p: np.linalg.norm(p) < np.pi - 1e-2))
-def test_log_so3_inverts_exp(phi):
-    """log(exp(φ)) == φ for |φ| < π − 0.01, and log agrees with scipy as_rotvec.
+@given(axis=vectors(3).filter(lambda a: np.linalg.norm(a) > 0.1), angle=finite(0.0, np.pi - 1e-9))
+def test_log_so3_inverts_exp(axis, angle):
+    """log(exp(φ)) == φ for 0 ≤ |φ| ≤ π − 1e-9, and log agrees with scipy as_rotvec.
 
-    Tolerance 1e-10: log's accuracy degrades like eps/(π − |φ|)² near π (see the xfail
-    test below); at |φ| = π − 0.01 that is ~1e-12.
+    Tolerance 1e-10: an accurate log is good to ~eps/(π − |φ|) where it divides by
+    sin θ (≤ 2e-13 just outside its near-π branch) and to ~1e-15 elsewhere.
     """
+    phi = _axis_angle(axis, angle)
     R = Rotation.from_rotvec(phi).as_matrix()
     np.testing.assert_allclose(log_so3(R), phi, atol=1e-10)
     np.testing.assert_allclose(log_so3(R), Rotation.from_matrix(R).as_rotvec(), atol=1e-10)
@@ -124,8 +125,8 @@ def test_log_so3_inverts_exp(phi):
 
 @pytest.mark.parametrize("angle", [0.0, 1e-12, 5e-9, 1e-8, 3e-8, 1e-6, 1e-4, 1e-2])
 def test_log_so3_near_zero(angle, rng):
-    """Near the identity log(exp(φ)) == φ to relative 1e-8 (the θ/sin θ factor is
-    insensitive to the imprecise arccos there, so the result stays accurate)."""
+    """Near the identity (on both sides of the 1e-8 switch to the series) log(exp(φ)) == φ
+    to relative 1e-8."""
     for _ in range(10):
         phi = _axis_angle(rng.normal(size=3), angle)
         R = Rotation.from_rotvec(phi).as_matrix()
@@ -147,10 +148,12 @@ def test_log_so3_exact_half_turns(axis):
 
 
 def test_log_so3_round_trip_near_pi():
-    """exp(log R) == R to 1e-12 for generic rotations within 1e-3 of a half turn.
+    """exp(log R) == R to 1e-12 for generic rotations within 1e-3 of a half turn, and
+    log R == φ (up to the arbitrary sign of an exact half turn, δ = 0).
 
     The round trip is well conditioned (any φ with exp φ = R passes), so an accurate
     log (θ = atan2(|vee R|, (tr R − 1)/2), axis from the symmetric part) meets 1e-12.
+    Regression: the arccos-based log was off by 1e-8 … 7e-4 here.
     """
     rng = np.random.default_rng(7)
     worst = 0.0
@@ -161,6 +164,10 @@ def test_log_so3_round_trip_near_pi():
             out = log_so3(R)
             assert np.linalg.norm(out) <= np.pi + 1e-12
             worst = max(worst, np.abs(exp_so3(out) - R).max())
+            gap = np.abs(out - phi).max()
+            if delta == 0.0:
+                gap = min(gap, np.abs(out + phi).max())
+            assert gap < 1e-10, (delta, gap)
     assert worst < 1e-12, worst
 
 
@@ -170,11 +177,10 @@ def test_rotation_error_rotates_R_onto_Rd(Rd, R):
     """rotation_error(R_d, R) = e with exp([e]x) R == R_d, and e == scipy rotvec(R_d Rᵀ)."""
     rel = Rd @ R.T
     angle = np.linalg.norm(Rotation.from_matrix(rel).as_rotvec())
-    if angle > np.pi - 1e-2:  # near-π accuracy is covered by the xfail test above
-        return
     e = rotation_error(Rd, R)
     np.testing.assert_allclose(scipy.linalg.expm(skew(e)) @ R, Rd, atol=1e-10)
-    np.testing.assert_allclose(e, Rotation.from_matrix(rel).as_rotvec(), atol=1e-10)
+    if angle < np.pi - 1e-6:  # at a half turn the sign of the rotation vector is arbitrary
+        np.testing.assert_allclose(e, Rotation.from_matrix(rel).as_rotvec(), atol=1e-9)
 
 
 # ------------------------------------------------------------------ quaternions

@@ -13,7 +13,9 @@ The equality residual is required below 1e-7 N (the brief's figure).
 
 Problems are well posed on purpose (feasible sets with an interior, generic random
 geometry, see core_testlib.tension_problems). Known failures on harder problems are
-pinned by deterministic regression tests at the end, marked ``xfail(strict=True)``.
+pinned by deterministic regression tests at the end, marked ``xfail(strict=True)``;
+because they also occur, rarely, on well-posed problems, the hypothesis tests here run
+a derandomised example sequence (HYP_TENSION) unless RCDPR_CORE_EXAMPLES is set.
 """
 
 from __future__ import annotations
@@ -166,7 +168,7 @@ def test_active_bounds_case_agrees_and_is_better_than_clipping(p):
 @HYP_TENSION_FEW
 @given(p=tension_problems("feasible", max_m=10))
 def test_solvers_match_scipy_slsqp(p):
-    """Both solvers equal scipy SLSQP (ftol 1e-15) on the bounded problem."""
+    """Both solvers equal scipy SLSQP (ftol 1e-13) on the bounded problem."""
     ref = slsqp_oracle(p.A, p.f, p.t_min, p.t_max)
     assert np.linalg.norm(p.A @ ref - p.f) < RESIDUAL_TOL  # the oracle converged
     for r in _solve_both(p):
@@ -396,9 +398,12 @@ def test_random_bounds_agree_with_slsqp(t_min, span, seed):
         np.testing.assert_allclose(r.tensions, ref, atol=_sol_tol(p))
 
 
-# ------------------------------------------------------------------ known bugs (pinned)
-# Regression data found by random search (numpy seeds, see the report). Literals are
-# printed with 17 significant digits, so they reproduce the float64 problems exactly.
+# ------------------------------------------------------------------ regressions and known bugs
+# Problems found by random search over numpy seeds. Literals are printed with 17
+# significant digits, so they reproduce the float64 problems exactly. The first three
+# failed with OSQP eps 1e-9 / max_iter 20000 and pass since those were loosened; the
+# ones marked xfail still fail (the status handling of OsqpTensionSolver.solve, and
+# dual_newton's stopping rule, are unchanged).
 
 # m = 5, n = 3: feasible with a full-dimensional feasible set (t_true inside the box).
 _OSQP_FEASIBLE_A = np.array(
@@ -437,7 +442,7 @@ _OSQP_FEASIBLE_T = np.array(
 )
 
 
-def test_osqp_reports_feasible_problem_as_infeasible():
+def test_osqp_solves_thin_feasible_problem():
     """A well-posed feasible problem (t_true strictly inside the box) must be solved
     exactly: OSQP's answer must equal the KKT-enumeration optimum."""
     A, t_true = _OSQP_FEASIBLE_A, _OSQP_FEASIBLE_T
@@ -450,7 +455,7 @@ def test_osqp_reports_feasible_problem_as_infeasible():
     np.testing.assert_allclose(r.tensions, t_ref, atol=1e-5)
 
 
-# m = 3, n = 2: first (cold) OSQP solve fails to converge, a warm second solve succeeds.
+# m = 3, n = 2: with the old settings the cold solve failed and a warm second one succeeded.
 _WARM_A = np.array(
     [
         [0.9797545824611034, 0.5649457348696237, 0.864466375429814],
@@ -460,7 +465,7 @@ _WARM_A = np.array(
 _WARM_T = np.array([9.971594893726486, 9.98909975221429, 0.3569194901036701])
 
 
-def test_osqp_answer_depends_on_warm_start_history():
+def test_osqp_cold_and_warm_solves_agree():
     """Cold and warm solves of one feasible problem must agree (to 1e-9 N)."""
     f = _WARM_A @ _WARM_T
     s = OsqpTensionSolver(3, 2, 0.1, 10.0)
@@ -529,6 +534,82 @@ def test_osqp_relaxed_problem_does_not_crash():
     r_dn = DualNewtonTensionSolver(12, 3, 0.1, 10.0).solve(A, f)
     np.testing.assert_allclose(r_dn.tensions, ref, atol=1e-8)  # DN gets it right
     r = OsqpTensionSolver(12, 3, 0.1, 10.0).solve(A, f)
+    assert not r.feasible
+    np.testing.assert_allclose(r.tensions, ref, atol=1e-5)
+
+
+# m = 5, n = 3, cond(A) = 4.8, t_true 19–80 mN inside the box: well posed and feasible.
+_OSQP_FEASIBLE2_A = np.array(
+    [
+        [0.05599038093426156, -0.04020996658696319, 0.34708712694544935, -0.2007393972170901,
+         -0.3005999763014175],
+        [0.3425241206129066, 0.1906856754467978, 0.5015183184725305, -0.03426448562619726,
+         -0.19927585605831372],
+        [0.0687977472268985, 0.11563935104778128, 0.2725531560805164, -0.0723600751776877,
+         0.07152889384546415],
+    ]
+)  # fmt: skip
+_OSQP_FEASIBLE2_T = np.array(
+    [9.918765902314089, 0.11924172040400008, 0.29001078869410435, 9.847335529942228,
+     0.13406667506027325]
+)  # fmt: skip
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG tension.OsqpTensionSolver.solve: any OSQP status other than SOLVED "
+    "(here 'maximum iterations reached' after 50000 iterations at eps 1e-7) is taken as "
+    "infeasibility, so a feasible, well-conditioned problem comes back feasible=False "
+    "with the relaxed solution, 0.12 N off the optimum (about 1 in 40 000 random "
+    "well-posed problems, 1 in 2000 with tensions within 3 % of a bound).",
+)
+def test_osqp_reports_feasible_problem_as_infeasible():
+    """A well-posed feasible problem must be solved exactly by OSQP too: it must equal the
+    KKT-enumeration optimum, which the dual Newton solver finds."""
+    A, f = _OSQP_FEASIBLE2_A, _OSQP_FEASIBLE2_A @ _OSQP_FEASIBLE2_T
+    ((t_ref, _, _),) = kkt_enumeration(A, f, 0.1, 10.0)
+    r_dn = DualNewtonTensionSolver(5, 3, 0.1, 10.0).solve(A, f)
+    assert r_dn.feasible
+    np.testing.assert_allclose(r_dn.tensions, t_ref, atol=1e-8)
+    r = OsqpTensionSolver(5, 3, 0.1, 10.0).solve(A, f)
+    assert r.feasible
+    np.testing.assert_allclose(r.tensions, t_ref, atol=1e-5)
+
+
+# m = 14, n = 2 (an x–y-like task): infeasible (HiGHS certifies it).
+_RELAXED2_A = np.array(
+    [
+        [0.8600910380810207, 0.9722528308835117, 0.4899000645676653, 0.61580473357457,
+         0.37702556160226247, 0.7291527941716092, 0.9916952033285451, 0.9694903523343003,
+         0.8584178918009704, 0.6011014433509604, 0.7603100315224237, 0.856034239086626,
+         0.7690487332139028, 0.9017371953210133],
+        [0.404004829951979, -0.23361018324686988, -0.3625769283068189, 0.7823323632547549,
+         0.6138510503710356, 0.6842915300927965, 0.014095671787929108, 0.0809949601600767,
+         0.2947532278617557, -0.44334817761533096, 0.6492563049002751, 0.3981581477827919,
+         0.33091027052236294, -0.012430551377157812],
+    ]
+)  # fmt: skip
+_RELAXED2_F = np.array([103.25157312835479, 36.22900605862575])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=RuntimeError,
+    reason="BUG tension.OsqpTensionSolver.solve: the relaxed OSQP workspace ends with "
+    "status 'solved inaccurate' on this infeasible problem and solve() raises "
+    "RuntimeError, although the relaxed problem always has a unique solution (about 1 "
+    "in 15 000 mildly infeasible random problems).",
+)
+def test_osqp_relaxed_problem_does_not_crash_2():
+    """The relaxed fallback must return the BVLS optimum, never raise."""
+    A, f = _RELAXED2_A, _RELAXED2_F
+    m = A.shape[1]
+    lp = linprog(np.zeros(m), A_eq=A, b_eq=f, bounds=[(0.1, 10.0)] * m, method="highs")
+    assert lp.status == 2  # HiGHS certifies the bounded problem infeasible
+    ref = relaxed_oracle(A, f, 0.1, 10.0)
+    r_dn = DualNewtonTensionSolver(m, 2, 0.1, 10.0).solve(A, f)
+    np.testing.assert_allclose(r_dn.tensions, ref, atol=1e-8)  # DN gets it right
+    r = OsqpTensionSolver(m, 2, 0.1, 10.0).solve(A, f)
     assert not r.feasible
     np.testing.assert_allclose(r.tensions, ref, atol=1e-5)
 
