@@ -98,6 +98,15 @@ def _saturate(thrust: Array, torque: Array, max_thrust: float, max_torque: Array
     return DroneCommand(np.clip(thrust, 0.0, max_thrust), np.clip(torque, -max_torque, max_torque))
 
 
+def desired_attitude(force: Array, yaw_d: Array) -> Array:
+    """Rotations ``(m, 3, 3)`` with body z along each force and heading ``yaw_d`` (Lee et al.)."""
+    b3 = normalize(force)
+    heading = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros_like(yaw_d)], axis=-1)
+    b2 = normalize(cross(b3, heading))
+    b1 = cross(b2, b3)
+    return np.stack([b1, b2, b3], axis=-1)
+
+
 def geometric_attitude(
     force: Array,
     drones: DroneStates,
@@ -115,11 +124,7 @@ def geometric_attitude(
     anchor references). ``inertia`` is the diagonal (3,) of each drone.
     """
     R = drones.rotation
-    b3 = normalize(force)
-    heading = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros_like(yaw_d)], axis=-1)
-    b2 = normalize(cross(b3, heading))
-    b1 = cross(b2, b3)
-    R_d = np.stack([b1, b2, b3], axis=-1)
+    R_d = desired_attitude(force, yaw_d)
     thrust = np.einsum("mi,mi->m", force, R[:, :, 2])
     e_rot = 0.5 * vee(np.einsum("mji,mjk->mik", R_d, R) - np.einsum("mji,mjk->mik", R, R_d))
     omega = drones.body_rate

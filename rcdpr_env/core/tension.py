@@ -33,6 +33,9 @@ from numpy.typing import NDArray
 
 from rcdpr_env.core.geometry import Array
 
+STALL_ACCEPT = 1e3
+"""A dual Newton run that ends its iterations within this factor of its tolerance converged."""
+
 RANK_TOL = 1e-6
 """Singular values below ``RANK_TOL × σ_max`` of ``A`` count as a lost wrench direction."""
 
@@ -129,6 +132,23 @@ class _BoundedProblem:
                 f"got {A.shape} and {f.shape}"
             )
 
+    def _exact_dual_newton(self, A: Array, f: Array, lam0: Array) -> tuple[Array, Array, bool, int]:
+        """:func:`dual_newton` from ``lam0``; a stalled warm start is retried cold."""
+        t, lam, ok, iters = dual_newton(A, f, self.t_mid, self.t_lo, self.t_hi, lam0, reg=0.0)
+        if not ok and np.any(lam0 != 0.0):  # a stale warm start can stall; a cold start decides
+            t, lam, ok, cold = dual_newton(
+                A, f, self.t_mid, self.t_lo, self.t_hi, np.zeros(self.n), reg=0.0
+            )
+            iters += cold
+        return t, lam, ok, iters
+
+    def _relaxed_box_qp(self, A: Array, f: Array, t0: Array) -> tuple[Array, int]:
+        """The relaxed problem as a box QP with Hessian ``I + w AᵀA``, solved exactly."""
+        w = self.relax_weight
+        H = np.eye(self.m) + w * (A.T @ A)
+        q = -self.t_mid - w * (A.T @ f)
+        return box_qp(H, q, self.t_lo, self.t_hi, t0)
+
     def _result(
         self, A: Array, f: Array, t: Array, feasible: bool, rank_deficient: bool, iterations: int
     ) -> TensionResult:
@@ -156,6 +176,10 @@ class OsqpTensionSolver(_BoundedProblem):
     the exact problem (variables t; rows ``A t = f`` and the box) and the relaxed
     one (variables ``(t, s)``; ``A t − s = f``, cost ``½‖t − t_m‖² + (w/2)‖s‖²``).
     Polishing gives active-set accuracy (about 1e-10 N).
+
+    OSQP decides feasibility only when it says SOLVED or PRIMAL_INFEASIBLE. Any other
+    status (iteration limit, inaccurate) is not a verdict: the exact problem is then
+    settled by :func:`dual_newton`, and the relaxed one by :func:`box_qp`.
     """
 
     _SETTINGS: ClassVar[dict[str, object]] = {
@@ -217,15 +241,21 @@ class OsqpTensionSolver(_BoundedProblem):
         if not rank_deficient:
             self._exact.update(Ax=ax, l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
             res = self._exact.solve(raise_error=False)
-            if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
+            status = res.info.status_val
+            if status == osqp.SolverStatus.OSQP_SOLVED:
                 return self._result(A, f, res.x, True, False, res.info.iter)
+            if status != osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE:
+                t, _, ok, iters = self._exact_dual_newton(A, f, np.zeros(self.n))
+                if ok:
+                    return self._result(A, f, t, True, False, res.info.iter + iters)
         self._relaxed.update(
             Ax=np.r_[ax, -np.ones(self.n)], l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi]
         )
         res = self._relaxed.solve(raise_error=False)
-        if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
-            raise RuntimeError(f"OSQP failed on the relaxed tension problem: {res.info.status}")
-        return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
+        if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
+            return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
+        t, iters = self._relaxed_box_qp(A, f, self.t_mid)
+        return self._result(A, f, t, False, rank_deficient, res.info.iter + iters)
 
 
 def dual_newton(
@@ -250,7 +280,9 @@ def dual_newton(
     quadratic dual it converges in a few steps once the active set settles.
 
     Returns ``(t, λ, converged, iterations)``. Non-convergence with ``reg = 0``
-    means the bounded problem is infeasible (the dual is unbounded above).
+    means the bounded problem is infeasible (the dual is unbounded above). A run that
+    ends its iterations within :data:`STALL_ACCEPT` × tolerance counts as converged:
+    that is round-off at degenerate optima (LICQ fails), not infeasibility.
     """
     scale = (
         1.0 + float(np.abs(f).max(initial=0.0)) + float(np.abs(A).sum(axis=1).max()) * t_hi.max()
@@ -281,13 +313,18 @@ def dual_newton(
         while True:
             lam_new = lam + s * step
             z_new, t_new, grad_new, value_new = evaluate(lam_new)
-            if value_new >= value + 1e-4 * s * slope or s < 1e-30:
+            if value_new >= value + 1e-4 * s * slope:
                 break
             s *= 0.5
+            if s < 1e-30:
+                break
         lam, z, t, grad, value = lam_new, z_new, t_new, grad_new, value_new
         if not np.isfinite(value) or np.abs(lam).max() > 1e12:
             break
-    return t, lam, bool(np.abs(grad).max() <= threshold), max_iter
+    # Out of iterations: near round-off (degenerate optima where LICQ fails, where the
+    # regularised steps crawl) this is convergence; an infeasible problem's gradient is
+    # orders of magnitude larger.
+    return t, lam, bool(np.abs(grad).max() <= STALL_ACCEPT * threshold), max_iter
 
 
 def box_qp(
@@ -356,21 +393,11 @@ class DualNewtonTensionSolver(_BoundedProblem):
         self._check(A, f)
         rank_deficient = wrench_rank(A) < self.n
         if not rank_deficient:
-            t, lam, ok, iters = dual_newton(
-                A, f, self.t_mid, self.t_lo, self.t_hi, self._lam, reg=0.0
-            )
-            if not ok:  # a stale warm start can stall; only a cold start decides
-                t, lam, ok, cold_iters = dual_newton(
-                    A, f, self.t_mid, self.t_lo, self.t_hi, np.zeros(self.n), reg=0.0
-                )
-                iters += cold_iters
+            t, lam, ok, iters = self._exact_dual_newton(A, f, self._lam)
             if ok:
                 self._lam = lam
                 return self._result(A, f, t, True, False, iters)
-        w = self.relax_weight
-        H = np.eye(self.m) + w * (A.T @ A)
-        q = -self.t_mid - w * (A.T @ f)
-        t, iters = box_qp(H, q, self.t_lo, self.t_hi, self._t_relaxed)
+        t, iters = self._relaxed_box_qp(A, f, self._t_relaxed)
         self._t_relaxed = t
         return self._result(A, f, t, False, rank_deficient, iters)
 

@@ -21,13 +21,14 @@ from rcdpr_env.core.control import (
     DroneCommand,
     DroneStates,
     PayloadState,
+    desired_attitude,
     drone_force,
     geometric_attitude,
     near_hover_attitude,
     task_space_wrench,
 )
 from rcdpr_env.core.dynamics import RigidBodyParams, payload_terms
-from rcdpr_env.core.geometry import Array, cross, normalize, rotation_to_quat
+from rcdpr_env.core.geometry import Array, cross, rotation_to_quat
 from rcdpr_env.core.kinematics import (
     PointKinematics,
     anchor_kinematics,
@@ -66,11 +67,7 @@ class TickOutput:
 
 def drone_attitude_for_force(force: Array, yaw: float = 0.0) -> Array:
     """Quaternions (m, 4) whose body z axis is along each force, heading ``yaw``."""
-    b3 = normalize(force)
-    heading = np.broadcast_to(np.array([np.cos(yaw), np.sin(yaw), 0.0]), b3.shape)
-    b2 = normalize(cross(b3, heading))
-    b1 = cross(b2, b3)
-    R = np.stack([b1, b2, b3], axis=-1)
+    R = desired_attitude(force, np.full(force.shape[0], yaw))
     return np.array([rotation_to_quat(r) for r in R])
 
 

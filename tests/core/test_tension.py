@@ -555,14 +555,6 @@ _OSQP_FEASIBLE2_T = np.array(
 )  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG tension.OsqpTensionSolver.solve: any OSQP status other than SOLVED "
-    "(here 'maximum iterations reached' after 50000 iterations at eps 1e-7) is taken as "
-    "infeasibility, so a feasible, well-conditioned problem comes back feasible=False "
-    "with the relaxed solution, 0.12 N off the optimum (about 1 in 40 000 random "
-    "well-posed problems, 1 in 2000 with tensions within 3 % of a bound).",
-)
 def test_osqp_reports_feasible_problem_as_infeasible():
     """A well-posed feasible problem must be solved exactly by OSQP too: it must equal the
     KKT-enumeration optimum, which the dual Newton solver finds."""
@@ -592,14 +584,6 @@ _RELAXED2_A = np.array(
 _RELAXED2_F = np.array([103.25157312835479, 36.22900605862575])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=RuntimeError,
-    reason="BUG tension.OsqpTensionSolver.solve: the relaxed OSQP workspace ends with "
-    "status 'solved inaccurate' on this infeasible problem and solve() raises "
-    "RuntimeError, although the relaxed problem always has a unique solution (about 1 "
-    "in 15 000 mildly infeasible random problems).",
-)
 def test_osqp_relaxed_problem_does_not_crash_2():
     """The relaxed fallback must return the BVLS optimum, never raise."""
     A, f = _RELAXED2_A, _RELAXED2_F
@@ -625,13 +609,6 @@ _DEGENERATE_A = np.array(
 _DEGENERATE_T = np.array([0.10751365796667459, 10.0, 10.0])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG tension.dual_newton: on a feasible problem whose optimum violates LICQ "
-    "the iteration stalls at |A t − f| = 5e-10, just above its 1e-11×scale threshold "
-    "(Armijo cannot make progress below round-off), so DualNewtonTensionSolver reports "
-    "feasible=False and returns the relaxed solution.",
-)
 def test_dual_newton_degenerate_feasible_problem():
     """A feasible problem must come back feasible with A t = f (OSQP manages)."""
     A, f = _DEGENERATE_A, _DEGENERATE_A @ _DEGENERATE_T
