@@ -169,3 +169,30 @@ def tangent_basis(n: Array) -> tuple[Array, Array]:
     u = normalize(u)
     v = cross(u, n)
     return u, v
+
+
+def segment_distances(start: Array, end: Array) -> Array:
+    """Pairwise minimum distances ``(k, k)`` between segments ``start[i] → end[i]``.
+
+    Closed form of the closest points with both parameters clamped to [0, 1]
+    (Lumelsky 1985), vectorised over all pairs; the diagonal is set to +inf.
+    """
+    d1 = (end - start)[:, None, :]
+    d2 = (end - start)[None, :, :]
+    r = start[:, None, :] - start[None, :, :]
+    a = np.sum(d1 * d1, axis=-1)
+    e = np.sum(d2 * d2, axis=-1)
+    f = np.sum(d2 * r, axis=-1)
+    c = np.sum(d1 * r, axis=-1)
+    b = np.sum(d1 * d2, axis=-1)
+    denom = a * e - b * b
+    safe = np.where(denom > 1e-12, denom, 1.0)
+    s = np.where(denom > 1e-12, np.clip((b * f - c * e) / safe, 0.0, 1.0), 0.0)
+    t = (b * s + f) / e
+    # Where t leaves [0, 1], clamp it and recompute s for that end point.
+    t_clamped = np.clip(t, 0.0, 1.0)
+    s = np.where(t == t_clamped, s, np.clip((t_clamped * b - c) / a, 0.0, 1.0))
+    gap = r + s[..., None] * d1 - t_clamped[..., None] * d2
+    dist = np.linalg.norm(gap, axis=-1)
+    np.fill_diagonal(dist, np.inf)
+    return dist

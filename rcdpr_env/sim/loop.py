@@ -12,7 +12,7 @@ attitude, since those are the directions along which the cables actually pull.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -38,7 +38,12 @@ from rcdpr_env.core.kinematics import (
     integrate_directions,
     wrench_matrix,
 )
-from rcdpr_env.core.tension import TensionResult, make_tension_solver, pseudo_inverse_tensions
+from rcdpr_env.core.tension import (
+    TensionResult,
+    TensionSolver,
+    make_tension_solver,
+    pseudo_inverse_tensions,
+)
 from rcdpr_env.sim.model import GeometryError
 from rcdpr_env.sim.references import PayloadReference, ReferenceSource
 from rcdpr_env.sim.simulator import Simulator
@@ -85,13 +90,11 @@ class ClosedLoop:
         self.reference = reference
         self.strategy = strategy
         self.sim = sim if sim is not None else Simulator(cfg)
-        m, n = cfg.num_drones, cfg.num_task_dofs
+        m = cfg.num_drones
         self.body = RigidBodyParams(
             cfg.payload.mass, np.asarray(cfg.payload.com), np.asarray(cfg.payload.inertia)
         )
-        self.solver = make_tension_solver(
-            cfg.tension.solver, m, n, cfg.tension.t_min, cfg.tension.t_max, cfg.td_relax_weight
-        )
+        self.solver = self._new_solver()
         self.selection = np.asarray(cfg.selection)
         self.attach_local = np.asarray(cfg.attach_points)
         self.lengths = np.asarray(cfg.cable_lengths)
@@ -109,6 +112,17 @@ class ClosedLoop:
             )
         self.reset()
 
+    def _new_solver(self) -> TensionSolver:
+        cfg = self.cfg
+        return make_tension_solver(
+            cfg.tension.solver,
+            cfg.num_drones,
+            cfg.num_task_dofs,
+            cfg.tension.t_min,
+            cfg.tension.t_max,
+            cfg.td_relax_weight,
+        )
+
     def hover_tensions(self) -> TensionResult:
         """Tension distribution for the payload at rest at its keyframe pose."""
         g = self.cfg.gravity
@@ -117,7 +131,12 @@ class ClosedLoop:
         return self.solver.solve(self.selection @ J.T, self.selection @ -g_L)
 
     def reset(self) -> None:
-        """Keyframe state with drones tilted to hold their hover tensions; references restart."""
+        """Keyframe state with drones tilted to hold their hover tensions; references restart.
+
+        The tension solver is rebuilt so that no warm start carries over: the same
+        reset gives the same trajectory bit for bit, whatever ran before.
+        """
+        self.solver = self._new_solver()
         self.reference.reset()
         self.strategy.reset()
         n0 = np.asarray(self.cfg.cable_dirs)
@@ -130,16 +149,36 @@ class ClosedLoop:
 
     def tick(self) -> TickOutput:
         """One control period: compute, actuate, step the physics ``substeps`` times."""
-        cfg, sim = self.cfg, self.sim
-        t = sim.time
+        t = self.sim.time
         ref = self.reference.sample(t)
         omega_n, omega_n_dot = self.strategy.rates(t, self.n_ref, self.n_dot_ref, ref)
+        out = self._control(t, ref, omega_n, omega_n_dot)
+        self.sim.apply(out.command)
+        stable = self.sim.step(self.cfg.timing.substeps)
+        self.n_ref = integrate_directions(self.n_ref, omega_n, self.cfg.timing.control_dt)
+        self.n_dot_ref = cross(omega_n, self.n_ref)
+        return replace(out, tension_meas=self.sim.measured_tensions(), stable=stable)
+
+    def readout(self) -> TickOutput:
+        """What a tick would compute now with no internal motion, without acting.
+
+        Used for the first observation after a reset (references start at rest, so
+        ω_n = 0 is then exact); nothing is integrated or stepped.
+        """
+        t = self.sim.time
+        zeros = np.zeros_like(self.n_ref)
+        return self._control(t, self.reference.sample(t), zeros, zeros)
+
+    def _control(
+        self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
+    ) -> TickOutput:
+        """References, wrench, tensions and drone commands for the current state."""
+        cfg, sim = self.cfg, self.sim
         n_dot, n_ddot = cable_direction_rates(self.n_ref, omega_n, omega_n_dot)
         attach_d = attachment_kinematics(
             ref.position, ref.rotation, ref.velocity, ref.acceleration, self.attach_local
         )
         anchors_d = anchor_kinematics(attach_d, self.n_ref, n_dot, n_ddot, self.lengths)
-
         payload = sim.payload_state()
         drones = sim.drone_states()
         attach = sim.attachment_points(payload)
@@ -171,28 +210,21 @@ class ClosedLoop:
             cfg.gains.drone_kd,
             cfg.gravity,
         )
-        command = self._attitude(force, drones)
-        sim.apply(command)
-        stable = sim.step(cfg.timing.substeps)
-
-        cable_dirs_ref = self.n_ref
-        self.n_ref = integrate_directions(self.n_ref, omega_n, cfg.timing.control_dt)
-        self.n_dot_ref = cross(omega_n, self.n_ref)
         return TickOutput(
             time=t,
             reference=ref,
             payload=payload,
             drones=drones,
-            cable_dirs_ref=cable_dirs_ref,
+            cable_dirs_ref=self.n_ref,
             cable_dirs=n_meas,
             cable_dists=dists,
             anchors_ref=anchors_d,
             wrench_d=wrench_d,
             tension=tension,
             tension_no_td=pseudo_inverse_tensions(A, f),
-            command=command,
+            command=self._attitude(force, drones),
             tension_meas=sim.measured_tensions(),
-            stable=stable,
+            stable=sim.is_stable(),
         )
 
     def _attitude(self, force: Array, drones: DroneStates) -> DroneCommand:

@@ -17,6 +17,7 @@ Elements (all named, Menagerie style):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -87,7 +88,11 @@ def _fullinertia(J: Array) -> list[float]:
     return [J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]]
 
 
-def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
+SpecHook = Callable[[mujoco.MjSpec], None]
+"""Adds task elements (e.g. obstacles) to a spec before it is compiled."""
+
+
+def build_spec(cfg: SystemConfig, extra: SpecHook | None = None) -> mujoco.MjSpec:
     """The model as an editable ``MjSpec`` (compile it with :func:`build_model`)."""
     check_geometry(cfg)
     m = cfg.num_drones
@@ -219,12 +224,16 @@ def build_spec(cfg: SystemConfig) -> mujoco.MjSpec:
         + [np.r_[a, 1.0, 0.0, 0.0, 0.0] for a in anchors]
     )
     spec.add_key(name="hover", qpos=list(qpos))
+    if extra is not None:
+        extra(spec)
     return spec
 
 
-def build_model(cfg: SystemConfig) -> tuple[mujoco.MjModel, ModelIndex]:
+def build_model(
+    cfg: SystemConfig, extra: SpecHook | None = None
+) -> tuple[mujoco.MjModel, ModelIndex]:
     """Compile the model and resolve the addresses of its named elements."""
-    model = build_spec(cfg).compile()
+    model = build_spec(cfg, extra).compile()
     m = cfg.num_drones
 
     def body_id(name: str) -> int:

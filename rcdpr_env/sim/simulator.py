@@ -14,7 +14,7 @@ import numpy as np
 from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.control import DroneCommand, DroneStates, PayloadState
 from rcdpr_env.core.geometry import Array
-from rcdpr_env.sim.model import ModelIndex, build_model
+from rcdpr_env.sim.model import ModelIndex, SpecHook, build_model
 
 MAX_SPEED = 50.0
 """Any linear (m/s) or angular (rad/s) speed above this counts as a blow-up."""
@@ -36,9 +36,9 @@ def _quat_rotations(q: Array) -> Array:
 class Simulator:
     """Owns ``MjModel``/``MjData`` built from a :class:`SystemConfig`; named getters on top."""
 
-    def __init__(self, cfg: SystemConfig) -> None:
+    def __init__(self, cfg: SystemConfig, extra: SpecHook | None = None) -> None:
         self.cfg = cfg
-        self.model, self.index = build_model(cfg)
+        self.model, self.index = build_model(cfg, extra)
         self.data = mujoco.MjData(self.model)
         idx: ModelIndex = self.index
         self._payload_q = slice(idx.payload_qpos, idx.payload_qpos + 7)
@@ -100,6 +100,11 @@ class Simulator:
                 # Equality force acts to shorten a stretched tendon: tension = -efc_force.
                 tensions[i] = -d.efc_force[r]
         return tensions
+
+    def apply_forces(self, payload_force: Array, drone_forces: Array) -> None:
+        """External world-frame forces (N) at the centres of mass, e.g. wind; kept until reset."""
+        self.data.xfrc_applied[self.index.payload_body, :3] = payload_force
+        self.data.xfrc_applied[self.index.drone_bodies, :3] = drone_forces
 
     def apply(self, command: DroneCommand) -> None:
         """Write thrusts and body torques into ``ctrl``."""

@@ -97,6 +97,53 @@ class GivenRates:
         return self._omega.copy(), self._omega_dot.copy()
 
 
+class FilteredRates:
+    """Commanded cable rates, smoothed by a critically damped 2nd-order filter per cable.
+
+    The learning environment sets a target angular velocity per cable (``set_target``)
+    once per env step; every control tick advances the filter by ``dt``, so the rate
+    ω_rel is C¹ and its derivative continuous: the reference anchors stay twice
+    differentiable and the feed-forward ``ω̇_n`` is the filter's own derivative (exact).
+
+    ``frame = "payload"``: ω_rel is expressed in the payload reference frame and added
+    to the reference rotation, ``ω_n = ω_d + R_d ω_rel`` (zero command is eq. 29);
+    ``frame = "world"``: ``ω_n = ω_rel`` (zero command holds the cables still in W).
+    """
+
+    def __init__(self, num_cables: int, frame: str, time_constant: float, dt: float) -> None:
+        if frame not in ("payload", "world"):
+            raise ValueError(f"action_frame must be one of {{'payload', 'world'}}, got {frame!r}")
+        self.frame = frame
+        self.natural_freq = 1.0 / time_constant
+        self.dt = dt
+        self.target = np.zeros((num_cables, 3))
+        self.rate = np.zeros((num_cables, 3))
+        self.rate_dot = np.zeros((num_cables, 3))
+
+    def reset(self) -> None:
+        """At rest, no command."""
+        self.target[:] = 0.0
+        self.rate[:] = 0.0
+        self.rate_dot[:] = 0.0
+
+    def set_target(self, target: Array) -> None:
+        """Target ω_rel ``(m, 3)`` in the action frame, held until the next call."""
+        self.target[:] = target
+
+    def rates(self, t: float, n: Array, n_dot: Array, ref: PayloadReference) -> tuple[Array, Array]:
+        """World ``(ω_n, ω̇_n)`` from the current filter state, then advance the filter."""
+        rate, rate_dot = self.rate.copy(), self.rate_dot.copy()
+        w = self.natural_freq
+        # Semi-implicit Euler of  r̈ = w² (target − r) − 2 w ṙ.
+        self.rate_dot += self.dt * (w * w * (self.target - self.rate) - 2.0 * w * self.rate_dot)
+        self.rate += self.dt * self.rate_dot
+        if self.frame == "world":
+            return rate, rate_dot
+        R, omega, omega_dot = ref.rotation, ref.velocity[3:], ref.acceleration[3:]
+        rate_w = rate @ R.T
+        return omega + rate_w, omega_dot + rate_dot @ R.T + np.cross(omega, rate_w)
+
+
 def make_strategy(spec: Mapping[str, Any], num_cables: int) -> InternalMotionStrategy:
     """Build a strategy from ``{"kind": "fixed_in_payload" | "shrink_bloom" | "given"}``."""
     kind = spec.get("kind")

@@ -1,0 +1,27 @@
+# Formation: track a gentle payload trajectory while reaching a commanded formation radius
+# (mean horizontal distance of the drones from the payload) that jumps every few seconds.
+task:
+  system: default
+  control_ticks_per_step: 5
+  max_rate: 0.5
+  action_frame: payload
+  action_time_constant: 0.15
+  neighbours: 2
+  reference:
+    amplitude_pos: [0.2, 0.2, 0.1]
+    amplitude_rpy_deg: [4, 4, 6]
+    period_range: [8.0, 14.0]
+    ramp_time: 2.0
+  goal:
+    radius_range: [0.65, 1.0]       # m (resting radius is 1.04 m)
+    change_every: 5.0               # s
+    changes: 8
+  reward_weights:
+    alive: 1.0
+    formation: 1.0
+    tension_balance: 0.5
+    tension_margin: 1.0
+    separation: 0.5
+    cable_clearance: 0.5
+    tracking: 0.05
+    smoothness: 0.05

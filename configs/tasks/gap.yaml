@@ -1,0 +1,29 @@
+# Gap: carry the payload along +x through a window narrower than the resting formation
+# (half width 0.85 m against a resting half extent of about 1.16 m): the team must shrink to
+# pass and may bloom afterwards (paper, Remark 4). Touching a wall ends the episode.
+task:
+  system: default
+  system_overrides: ["initial_position=[-1.6, 0.0, 1.0]"]   # start 1.6 m before the window
+  control_ticks_per_step: 5
+  max_rate: 0.5
+  action_frame: world               # zero action = cables held still in the world frame
+  action_time_constant: 0.15
+  neighbours: 2
+  reference:
+    x_start: 0.0                    # m, relative to the system's initial position
+    x_end: 3.2
+    speed: 0.5                      # m/s peak (minimum-jerk move, 12 s)
+    start_time: 1.0                 # s at rest before moving
+  goal:
+    window_x: 0.0                   # m
+    half_width: 0.85                # m
+    thickness: 0.1                  # m
+  reward_weights:
+    alive: 1.0
+    formation: 0.5                  # excess width over the window
+    tension_balance: 0.5
+    tension_margin: 1.0
+    separation: 0.5
+    cable_clearance: 0.5
+    tracking: 0.05
+    smoothness: 0.05

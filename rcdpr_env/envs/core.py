@@ -1,0 +1,374 @@
+"""One transport core shared by the Gymnasium and PettingZoo faces: reset, step, render.
+
+Per env step: the agents' 2-D tangent rates (one per cable, in [−1, 1]², scaled by
+``max_rate``) become target cable angular velocities; ``control_ticks_per_step``
+control ticks of the paper's closed loop follow, each advancing the rate filter
+(:class:`rcdpr_env.sim.strategies.FilteredRates`), so the controller's feed-forward
+stays exact. Then observations, reward terms and termination reasons are computed.
+
+Action basis: for cable i with reference direction n_i expressed in the action frame
+(payload frame by default, world frame with ``action_frame: world``),
+``(u_i, v_i) = tangent_basis(n_i)``: u_i turns the cable counter-clockwise about the
+frame's z axis (azimuth), v_i tilts it away from that axis (elevation); near the
+axis u falls back to the frame's y axis projected on the tangent plane. The target
+is ``ω_i = max_rate · n_i × (a_i0 u_i + a_i1 v_i)`` in the action frame.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rcdpr_env.config import ConfigError, SystemConfig, load_system_config
+from rcdpr_env.core.geometry import Array, cross, rotation_error, segment_distances, tangent_basis
+from rcdpr_env.envs.observations import ObservationInputs, build_observations, observation_size
+from rcdpr_env.envs.rewards import RewardInputs, reward_terms
+from rcdpr_env.envs.scenes import Scene, formation_radius
+from rcdpr_env.envs.tasks import TaskConfig, make_task_config
+from rcdpr_env.sim.loop import ClosedLoop, TickOutput
+from rcdpr_env.sim.references import HoldReference
+from rcdpr_env.sim.simulator import Simulator
+from rcdpr_env.sim.strategies import FilteredRates
+
+ACTION_DIM = 2
+
+
+def agent_name(i: int) -> str:
+    """PettingZoo name of drone i."""
+    return f"drone_{i}"
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """What one env step produced, shared by both faces."""
+
+    observations: NDArray[np.float32]  # (m, obs_dim)
+    reward: float
+    terminated: bool
+    info: dict[str, Any]
+
+
+def _system_for(task: TaskConfig) -> SystemConfig:
+    overrides = list(task.system_overrides)
+    if task.num_drones is not None:
+        overrides.append(f"team.num_drones={int(task.num_drones)}")
+        given = any(o.split("=", 1)[0].strip() == "task_dofs" for o in overrides)
+        if int(task.num_drones) < 6 and not given:
+            overrides.append("task_dofs=[x, y, z]")  # 6 DoF need at least 6 cables
+    return load_system_config(task.system, overrides)
+
+
+class TransportCore:
+    """The environment logic, independent of the Gymnasium / PettingZoo APIs."""
+
+    def __init__(
+        self, task: str = "balance", render_mode: str | None = None, **overrides: Any
+    ) -> None:
+        self.task = make_task_config(task, overrides)
+        self.system = _system_for(self.task)
+        self.num_agents = self.system.num_drones
+        if self.task.neighbours > self.num_agents - 1:
+            raise ConfigError(
+                "task.neighbours",
+                f"must be <= num_drones - 1 = {self.num_agents - 1}, got {self.task.neighbours}",
+            )
+        self.render_mode = render_mode
+        sys_cfg = self.system
+        self.control_dt = sys_cfg.timing.control_dt
+        self.step_dt = self.control_dt * self.task.control_ticks_per_step
+        self.obs_dim = observation_size(self.task.neighbours)
+        attach = np.asarray(sys_cfg.attach_points)
+        start = np.asarray(sys_cfg.initial_position)
+        rest_anchor = attach + np.asarray(sys_cfg.cable_lengths)[:, None] * sys_cfg.cable_dirs
+        self.scene = Scene(
+            self.task.name,
+            self.task.reference,
+            self.task.goal,
+            start,
+            formation_radius(np.zeros(3), rest_anchor),
+            sys_cfg.drone.radius,
+        )
+        self.rates = FilteredRates(
+            self.num_agents, self.task.action_frame, self.task.action_time_constant, self.control_dt
+        )
+        self.loop = ClosedLoop(
+            sys_cfg, HoldReference(start), self.rates, Simulator(sys_cfg, self.scene.add_obstacles)
+        )
+        self.weights = dict(self.task.reward_weights)
+        self.safe_distance = self.task.termination.min_drone_distance or 2 * sys_cfg.drone.radius
+        self._rng = np.random.default_rng()
+        self._renderer: Any = None
+        self._viewer: Any = None
+        self._reset_episode_state()
+
+    # ------------------------------------------------------------------ handles
+    @property
+    def model(self) -> Any:
+        """The MuJoCo ``MjModel`` of the current episode."""
+        return self.loop.sim.model
+
+    @property
+    def data(self) -> Any:
+        """The MuJoCo ``MjData`` of the current episode."""
+        return self.loop.sim.data
+
+    def _reset_episode_state(self) -> None:
+        m = self.num_agents
+        self.previous_action = np.zeros((m, ACTION_DIM))
+        self.pending: deque[Array] = deque(
+            [np.zeros((m, ACTION_DIM))] * self.task.action_delay_steps
+        )
+        self.slack_time = 0.0
+        self.infeasible_time = 0.0
+        self.wind = np.zeros((m + 1, 3))
+        self.last: TickOutput | None = None
+        self.last_obs = np.zeros((m, self.obs_dim), dtype=np.float32)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, rng: np.random.Generator) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode with everything random drawn from ``rng``."""
+        self._rng = rng
+        self.loop.reference = self.scene.new_episode(rng)
+        if any(self.task.randomize.values()):
+            self.loop.sim = Simulator(self._randomized_system(rng), self.scene.add_obstacles)
+            self._close_renderer()
+        self._reset_episode_state()
+        self.loop.reset()
+        self.rates.reset()
+        self.last = self.loop.readout()
+        obs = self._observe(self.last)
+        self.last_obs = obs
+        return obs, self._info(self.last, {}, None)
+
+    def _randomized_system(self, rng: np.random.Generator) -> SystemConfig:
+        """Physics-only perturbation of the nominal system (the controller keeps the nominal)."""
+        r, cfg = self.task.randomize, self.system
+        p = cfg.payload
+        half = np.asarray(p.box_size) / 2
+        payload = replace(
+            p,
+            mass=p.mass * rng.uniform(1 - r.get("payload_mass", 0), 1 + r.get("payload_mass", 0)),
+            com=np.clip(
+                np.asarray(p.com) + rng.uniform(-1, 1, 3) * r.get("payload_com", 0),
+                -0.9 * half,
+                0.9 * half,
+            ),
+            inertia=np.asarray(p.inertia)
+            * rng.uniform(1 - r.get("payload_inertia", 0), 1 + r.get("payload_inertia", 0)),
+        )
+        spread = r.get("cable_length", 0)
+        lengths = np.asarray(cfg.cable_lengths) * rng.uniform(
+            1 - spread, 1 + spread, cfg.num_drones
+        )
+        return replace(cfg, payload=payload, cable_lengths=lengths)
+
+    # ------------------------------------------------------------------ step
+    def validate(self, actions: Any) -> Array:
+        """``(m, 2)`` float actions clipped to [−1, 1]; NaN, inf or a wrong shape raise."""
+        a = np.asarray(actions, dtype=float)
+        if a.shape != (self.num_agents, ACTION_DIM):
+            raise ValueError(
+                f"actions must have shape {(self.num_agents, ACTION_DIM)}, got {a.shape}"
+            )
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"action for {agent_name(i)} is not finite: {a[i].tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def target_rates(self, actions: Array) -> Array:
+        """Target ω (m, 3) in the action frame for validated actions (see module doc)."""
+        n = self.loop.n_ref
+        if self.task.action_frame == "payload":
+            n = n @ self.loop.reference.sample(self.loop.sim.time).rotation
+        u, v = tangent_basis(n)
+        tangent = actions[:, :1] * u + actions[:, 1:] * v
+        return self.task.max_rate * cross(n, tangent)
+
+    def step(self, actions: Any) -> StepOutcome:
+        """Advance one env step with ``(m, 2)`` actions."""
+        a = self.validate(actions)
+        self.pending.append(a)
+        applied = self.pending.popleft()
+        self.rates.set_target(self.target_rates(applied))
+        self._blow_wind()
+        reason: str | None = None
+        out = self.last
+        for _ in range(self.task.control_ticks_per_step):
+            out = self.loop.tick()
+            reason = self._tick_reason(out)
+            if reason is not None:
+                break
+        assert out is not None
+        if reason == "unstable":
+            obs = self.last_obs.copy()
+        else:
+            obs = self._observe(out)
+            reason = reason or self._state_reason(out)
+        terms = reward_terms(self._reward_inputs(out, a), self.weights)
+        self.previous_action = a
+        self.last, self.last_obs = out, obs
+        return StepOutcome(
+            obs, float(sum(terms.values())), reason is not None, self._info(out, terms, reason)
+        )
+
+    def _blow_wind(self) -> None:
+        sigma, tau = self.task.wind_force_std, self.task.wind_time_constant
+        if sigma == 0.0:
+            return
+        dt = self.step_dt
+        noise = self._rng.normal(size=self.wind.shape)
+        self.wind += -self.wind * dt / tau + sigma * np.sqrt(2 * dt / tau) * noise
+        self.loop.sim.apply_forces(self.wind[0], self.wind[1:])
+
+    def _tick_reason(self, out: TickOutput) -> str | None:
+        """Reasons checked after every control tick (they can end a step early)."""
+        term = self.task.termination
+        if not out.stable or not np.isfinite(out.tension_meas).all():
+            return "unstable"
+        slack = out.tension_meas.min() < term.slack_tension
+        self.slack_time = self.slack_time + self.control_dt if slack else 0.0
+        if self.slack_time >= term.slack_time - 1e-9:
+            return "cable_slack"
+        infeasible = not out.tension.feasible
+        self.infeasible_time = self.infeasible_time + self.control_dt if infeasible else 0.0
+        if self.infeasible_time >= term.infeasible_time - 1e-9:
+            return "td_infeasible"
+        return None
+
+    def _state_reason(self, out: TickOutput) -> str | None:
+        """Reasons checked on the state at the end of a step."""
+        term = self.task.termination
+        pos = out.drones.position
+        if self._drone_distances(pos).min() < self.safe_distance:
+            return "drone_collision"
+        if self.scene.wall_collision(pos):
+            return "wall_collision"
+        if pos[:, 2].min() < self.system.drone.radius or out.payload.position[2] < 0.1:
+            return "ground_contact"
+        if np.linalg.norm(out.reference.position - out.payload.position) > term.max_position_error:
+            return "payload_error"
+        rot = np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
+        if rot > term.max_rotation_error:
+            return "payload_error"
+        return None
+
+    # ------------------------------------------------------------------ readouts
+    @staticmethod
+    def _drone_distances(pos: Array) -> Array:
+        d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        return d
+
+    def _cable_segments(self, out: TickOutput) -> tuple[Array, Array]:
+        attach = out.drones.position - out.cable_dists[:, None] * out.cable_dirs
+        return attach, out.drones.position
+
+    def _observe(self, out: TickOutput) -> NDArray[np.float32]:
+        t = out.time
+        x = ObservationInputs(
+            payload_pos_err=out.reference.position - out.payload.position,
+            payload_rot=out.payload.rotation,
+            payload_rot_ref=out.reference.rotation,
+            payload_twist=out.payload.twist,
+            cable_dirs=out.cable_dirs,
+            attach_local=np.asarray(self.system.attach_points),
+            tension_cmd=out.tension.tensions,
+            tension_meas=out.tension_meas,
+            t_min=self.system.tension.t_min,
+            t_max=self.system.tension.t_max,
+            goal=self.scene.goal_vector(t, out.payload.position, out.drones.position),
+            rates=self.rates.rate,
+            max_rate=self.task.max_rate,
+            drone_pos=out.drones.position,
+        )
+        obs = build_observations(x, self.task.neighbours)
+        if self.task.observation_noise_std > 0:
+            noise = self._rng.normal(0.0, self.task.observation_noise_std, obs.shape)
+            obs = np.clip(obs + noise, -10.0, 10.0).astype(np.float32)
+        return obs
+
+    def _reward_inputs(self, out: TickOutput, action: Array) -> RewardInputs:
+        needs_cables = self.weights.get("cable_clearance", 0.0) > 0
+        cables = (
+            segment_distances(*self._cable_segments(out))
+            if needs_cables
+            else np.full((self.num_agents,) * 2, np.inf)
+        )
+        return RewardInputs(
+            tension_cmd=out.tension.tensions,
+            t_min=self.system.tension.t_min,
+            t_max=self.system.tension.t_max,
+            formation_error=self.scene.formation_error(
+                out.time, out.payload.position, out.drones.position
+            ),
+            drone_distances=self._drone_distances(out.drones.position),
+            safe_distance=self.safe_distance,
+            cable_distances=cables,
+            position_error=float(np.linalg.norm(out.reference.position - out.payload.position)),
+            rotation_error=float(
+                np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
+            ),
+            action=action,
+            previous_action=self.previous_action,
+        )
+
+    def _info(self, out: TickOutput, terms: dict[str, float], reason: str | None) -> dict[str, Any]:
+        def finite(x: Array) -> Array:
+            return np.nan_to_num(np.asarray(x, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+
+        return {
+            "tension_cmd": finite(out.tension.tensions),
+            "tension_meas": finite(out.tension_meas),
+            "tension_no_td": finite(out.tension_no_td),
+            "td_feasible": bool(out.tension.feasible),
+            "cable_dirs": finite(out.cable_dirs),
+            "payload_pos_err": float(
+                np.linalg.norm(finite(out.reference.position - out.payload.position))
+            ),
+            "payload_rot_err": float(
+                np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
+            ),
+            "formation_err": self.scene.formation_error(
+                out.time, out.payload.position, out.drones.position
+            ),
+            "formation_radius": formation_radius(out.payload.position, out.drones.position),
+            "reward_terms": dict(terms),
+            "termination_reason": reason,
+            "time": out.time,
+        }
+
+    # ------------------------------------------------------------------ render
+    def render(self) -> NDArray[np.uint8] | None:
+        """An RGB frame (``rgb_array``) or a viewer sync (``human``); cables coloured by tension."""
+        tension = self.system.tension
+        meas = self.last.tension_meas if self.last is not None else None
+        if self.render_mode == "rgb_array":
+            from rcdpr_env.sim.render import FrameRenderer
+
+            if self._renderer is None:
+                self._renderer = FrameRenderer(self.model)
+            return self._renderer.render(self.data, meas, tension.t_min, tension.t_max)
+        if self.render_mode == "human":
+            import mujoco.viewer
+
+            if self._viewer is None:
+                self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+        return None
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def close(self) -> None:
+        """Release rendering resources."""
+        self._close_renderer()
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

@@ -1,0 +1,83 @@
+"""Named reward terms (Gymnasium MuJoCo v5 style): each a small function, weighted by config.
+
+Every term is a *weighted* contribution, so ``sum(terms.values())`` is the reward
+exactly. Penalties are written as negative contributions; ``alive`` is a positive
+per-step bonus that makes surviving worth more than ending an episode early.
+
+===============  ================================================================
+term             unweighted value (per env step)
+===============  ================================================================
+alive            1
+tension_balance  −mean_i ((t_i − t_m)/h)²   (h = half the tension range)
+tension_margin   −max(0, 1 − min_i margin_i / (0.1·2h))   (margin to either bound)
+formation        −formation error / 0.1 m
+separation       −Σ_pairs max(0, 1 − d_ij / (1.5 · safe distance))
+cable_clearance  −Σ_pairs max(0, 1 − c_ij / 0.1 m)   (cable-cable segment distance)
+tracking         −(|p_d − p| / 0.05 m + |log(R_d Rᵀ)| / 0.05 rad)
+smoothness       −mean_i |a_i − a_i,prev|²   (actions in [−1, 1]²)
+===============  ================================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rcdpr_env.core.geometry import Array
+
+
+@dataclass(frozen=True)
+class RewardInputs:
+    """Quantities the reward terms read at the end of an env step."""
+
+    tension_cmd: Array
+    t_min: float
+    t_max: float
+    formation_error: float
+    drone_distances: Array  # (m, m), inf on the diagonal
+    safe_distance: float
+    cable_distances: Array  # (m, m), inf on the diagonal
+    position_error: float
+    rotation_error: float
+    action: Array  # (m, 2)
+    previous_action: Array  # (m, 2)
+
+
+def tension_balance(x: RewardInputs) -> float:
+    """Spread of the commanded tensions around the middle of their range."""
+    h = 0.5 * (x.t_max - x.t_min)
+    t_mid = x.t_min + h
+    return -float(np.mean(((x.tension_cmd - t_mid) / h) ** 2))
+
+
+def tension_margin(x: RewardInputs) -> float:
+    """Penalty once the closest tension comes within 10 % of the range to a bound."""
+    margin = min(float(np.min(x.tension_cmd - x.t_min)), float(np.min(x.t_max - x.tension_cmd)))
+    return -max(0.0, 1.0 - margin / (0.1 * (x.t_max - x.t_min)))
+
+
+def _pair_penalty(distances: Array, scale: float) -> float:
+    upper = np.triu_indices(distances.shape[0], 1)
+    return -float(np.sum(np.maximum(0.0, 1.0 - distances[upper] / scale)))
+
+
+TERMS = {
+    "alive": lambda x: 1.0,
+    "tension_balance": tension_balance,
+    "tension_margin": tension_margin,
+    "formation": lambda x: -x.formation_error / 0.1,
+    "separation": lambda x: _pair_penalty(x.drone_distances, 1.5 * x.safe_distance),
+    "cable_clearance": lambda x: _pair_penalty(x.cable_distances, 0.1),
+    "tracking": lambda x: -(x.position_error / 0.05 + x.rotation_error / 0.05),
+    "smoothness": lambda x: -float(np.mean(np.sum((x.action - x.previous_action) ** 2, axis=1))),
+}
+
+
+def reward_terms(x: RewardInputs, weights: dict[str, float]) -> dict[str, float]:
+    """Weighted value of every term (weight 0 terms included, as 0.0)."""
+    out = {}
+    for name, term in TERMS.items():
+        weight = float(weights.get(name, 0.0))
+        out[name] = weight * term(x) if weight else 0.0
+    return out

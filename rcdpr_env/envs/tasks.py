@@ -1,0 +1,151 @@
+"""Task configuration of the learning environments: balance, formation, gap.
+
+Each task has a YAML file ``configs/tasks/NAME.yaml`` (its ``default_config``);
+keyword overrides given to ``gymnasium.make`` / ``rcdpr_env.parallel_env`` are merged
+into it (nested mappings merge key by key). Unknown keys and out-of-range values raise
+:class:`rcdpr_env.config.ConfigError` naming the field (``task.reward_weights.foo``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import yaml
+
+from rcdpr_env.config import ConfigError, config_dir
+from rcdpr_env.envs.rewards import TERMS
+
+TASKS = ("balance", "formation", "gap")
+
+REWARD_TERMS = tuple(TERMS)
+"""Named reward terms; ``info["reward_terms"]`` holds each weighted term, summing to the reward."""
+
+
+def _positive(value: Any, path: str, allow_zero: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(path, f"must be a number, got {value!r}") from None
+    if not (x >= 0.0 if allow_zero else x > 0.0) or x != x:
+        raise ConfigError(path, f"must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+    return x
+
+
+def _check_keys(data: Mapping[str, Any], allowed: set[str], path: str) -> None:
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(f"{path}.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
+
+
+@dataclass(frozen=True)
+class TerminationConfig:
+    """When an episode ends early (each reason is reported in ``info``)."""
+
+    slack_tension: float = 0.02  # N: a measured tension below this counts as slack
+    slack_time: float = 0.25  # s of continuous slack before the episode ends
+    infeasible_time: float = 0.25  # s of continuous infeasible tension distribution
+    max_position_error: float = 0.5  # m
+    max_rotation_error: float = 0.8  # rad (about 45°)
+    min_drone_distance: float = 0.0  # m; 0 means twice the drone radius
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            allow_zero = f.name == "min_drone_distance"
+            _positive(getattr(self, f.name), f"task.termination.{f.name}", allow_zero)
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Everything that defines a learning task on top of a system config.
+
+    ``reference`` is a spec for the payload reference (see :mod:`rcdpr_env.envs.scenes`);
+    ``goal`` holds the task's goal parameters (formation radius schedule, window).
+    """
+
+    name: str
+    system: str = "default"
+    system_overrides: tuple[str, ...] = ()
+    num_drones: int | None = None
+    control_ticks_per_step: int = 5
+    max_rate: float = 0.5  # rad/s at action magnitude 1
+    action_frame: str = "payload"
+    action_time_constant: float = 0.15  # s
+    neighbours: int = 2
+    reference: Mapping[str, Any] = field(default_factory=dict)
+    goal: Mapping[str, Any] = field(default_factory=dict)
+    reward_weights: Mapping[str, float] = field(default_factory=dict)
+    termination: TerminationConfig = field(default_factory=TerminationConfig)
+    randomize: Mapping[str, float] = field(default_factory=dict)
+    wind_force_std: float = 0.0  # N, Ornstein-Uhlenbeck gusts on drones and payload
+    wind_time_constant: float = 1.0  # s
+    observation_noise_std: float = 0.0  # added to the (scaled) observations
+    action_delay_steps: int = 0
+
+    def __post_init__(self) -> None:
+        if self.name not in TASKS:
+            raise ConfigError("task.name", f"must be one of {TASKS}, got {self.name!r}")
+        if self.num_drones is not None and not 3 <= int(self.num_drones) <= 16:
+            raise ConfigError("task.num_drones", f"must be in 3..16, got {self.num_drones!r}")
+        if int(self.control_ticks_per_step) < 1:
+            raise ConfigError("task.control_ticks_per_step", "must be >= 1")
+        _positive(self.max_rate, "task.max_rate")
+        if self.action_frame not in ("payload", "world"):
+            raise ConfigError(
+                "task.action_frame",
+                f"must be one of ('payload', 'world'), got {self.action_frame!r}",
+            )
+        _positive(self.action_time_constant, "task.action_time_constant")
+        if not 0 <= int(self.neighbours) <= 15:
+            raise ConfigError("task.neighbours", f"must be in 0..15, got {self.neighbours!r}")
+        _check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
+        for key, value in self.reward_weights.items():
+            _positive(value, f"task.reward_weights.{key}", allow_zero=True)
+        _check_keys(
+            self.randomize,
+            {"payload_mass", "payload_com", "payload_inertia", "cable_length"},
+            "task.randomize",
+        )
+        for key, value in self.randomize.items():
+            _positive(value, f"task.randomize.{key}", allow_zero=True)
+        _positive(self.wind_force_std, "task.wind_force_std", allow_zero=True)
+        _positive(self.wind_time_constant, "task.wind_time_constant")
+        _positive(self.observation_noise_std, "task.observation_noise_std", allow_zero=True)
+        if int(self.action_delay_steps) < 0:
+            raise ConfigError("task.action_delay_steps", "must be >= 0")
+
+    def weight(self, term: str) -> float:
+        """Weight of a reward term (0 when the task leaves it out)."""
+        return float(self.reward_weights.get(term, 0.0))
+
+
+def _merge(base: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(dict(out[key]), value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def default_task_dict(task: str) -> dict[str, Any]:
+    """The raw defaults of ``task`` from ``configs/tasks/TASK.yaml``."""
+    if task not in TASKS:
+        raise ConfigError("task", f"must be one of {TASKS}, got {task!r}")
+    data = yaml.safe_load((config_dir() / "tasks" / f"{task}.yaml").read_text())
+    return dict(data.get("task", data))
+
+
+def make_task_config(task: str, overrides: Mapping[str, Any] | None = None) -> TaskConfig:
+    """Defaults of ``task`` merged with ``overrides``; validated."""
+    data = _merge(default_task_dict(task), overrides or {})
+    data["name"] = task
+    allowed = {f.name for f in fields(TaskConfig)}
+    _check_keys(data, allowed, "task")
+    term = data.pop("termination", {}) or {}
+    _check_keys(term, {f.name for f in fields(TerminationConfig)}, "task.termination")
+    data["system_overrides"] = tuple(data.get("system_overrides") or ())
+    return TaskConfig(termination=TerminationConfig(**term), **data)
