@@ -1,10 +1,16 @@
-"""Console scripts. ``rcdpr-reproduce SCENARIO --out DIR [--video]`` for now."""
+"""Console scripts: ``rcdpr-reproduce``, ``rcdpr-train`` and ``rcdpr-eval``.
+
+Bad input (unknown config key, wrong type, missing file, a checkpoint from another task or
+a corrupt one, a policy whose spaces do not fit) ends with a one-line message on stderr
+and exit status 2; nothing already saved is overwritten.
+"""
 
 from __future__ import annotations
 
 import argparse
 import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -71,5 +77,111 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, FileNotFoundError, ValueError)
+
+
+def _fail(prog: str, err: BaseException) -> int:
+    print(f"{prog}: error: {err}", file=sys.stderr)
+    return 2
+
+
+def train_main(argv: Sequence[str] | None = None) -> int:
+    """Train PPO from a config (``--config``), or continue a run (``--resume RUN_DIR``)."""
+    parser = argparse.ArgumentParser(
+        prog="rcdpr-train",
+        description="Train PPO on the cable-transport task (configs/train/NAME.yaml).",
+    )
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--config", help="configs/train name or path to a YAML file")
+    source.add_argument(
+        "--resume", type=Path, metavar="RUN_DIR", help="continue a run from its latest checkpoint"
+    )
+    parser.add_argument(
+        "-o",
+        "--override",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config override, e.g. -o ppo.learning_rate=1e-4 -o n_envs=4",
+    )
+    parser.add_argument(
+        "--run-dir", type=Path, default=None, help="run folder (default: runs/<config>-<time>)"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    from train.checkpoints import CheckpointError
+
+    try:
+        from train.ppo import resume, train
+
+        if args.resume is not None:
+            if args.override:
+                raise ValueError(
+                    "--override cannot be combined with --resume: a run "
+                    "continues with its saved config"
+                )
+            done = resume(args.resume, progress_bar=not args.no_progress)
+            run_dir = args.resume
+        else:
+            from train.config import load_train_config
+
+            cfg = load_train_config(args.config, args.override)
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
+            done = train(cfg, run_dir, progress_bar=not args.no_progress)
+    except (*USER_ERRORS, CheckpointError) as err:
+        return _fail("rcdpr-train", err)
+    status = "finished" if done else "interrupted (checkpoint saved; continue with --resume)"
+    print(f"rcdpr-train: {status}: {run_dir}")
+    return 0 if done else 130
+
+
+def eval_main(argv: Sequence[str] | None = None) -> int:
+    """Evaluate baselines and trained policies side by side on the same seeds."""
+    parser = argparse.ArgumentParser(
+        prog="rcdpr-eval",
+        description="Evaluate policies: zero, fixed-frame, shrink-bloom, greedy, or a trained "
+        "run folder / .zip. Several --policy put them side by side.",
+    )
+    parser.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        help="baseline name or RUN_DIR_OR_ZIP (repeatable)",
+    )
+    parser.add_argument("--task", default="balance", help="balance, formation or gap")
+    parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
+    parser.add_argument("--out", type=Path, default=Path("results/eval"))
+    parser.add_argument("--video", action="store_true", help="MP4 of each policy's episode 1")
+    parser.add_argument(
+        "-e",
+        "--env-override",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="task override, e.g. -e num_drones=4",
+    )
+    args = parser.parse_args(argv)
+    if args.video:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        from train.config import parse_overrides
+        from train.evaluate import run_evaluation
+
+        env = dict(parse_overrides(args.env_override))
+        table = run_evaluation(
+            args.policy, args.task, env, args.episodes, args.seed, args.out, video=args.video
+        )
+    except USER_ERRORS as err:
+        return _fail("rcdpr-eval", err)
+    print(table)
+    print(f"rcdpr-eval: wrote {args.out}/results.{{md,json,csv}} and plots")
+    return 0
+
+
 if __name__ == "__main__":
+    commands = {"reproduce": reproduce_main, "train": train_main, "eval": eval_main}
+    if len(sys.argv) > 1 and sys.argv[1] in commands:
+        sys.exit(commands[sys.argv[1]](sys.argv[2:]))
     sys.exit(reproduce_main())

@@ -1,0 +1,115 @@
+"""A trained stable-baselines3 PPO policy (with its observation normalisation) as a Policy.
+
+:meth:`LearnedPolicy.load` takes a run folder written by ``rcdpr-train``
+(``model.zip``, ``obs_norm.npz``, ``config.yaml``: refreshed when training ends or is
+interrupted) or a bare ``.zip`` (then without normalisation). Whether the policy acts
+for the whole team or is shared by the drones is read from its action space.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+
+class PolicyLoadError(ValueError):
+    """A policy file that is missing, unreadable or does not fit the environment."""
+
+
+class LearnedPolicy:
+    """Deterministic PPO actions from per-agent observations ``(m, obs_dim)``."""
+
+    def __init__(
+        self,
+        model: Any,
+        norm: tuple[np.ndarray, np.ndarray, float] | None = None,
+        name: str = "learned",
+        task: str | None = None,
+        env_overrides: dict[str, Any] | None = None,
+    ) -> None:
+        self.model = model
+        self.norm = norm  # (mean, std, clip)
+        self.name = name
+        self.task = task
+        self.env_overrides = dict(env_overrides or {})
+
+    @classmethod
+    def load(cls, source: str | Path, device: str = "cpu") -> LearnedPolicy:
+        """From a run folder or a ``.zip``; errors are one-line :class:`PolicyLoadError`."""
+        from stable_baselines3 import PPO
+
+        path = Path(source)
+        task, overrides, norm = None, {}, None
+        model_path = path
+        if path.is_dir():
+            config = path / "config.yaml"
+            if config.is_file():
+                train = (yaml.safe_load(config.read_text()) or {}).get("train", {})
+                task, overrides = train.get("task"), dict(train.get("env") or {})
+            model_path = path / "model.zip"
+            norm = read_obs_norm(path / "obs_norm.npz")
+        if not model_path.is_file():
+            raise PolicyLoadError(f"{source}: no model found (expected a run folder or a .zip)")
+        try:
+            model = PPO.load(model_path, device=device)
+        except Exception as err:
+            raise PolicyLoadError(f"{model_path}: cannot load policy ({err})") from None
+        return cls(model, norm, str(source), task, overrides)
+
+    def check_spaces(self, num_agents: int, obs_dim: int) -> None:
+        """Raise :class:`PolicyLoadError` unless the policy fits m agents of ``obs_dim``."""
+        shape = tuple(self.model.observation_space.shape)
+        expected = (obs_dim,) if self.shared else (num_agents * obs_dim,)
+        if shape != expected:
+            raise PolicyLoadError(
+                f"{self.name}: policy observes shape {shape}, the environment needs {expected} "
+                f"({num_agents} drones x {obs_dim} per drone, "
+                f"{'shared' if self.shared else 'team'} policy)"
+            )
+
+    @property
+    def shared(self) -> bool:
+        """True for a policy shared by the drones (one action pair per drone)."""
+        return tuple(self.model.action_space.shape) == (2,)
+
+    def reset(self, core: Any, seed: int | None) -> None:
+        """Check the spaces against the core; the policy itself is stateless."""
+        self.check_spaces(core.num_agents, core.obs_dim)
+
+    def act(self, observations: np.ndarray, core: Any) -> np.ndarray:
+        """``(m, 2)`` actions for ``(m, obs_dim)`` observations."""
+        m = observations.shape[0]
+        x = observations if self.shared else observations.reshape(1, -1)
+        if self.norm is not None:
+            mean, std, clip = self.norm
+            x = np.clip((x - mean) / std, -clip, clip)
+        action, _ = self.model.predict(x.astype(np.float32), deterministic=True)
+        return np.clip(np.asarray(action, dtype=float).reshape(m, 2), -1.0, 1.0)
+
+
+def read_obs_norm(path: Path) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """``(mean, std, clip)`` from an ``obs_norm.npz``, or None when absent or disabled."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            if not bool(data["enabled"]):
+                return None
+            std = np.sqrt(np.asarray(data["var"]) + float(data["epsilon"]))
+            return np.asarray(data["mean"]), std, float(data["clip"])
+    except (OSError, KeyError, ValueError) as err:
+        raise PolicyLoadError(f"{path}: unreadable normalisation ({err})") from None
+
+
+def norm_from_vecnormalize(vecnorm: Any | None) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The same triple from a live ``VecNormalize`` (evaluation during training)."""
+    if vecnorm is None or not vecnorm.norm_obs:
+        return None
+    return (
+        vecnorm.obs_rms.mean.copy(),
+        np.sqrt(vecnorm.obs_rms.var + vecnorm.epsilon),
+        float(vecnorm.clip_obs),
+    )

@@ -1,0 +1,113 @@
+"""Run folders and atomic checkpoints: nothing already saved is torn or lost.
+
+A run folder holds::
+
+    config.yaml            the resolved TrainConfig (written once, at the start)
+    checkpoints/
+      step_<N>.zip         PPO model (policy, optimiser, step count)
+      step_<N>.vecnorm.pkl VecNormalize state (running means, return statistics)
+      latest.json          {"step": N, "model": ..., "vecnorm": ...}: written last
+    model.zip, obs_norm.npz  the final policy and its observation normalisation
+    eval.json, tb/         evaluation results, TensorBoard logs
+
+Every file is written to a temporary name in the same folder and renamed into place
+(``os.replace`` is atomic on POSIX), and ``latest.json`` only ever points at complete
+files, so an interrupted run always resumes from its last good checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+KEEP_CHECKPOINTS = 3
+
+
+class CheckpointError(RuntimeError):
+    """A run folder or checkpoint that cannot be used (missing, corrupt, other task)."""
+
+
+def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
+    """``write(tmp_path)``, then rename onto ``path``; the temporary file never lingers."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Atomic text file."""
+    atomic_write(path, lambda p: p.write_text(text))
+
+
+def save_checkpoint(run_dir: Path, model: Any, vecnorm: Any | None) -> Path:
+    """Save model (+ VecNormalize) at its current step; update ``latest.json`` last."""
+    step = int(model.num_timesteps)
+    folder = run_dir / "checkpoints"
+    model_path = folder / f"step_{step}.zip"
+    atomic_write(model_path, lambda p: model.save(p))
+    entry: dict[str, Any] = {"step": step, "model": model_path.name, "vecnorm": None}
+    if vecnorm is not None:
+        norm_path = folder / f"step_{step}.vecnorm.pkl"
+        atomic_write(norm_path, lambda p: vecnorm.save(str(p)))
+        entry["vecnorm"] = norm_path.name
+    atomic_write_text(folder / "latest.json", json.dumps(entry) + "\n")
+    _prune(folder, keep={model_path.name, entry["vecnorm"]})
+    return model_path
+
+
+def _prune(folder: Path, keep: set[str | None]) -> None:
+    steps = sorted((int(p.stem.split("_")[1]) for p in folder.glob("step_*.zip")), reverse=True)
+    for step in steps[KEEP_CHECKPOINTS:]:
+        for path in (folder / f"step_{step}.zip", folder / f"step_{step}.vecnorm.pkl"):
+            if path.name not in keep and path.exists():
+                path.unlink()
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int]:
+    """``(model, vecnorm or None, step)`` of the newest complete checkpoint."""
+    pointer = run_dir / "checkpoints" / "latest.json"
+    if not pointer.is_file():
+        raise CheckpointError(f"{run_dir}: no checkpoint to resume from (missing {pointer})")
+    try:
+        entry = json.loads(pointer.read_text())
+        model = run_dir / "checkpoints" / entry["model"]
+        norm = run_dir / "checkpoints" / entry["vecnorm"] if entry.get("vecnorm") else None
+        step = int(entry["step"])
+    except (ValueError, KeyError, TypeError) as err:
+        raise CheckpointError(f"{pointer}: corrupt checkpoint index ({err})") from None
+    for path in (model, norm):
+        if path is not None and not path.is_file():
+            raise CheckpointError(f"{run_dir}: checkpoint file {path.name} is missing")
+    return model, norm, step
+
+
+def save_obs_norm(path: Path, vecnorm: Any | None) -> None:
+    """The observation normalisation a deployed policy needs (mean, var, clip), as npz."""
+
+    def write(p: Path) -> None:
+        with open(p, "wb") as fh:
+            if vecnorm is None or not vecnorm.norm_obs:
+                np.savez(fh, enabled=False)
+            else:
+                np.savez(
+                    fh,
+                    enabled=True,
+                    mean=vecnorm.obs_rms.mean,
+                    var=vecnorm.obs_rms.var,
+                    clip=vecnorm.clip_obs,
+                    epsilon=vecnorm.epsilon,
+                )
+
+    atomic_write(path, write)

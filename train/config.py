@@ -1,0 +1,154 @@
+"""Training configuration: YAML (``configs/train/NAME.yaml``) plus ``-o key=value`` overrides.
+
+rl-baselines3-zoo style: hyper-parameters live in YAML, dotted command-line overrides
+(``-o ppo.learning_rate=1e-4 -o env.num_drones=4``) are applied on top, and the
+resolved config is saved into every run folder (``config.yaml``). Unknown keys and
+wrong types raise :class:`rcdpr_env.config.ConfigError` naming the field.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rcdpr_env.config import ConfigError, config_dir
+
+MODES = ("single", "shared")
+
+PPO_KEYS = {
+    "learning_rate",
+    "n_steps",
+    "batch_size",
+    "n_epochs",
+    "gamma",
+    "gae_lambda",
+    "clip_range",
+    "ent_coef",
+    "vf_coef",
+    "max_grad_norm",
+    "target_kl",
+    "policy_kwargs",
+    "use_sde",
+    "sde_sample_freq",
+}
+"""PPO constructor arguments that may be set from the config (``ppo:``)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A resolved training run: task and env overrides, PPO settings, logistics."""
+
+    task: str = "balance"
+    mode: str = "single"  # single policy (Gymnasium) or one policy shared by drones (PettingZoo)
+    env: Mapping[str, Any] = field(default_factory=dict)  # overrides for the task
+    total_timesteps: int = 100_000
+    n_envs: int = 2
+    vec_env: str = "subproc"  # subproc | dummy
+    seed: int = 0
+    normalize_obs: bool = True
+    normalize_reward: bool = True
+    checkpoint_every: int = 20_000  # env steps (summed over envs)
+    eval_every: int = 20_000
+    eval_episodes: int = 3
+    eval_seed: int = 10_000  # evaluation seeds are eval_seed, eval_seed + 1, ...
+    eval_baselines: tuple[str, ...] = ("fixed-frame",)
+    device: str = "cpu"
+    ppo: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError("train.mode", f"must be one of {MODES}, got {self.mode!r}")
+        if self.vec_env not in ("subproc", "dummy"):
+            raise ConfigError(
+                "train.vec_env", f"must be 'subproc' or 'dummy', got {self.vec_env!r}"
+            )
+        for name in ("total_timesteps", "n_envs", "checkpoint_every", "eval_every"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ConfigError(f"train.{name}", f"must be an integer >= 1, got {value!r}")
+        if not isinstance(self.eval_episodes, int) or self.eval_episodes < 0:
+            raise ConfigError(
+                "train.eval_episodes", f"must be an integer >= 0, got {self.eval_episodes!r}"
+            )
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise ConfigError("train.seed", f"must be an integer, got {self.seed!r}")
+        for key in self.ppo:
+            if key not in PPO_KEYS:
+                raise ConfigError(f"train.ppo.{key}", f"unknown key; allowed: {sorted(PPO_KEYS)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for ``config.yaml``."""
+        out = asdict(self)
+        out["eval_baselines"] = list(self.eval_baselines)
+        out["env"], out["ppo"] = dict(self.env), dict(self.ppo)
+        return out
+
+
+def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = data
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError(f"train.{key}", f"'{part}' is not a mapping")
+        node = child
+    node[parts[-1]] = value
+
+
+def parse_overrides(overrides: Sequence[str]) -> list[tuple[str, Any]]:
+    """``["a.b=1", ...]`` into ``[("a.b", 1), ...]`` with YAML-typed values."""
+    out = []
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError("train", f"override {item!r} must look like key=value")
+        key, raw = item.split("=", 1)
+        out.append((key.strip(), yaml.safe_load(raw)))
+    return out
+
+
+def resolve_path(source: str | Path) -> Path:
+    """A config path, or a bare name in ``configs/train/``."""
+    path = Path(source)
+    if not path.suffix:
+        path = config_dir() / "train" / f"{source}.yaml"
+    if not path.is_file():
+        available = sorted(p.stem for p in (config_dir() / "train").glob("*.yaml"))
+        raise FileNotFoundError(
+            f"training config {str(source)!r} not found; available: {available}"
+        )
+    return path
+
+
+def train_config_from_dict(data: Mapping[str, Any]) -> TrainConfig:
+    """Validate a raw mapping (with or without the top-level ``train:`` key)."""
+    raw = dict(data.get("train", data)) if isinstance(data, Mapping) else None
+    if raw is None:
+        raise ConfigError("train", "expected a mapping")
+    allowed = {f.name for f in fields(TrainConfig)}
+    for key in raw:
+        if key not in allowed:
+            raise ConfigError(f"train.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
+    if "eval_baselines" in raw:
+        raw["eval_baselines"] = tuple(raw["eval_baselines"] or ())
+    return TrainConfig(**raw)
+
+
+def load_train_config(
+    source: str | Path | Mapping[str, Any], overrides: Sequence[str] = ()
+) -> TrainConfig:
+    """Load a training config and apply dotted ``key=value`` overrides."""
+    if isinstance(source, Mapping):
+        data = copy.deepcopy(dict(source))
+    else:
+        loaded = yaml.safe_load(resolve_path(source).read_text()) or {}
+        data = dict(loaded.get("train", loaded))
+    for key, value in parse_overrides(overrides):
+        _set_dotted(data, key, value)
+    return train_config_from_dict(data)

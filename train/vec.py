@@ -1,0 +1,159 @@
+"""Vectorised environments for stable-baselines3, in both training modes.
+
+* ``single``: ``gymnasium.make("rcdpr_env/CableTransport-v0")`` in SB3's Subproc/Dummy
+  VecEnv; one policy outputs every drone's command.
+* ``shared``: parameter sharing over the PettingZoo API. Each parallel env becomes a
+  :class:`StackedAgentsEnv` (``(m, obs_dim)`` observations, ``(m, 2)`` actions), those
+  run in Subproc/Dummy VecEnv, and :class:`AgentsAsEnvs` presents every drone as one env
+  slot, so a single PPO policy acts for all drones (each drone's experience is a
+  separate trajectory with the shared team reward).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import (
+    DummyVecEnv,
+    SubprocVecEnv,
+    VecEnv,
+    VecEnvWrapper,
+    VecMonitor,
+)
+
+from train.config import TrainConfig
+
+
+class StackedAgentsEnv(gym.Env):
+    """A PettingZoo parallel env as one Gymnasium env with stacked per-agent arrays."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    def __init__(self, task: str, overrides: Mapping[str, Any] | None = None) -> None:
+        import rcdpr_env
+
+        self.penv = rcdpr_env.parallel_env(task=task, **dict(overrides or {}))
+        self.agent_names = list(self.penv.possible_agents)
+        one_obs = self.penv.observation_space(self.agent_names[0])
+        one_act = self.penv.action_space(self.agent_names[0])
+        m = len(self.agent_names)
+        self.observation_space = gym.spaces.Box(
+            np.broadcast_to(one_obs.low, (m, *one_obs.shape)),
+            np.broadcast_to(one_obs.high, (m, *one_obs.shape)),
+            dtype=np.float32,
+        )
+        self.action_space = gym.spaces.Box(
+            np.broadcast_to(one_act.low, (m, *one_act.shape)),
+            np.broadcast_to(one_act.high, (m, *one_act.shape)),
+            dtype=np.float32,
+        )
+
+    def _stack(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        return np.stack([obs[a] for a in self.agent_names]).astype(np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the parallel env; the info is drone 0's (the team's shared info)."""
+        super().reset(seed=seed)
+        obs, infos = self.penv.reset(seed=seed, options=options)
+        return self._stack(obs), infos[self.agent_names[0]]
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One parallel step with row i of ``action`` for drone i."""
+        actions = {a: action[i] for i, a in enumerate(self.agent_names)}
+        obs, rewards, terms, truncs, infos = self.penv.step(actions)
+        first = self.agent_names[0]
+        return (
+            self._stack(obs),
+            float(rewards[first]),
+            bool(any(terms.values())),
+            bool(any(truncs.values())),
+            infos[first],
+        )
+
+    def close(self) -> None:
+        """Close the parallel env."""
+        self.penv.close()
+
+
+class AgentsAsEnvs(VecEnvWrapper):
+    """``(n_envs, m, ·)`` → ``(n_envs · m, ·)``: every drone is one slot of a shared policy.
+
+    Slot ``k = env · m + agent``. Rewards and dones are the team's, repeated per drone;
+    each slot's info is a copy of its env's info with ``agent_index`` and, at episode
+    end, that drone's row of ``terminal_observation``.
+    """
+
+    def __init__(self, venv: VecEnv) -> None:
+        obs, act = venv.observation_space, venv.action_space
+        assert isinstance(obs, gym.spaces.Box) and isinstance(act, gym.spaces.Box)
+        self.m = obs.shape[0]
+        super().__init__(
+            venv,
+            observation_space=gym.spaces.Box(obs.low[0], obs.high[0], dtype=np.float32),
+            action_space=gym.spaces.Box(act.low[0], act.high[0], dtype=np.float32),
+        )
+        self.num_envs = venv.num_envs * self.m
+
+    def reset(self) -> np.ndarray:
+        """Reset every env; one observation row per drone slot."""
+        obs = self.venv.reset()
+        return np.asarray(obs).reshape(self.num_envs, -1)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Group the slots' actions back per env."""
+        self.venv.step_async(np.asarray(actions).reshape(self.venv.num_envs, self.m, -1))
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Spread each env's step over its drones' slots."""
+        obs, rewards, dones, infos = self.venv.step_wait()
+        slot_infos: list[dict[str, Any]] = []
+        for info in infos:
+            for j in range(self.m):
+                slot = dict(info)
+                slot["agent_index"] = j
+                if "terminal_observation" in info:
+                    slot["terminal_observation"] = info["terminal_observation"][j]
+                slot_infos.append(slot)
+        return (
+            np.asarray(obs).reshape(self.num_envs, -1),
+            np.repeat(rewards, self.m),
+            np.repeat(dones, self.m),
+            slot_infos,
+        )
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        """Per slot: whether its env is wrapped (used by SB3's evaluation helpers)."""
+        per_env = self.venv.env_is_wrapped(wrapper_class)
+        return [w for w in per_env for _ in range(self.m)]
+
+
+def _single_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.Env]:
+    def make() -> gym.Env:
+        import rcdpr_env  # noqa: F401 - registers the env in the worker process
+
+        return gym.make("rcdpr_env/CableTransport-v0", task=task, **dict(overrides))
+
+    return make
+
+
+def _stacked_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.Env]:
+    def make() -> gym.Env:
+        return StackedAgentsEnv(task, overrides)  # the parallel env truncates by itself
+
+    return make
+
+
+def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
+    """The training VecEnv of a config (monitored; normalisation is added by the caller)."""
+    n = cfg.n_envs if n_envs is None else n_envs
+    factory = _single_env if cfg.mode == "single" else _stacked_env
+    fns = [factory(cfg.task, cfg.env) for _ in range(n)]
+    venv: VecEnv = SubprocVecEnv(fns) if cfg.vec_env == "subproc" and n > 1 else DummyVecEnv(fns)
+    venv.seed(cfg.seed)
+    venv = VecMonitor(venv)
+    return AgentsAsEnvs(venv) if cfg.mode == "shared" else venv
