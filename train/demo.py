@@ -1,9 +1,13 @@
-"""``make demo``: the most end-to-end run that exists so far.
+"""``make demo``: train briefly, evaluate against the baselines, reproduce the paper.
 
-Reproduces the paper's three scenarios on MuJoCo (closed loop with tension
-distribution), writes per-scenario time series, metrics and plots under
-``--out``, a video of ``paper_sim1``, and a Markdown table of the metrics.
-Training and evaluation against the baselines join it with the environment issues.
+1. trains a short shared-policy PPO run (``configs/train/demo.yaml``) into
+   ``OUT/demo_run`` (replaced on every run, so the demo is idempotent);
+2. evaluates it against every baseline on held-out seeds of the balance task:
+   ``OUT/eval/results.{md,json,csv}``, an episode plot per policy and a video of the
+   trained policy's first episode;
+3. reproduces the paper's three scenarios: ``OUT/NAME/{timeseries.npz, metrics.json,
+   *.png}`` and ``OUT/paper_sim1/paper_sim1.mp4``;
+4. writes both tables into ``OUT/results.md``.
 """
 
 from __future__ import annotations
@@ -15,6 +19,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 SCENARIOS = ("paper_sim1", "paper_sim2", "paper_experiment")
+EVAL_EPISODES = 3
+EVAL_SEED = 1000
 TABLE_KEYS = (
     ("payload_task_pos_rms_cm", "task pos RMS (cm)"),
     ("payload_rot_rms_deg", "rot RMS (deg)"),
@@ -46,19 +52,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results"))
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
+    import shutil
+
+    from train.config import load_train_config
+    from train.evaluate import BASELINES, run_evaluation
+    from train.ppo import train
     from train.reproduce import reproduce
 
+    run_dir = args.out / "demo_run"
+    shutil.rmtree(run_dir, ignore_errors=True)
+    print("[demo] training PPO (configs/train/demo.yaml) ...", flush=True)
+    train(load_train_config("demo"), run_dir, progress_bar=False)
+    print("[demo] evaluating against the baselines ...", flush=True)
+    eval_table = run_evaluation([*BASELINES, str(run_dir)], "balance", {}, EVAL_EPISODES,
+                                EVAL_SEED, args.out / "eval", video=True)
     results = {}
     for name in SCENARIOS:
-        print(f"[demo] {name} ...", flush=True)
+        print(f"[demo] reproducing {name} ...", flush=True)
         results[name] = reproduce(name, args.out / name, video=name == "paper_sim1")
-    table = metrics_table(results)
-    (args.out / "results.md").write_text("# Paper reproduction (rcdpr-reproduce)\n\n" + table)
-    print(table)
-    print(
-        f"[demo] wrote {args.out}/results.md, plots and timeseries per scenario, "
-        f"video {args.out}/paper_sim1/paper_sim1.mp4"
+    paper_table = metrics_table(results)
+    (args.out / "results.md").write_text(
+        f"# rcdpr-env demo\n\n## Balance task: trained policy vs baselines "
+        f"({EVAL_EPISODES} episodes, seeds {EVAL_SEED}+)\n\n{eval_table}\n"
+        f"## Paper reproduction (rcdpr-reproduce)\n\n{paper_table}"
     )
+    print(eval_table)
+    print(paper_table)
+    print(f"[demo] wrote {args.out}/results.md, {args.out}/eval/ (plots, video) and the "
+          f"paper reproduction per scenario (video {args.out}/paper_sim1/paper_sim1.mp4)")
     return 0
 
 
