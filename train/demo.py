@@ -64,8 +64,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("[demo] training PPO (configs/train/demo.yaml) ...", flush=True)
     train(load_train_config("demo"), run_dir, progress_bar=False)
     print("[demo] evaluating against the baselines ...", flush=True)
-    eval_table = run_evaluation([*BASELINES, str(run_dir)], "balance", {}, EVAL_EPISODES,
-                                EVAL_SEED, args.out / "eval", video=True)
+    eval_table = run_evaluation(
+        [*BASELINES, str(run_dir)],
+        "balance",
+        {},
+        EVAL_EPISODES,
+        EVAL_SEED,
+        args.out / "eval",
+        video=[run_dir.name],
+    )
     results = {}
     for name in SCENARIOS:
         print(f"[demo] reproducing {name} ...", flush=True)
@@ -78,8 +85,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(eval_table)
     print(paper_table)
-    print(f"[demo] wrote {args.out}/results.md, {args.out}/eval/ (plots, video) and the "
-          f"paper reproduction per scenario (video {args.out}/paper_sim1/paper_sim1.mp4)")
+    print(
+        f"[demo] wrote {args.out}/results.md, {args.out}/eval/ (plots, video) and the "
+        f"paper reproduction per scenario (video {args.out}/paper_sim1/paper_sim1.mp4)"
+    )
     return 0
 
 

@@ -179,9 +179,12 @@ def run_evaluation(
     episodes: int,
     seed: int,
     out_dir: Path,
-    video: bool = False,
+    video: bool | Sequence[str] = False,
 ) -> str:
     """``rcdpr-eval``: evaluate every policy, write tables and per-policy episode plots.
+
+    ``video``: True renders the first episode of every policy to MP4, a sequence of
+    policy labels only those (rendering costs about 0.1 s a frame).
 
     Trained policies are checked against the task's spaces before any episode runs, and
     a policy trained on another task is refused.
@@ -202,7 +205,8 @@ def run_evaluation(
     results: dict[str, dict[str, Any]] = {}
     for label, policy in resolved:
         frames: list[np.ndarray] = []
-        overrides = {**dict(env_overrides), **({"render_mode": "rgb_array"} if video else {})}
+        filmed = video is True or (not isinstance(video, bool) and label in video)
+        overrides = {**dict(env_overrides), **({"render_mode": "rgb_array"} if filmed else {})}
         stats = evaluate(
             policy,
             task,
@@ -210,7 +214,7 @@ def run_evaluation(
             episodes,
             seed,
             record=True,
-            on_step=_frame_recorder(frames) if video else None,
+            on_step=_frame_recorder(frames) if filmed else None,
         )
         results[label] = summarize(stats)
         plot_episode(
