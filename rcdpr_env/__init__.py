@@ -1,0 +1,43 @@
+"""rcdpr-env: quadrotors carrying a cable-suspended payload, as Gymnasium / PettingZoo envs.
+
+Importing the package registers ``rcdpr_env/CableTransport-v0`` with Gymnasium (the
+environment classes are imported only when an env is made)::
+
+    import gymnasium
+    import rcdpr_env
+
+    env = gymnasium.make("rcdpr_env/CableTransport-v0", task="balance")
+    par = rcdpr_env.parallel_env(task="gap")
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import gymnasium
+
+if TYPE_CHECKING:
+    from rcdpr_env.envs.parallel_env import CableTransportParallelEnv
+
+__version__ = "0.1.0"
+
+ENV_ID = "rcdpr_env/CableTransport-v0"
+MAX_EPISODE_STEPS = 400  # 20 s at 20 Hz
+
+if ENV_ID not in gymnasium.envs.registry:  # importlib.reload must not register twice
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="rcdpr_env.envs.gym_env:CableTransportEnv",
+        max_episode_steps=MAX_EPISODE_STEPS,
+    )
+
+
+def parallel_env(task: str = "balance", **overrides: Any) -> CableTransportParallelEnv:
+    """The PettingZoo Parallel env of ``task`` (``render_mode``, ``max_episode_steps`` and
+    every :class:`rcdpr_env.envs.tasks.TaskConfig` field are accepted as keywords)."""
+    from rcdpr_env.envs.parallel_env import CableTransportParallelEnv
+
+    return CableTransportParallelEnv(task, **overrides)
+
+
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "parallel_env"]

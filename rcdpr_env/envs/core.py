@@ -30,6 +30,7 @@ from rcdpr_env.envs.rewards import RewardInputs, reward_terms
 from rcdpr_env.envs.scenes import Scene, formation_radius
 from rcdpr_env.envs.tasks import TaskConfig, make_task_config
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
+from rcdpr_env.sim.model import GeometryError, check_geometry
 from rcdpr_env.sim.references import HoldReference
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FilteredRates
@@ -52,14 +53,43 @@ class StepOutcome:
     info: dict[str, Any]
 
 
+# Cable twists tried, largest first, when a team size makes neighbouring drones overlap.
+_FALLBACK_TWISTS_DEG = (5.0, 2.5, 1.25)
+
+
+def _fits(cfg: SystemConfig) -> bool:
+    try:
+        check_geometry(cfg)
+    except GeometryError:
+        return False
+    return True
+
+
 def _system_for(task: TaskConfig) -> SystemConfig:
     overrides = list(task.system_overrides)
-    if task.num_drones is not None:
-        overrides.append(f"team.num_drones={int(task.num_drones)}")
-        given = any(o.split("=", 1)[0].strip() == "task_dofs" for o in overrides)
-        if int(task.num_drones) < 6 and not given:
-            overrides.append("task_dofs=[x, y, z]")  # 6 DoF need at least 6 cables
-    return load_system_config(task.system, overrides)
+    if task.num_drones is None:
+        return load_system_config(task.system, overrides)
+    overrides.append(f"team.num_drones={int(task.num_drones)}")
+    given = {o.split("=", 1)[0].strip() for o in overrides}
+    if int(task.num_drones) < 6 and "task_dofs" not in given:
+        overrides.append("task_dofs=[x, y, z]")  # 6 DoF need at least 6 cables
+    cfg = load_system_config(task.system, overrides)
+    if "team.cable_twist_deg" in given or _fits(cfg):
+        return cfg
+    # The ring layout alternates the cable azimuths by ±twist, so with more drones than
+    # the system was drawn for (default: 8 at 10°; overlap from m = 10 on) neighbours
+    # collide: use the largest smaller twist that keeps them apart (some twist is kept
+    # for the yaw moment). If none does, building the model raises the original error.
+    for twist in _FALLBACK_TWISTS_DEG:
+        try:
+            candidate = load_system_config(
+                task.system, [*overrides, f"team.cable_twist_deg={twist}"]
+            )
+        except ConfigError:  # e.g. an explicit layout, which has no twist
+            break
+        if _fits(candidate):
+            return candidate
+    return cfg
 
 
 class TransportCore:

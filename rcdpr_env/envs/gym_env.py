@@ -1,0 +1,288 @@
+"""Gymnasium face of the cable transport environment (one policy acts for the whole team)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from rcdpr_env.envs.core import ACTION_DIM, TransportCore
+from rcdpr_env.envs.observations import OBS_LIMIT
+
+RENDER_MODES = ("human", "rgb_array")
+
+
+def check_render_mode(render_mode: str | None) -> None:
+    """``render_mode`` must be ``None`` or one of :data:`RENDER_MODES`."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
+
+
+class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
+    r"""## Description
+
+    A team of ``m`` quadrotors (8 by default) carries a rigid box payload on ``m``
+    cables: the team is a reconfigurable cable-driven parallel robot (C. Masone,
+    H. H. Bülthoff, P. Stegagno, "Cooperative Transportation of a Payload using
+    Quadrotors: a Reconfigurable Cable-Driven Parallel Robot", IROS 2016). Inside every
+    env step the paper's dual-space controller runs in closed loop on a MuJoCo
+    simulation (slack-capable cables): it makes the payload track its reference pose,
+    distributes the required wrench among the cables (tensions bounded in
+    ``[t_min, t_max]``) and flies each drone to its cable anchor. What the controller
+    leaves free is the *internal motion* of the team, the rotation of each cable about
+    its attachment point, which does not disturb the payload: that is what the agent
+    chooses, one 2-D rate per cable.
+
+    One env step is ``control_ticks_per_step`` control ticks (5 × 10 ms = 0.05 s,
+    20 Hz). The tasks (``configs/tasks/*.yaml``):
+
+    * ``balance``: follow a random smooth 6-DoF payload trajectory (new amplitudes,
+      periods and phases every episode) while keeping the cable tensions near the
+      middle of their range.
+    * ``formation``: follow a gentle trajectory and reach a commanded formation radius
+      (mean horizontal drone distance from the payload) that jumps every 5 s.
+    * ``gap``: carry the payload along +x through a window narrower than the resting
+      formation; the team must shrink to pass (paper, Remark 4). Touching a wall ends
+      the episode.
+
+    This class is a thin face over :class:`rcdpr_env.envs.core.TransportCore`; the
+    PettingZoo face :class:`rcdpr_env.envs.parallel_env.CableTransportParallelEnv`
+    runs exactly the same logic with one agent per drone.
+
+    ```python
+    import gymnasium
+    import rcdpr_env  # registers rcdpr_env/CableTransport-v0
+
+    env = gymnasium.make("rcdpr_env/CableTransport-v0", task="gap", num_drones=8)
+    obs, info = env.reset(seed=0)
+    ```
+
+    ## Action Space
+
+    ``Box(-1, 1, (2m,), float32)``. The flat action is reshaped row-major to
+    ``(m, 2)``: drone ``i`` owns entries ``2i`` and ``2i + 1``, ``(a_i0, a_i1)``.
+    Values outside ``[-1, 1]`` are clipped; NaN / inf or a wrong shape raise
+    ``ValueError`` (naming the drone, ``drone_i``, for a non-finite entry).
+
+    | Num      | Action                                                    | Min | Max |
+    |----------|-----------------------------------------------------------|-----|-----|
+    | 2i       | drone i: azimuth rate of its cable (along ``u_i``)        | -1  | 1   |
+    | 2i + 1   | drone i: elevation rate of its cable (along ``v_i``)      | -1  | 1   |
+
+    For cable ``i`` with reference direction ``n_i`` (from the payload attachment point
+    to the drone) expressed in the *action frame*, ``(u_i, v_i)`` is the tangent basis
+    of the sphere at ``n_i``: ``u_i = normalize(e3 × n_i)`` turns the cable
+    counter-clockwise about the frame's z axis (azimuth) and ``v_i = u_i × n_i`` tilts
+    it away from that axis (elevation); within 1e-6 of the axis ``u_i`` falls back to
+    the frame's y axis projected on the tangent plane. The target cable angular
+    velocity is ``ω_i = max_rate · n_i × (a_i0 u_i + a_i1 v_i)`` (``max_rate`` =
+    0.5 rad/s by default), smoothed by a critically damped 2nd-order filter (time
+    constant ``action_time_constant``) so that the controller's feed-forward stays exact.
+
+    * ``action_frame: payload`` (``balance``, ``formation``): ω is relative to the
+      payload *reference* frame, ``ω_n = ω_d + R_d ω``. The zero action keeps every
+      cable fixed in the payload frame: the paper's eq. (29), the controller alone.
+    * ``action_frame: world`` (``gap``): ``ω_n = ω``; the zero action holds the cables
+      still in the world frame.
+
+    ## Observation Space
+
+    ``Box(-10, 10, (m · obs_dim,), float32)``: the concatenation of the per-agent
+    observation rows, drone 0 first (``obs_dim = 28 + 3k`` with ``k = neighbours``,
+    2 by default: 34). Row ``i`` (every entry clipped to ``[-10, 10]``):
+
+    | slice      | size | content                                                          |
+    |------------|------|------------------------------------------------------------------|
+    | 0:3        | 3    | payload position error ``p_d − p`` / 0.1 m (world)               |
+    | 3:6        | 3    | payload rotation error ``log(R_d Rᵀ)`` / 0.2 rad (world)         |
+    | 6:12       | 6    | payload twist ``(ṗ, ω)`` (m/s, rad/s, world)                     |
+    | 12:15      | 3    | own cable direction in the payload frame                         |
+    | 15:18      | 3    | own attachment point ``b_i^L`` / 0.2 m (which drone it is)       |
+    | 18:22      | 4    | own tension: commanded, measured (both ``(t − t_m)/h``), lower   |
+    |            |      | and upper margins ``/h``; ``t_m``, ``h`` = middle, half range    |
+    | 22:25      | 3    | task goal (below)                                                |
+    | 25:28      | 3    | own smoothed internal-motion rate (action frame) / max_rate      |
+    | 28:28+3k   | 3k   | positions of the k nearest drones relative to this one, payload  |
+    |            |      | frame, / 1 m, nearest first                                      |
+
+    Goal entries: ``balance`` and ``formation``: ``(target radius, radius − target,
+    0)`` in m; ``gap``: ``(window_x − p_x, window half width, team half extent)`` in m.
+    With ``observation_noise_std > 0`` Gaussian noise is added to the scaled entries.
+
+    ## Rewards
+
+    A weighted sum of named terms (Gymnasium MuJoCo v5 style). ``info["reward_terms"]``
+    holds every *weighted* term (0.0 for terms the task leaves out); they sum to the
+    reward. Weights are in ``reward_weights`` (``configs/tasks/*.yaml``).
+
+    | term            | unweighted value (per env step)                                  |
+    |-----------------|------------------------------------------------------------------|
+    | alive           | 1                                                                |
+    | tension_balance | −mean_i ((t_i − t_m)/h)² (commanded tensions)                    |
+    | tension_margin  | −max(0, 1 − min_i margin_i / (0.1 · 2h)) (margin to either bound)|
+    | formation       | −formation error / 0.1 m                                         |
+    | separation      | −Σ_pairs max(0, 1 − d_ij / (1.5 · safe distance))                |
+    | cable_clearance | −Σ_pairs max(0, 1 − c_ij / 0.1 m) (cable-cable segment distance) |
+    | tracking        | −(\|p_d − p\| / 0.05 m + \|log(R_d Rᵀ)\| / 0.05 rad)             |
+    | smoothness      | −mean_i \|a_i − a_i,prev\|² (clipped actions)                    |
+
+    The formation error is the radius error (``balance``, ``formation``) or, for
+    ``gap``, the excess of the team's half width over the window's while the payload is
+    near the window.
+
+    ## Starting State
+
+    The MuJoCo ``hover`` keyframe: the payload at rest at ``initial_position``
+    (``[0, 0, 1]`` m; ``gap``: ``[-1.6, 0, 1]``) with identity attitude, the cables
+    along their resting directions (ring layout, 60° from vertical), each drone tilted
+    to hold its hover tension. What is random (drawn from the seeded ``np_random``):
+    the ``balance`` / ``formation`` reference trajectory (amplitudes 30–100 % of the
+    configured maxima, periods, phases), the ``formation`` radius schedule, the
+    physics perturbations of ``randomize`` and the wind and observation noise, when
+    enabled. The ``gap`` task is deterministic by default. The same seed gives the same
+    trajectory bit for bit.
+
+    ## Episode End
+
+    ``terminated`` is True when one of these happens; ``info["termination_reason"]``
+    names it (``None`` otherwise):
+
+    | reason          | condition                                                            |
+    |-----------------|----------------------------------------------------------------------|
+    | unstable        | the simulation blew up (non-finite or runaway state)                 |
+    | cable_slack     | a measured tension below ``slack_tension`` for ``slack_time`` s      |
+    | td_infeasible   | the tension distribution infeasible for ``infeasible_time`` s        |
+    | drone_collision | two drones closer than ``min_drone_distance`` (0: 2 drone radii)     |
+    | wall_collision  | a drone touches a wall of the window (``gap``)                       |
+    | ground_contact  | a drone below its radius or the payload below 0.1 m                  |
+    | payload_error   | payload position error > ``max_position_error`` or rotation error    |
+    |                 | > ``max_rotation_error``                                             |
+
+    The first three are checked at every control tick (the step then ends early), the
+    others at the end of the step. ``truncated`` is True when the ``TimeLimit`` wrapper
+    of the registration reaches ``max_episode_steps = 400`` (20 s); the env itself
+    always returns ``truncated=False``.
+
+    ## Info
+
+    ``tension_cmd`` (m,), ``tension_meas`` (m,), ``tension_no_td`` (m,) (the λ = 0
+    solution), ``td_feasible`` (bool), ``cable_dirs`` (m, 3) (measured, world),
+    ``payload_pos_err`` (m), ``payload_rot_err`` (rad), ``formation_err`` (m),
+    ``formation_radius`` (m), ``reward_terms`` (dict), ``termination_reason``
+    (``None`` or str), ``time`` (s). The arrays are fresh every step.
+
+    ## Arguments
+
+    ```python
+    gymnasium.make("rcdpr_env/CableTransport-v0", task="balance", render_mode=None, **overrides)
+    ```
+
+    * ``task``: ``"balance"``, ``"formation"`` or ``"gap"``.
+    * ``render_mode``: ``None``, ``"rgb_array"`` (640 × 480 frames from the tracking
+      camera, cables coloured by tension; headless with ``MUJOCO_GL=egl``) or
+      ``"human"`` (MuJoCo's passive viewer, synced at every step).
+    * ``overrides``: any field of :class:`rcdpr_env.envs.tasks.TaskConfig`, merged into
+      the task's YAML defaults (nested mappings merge key by key). Unknown keys or bad
+      values raise :class:`rcdpr_env.config.ConfigError` naming the field.
+
+    | override              | default  | meaning                                                  |
+    |-----------------------|----------|----------------------------------------------------------|
+    | system                | default  | system config name (``configs/systems/NAME.yaml``)       |
+    | system_overrides      | ()       | dotted ``key=value`` overrides of the system config      |
+    | num_drones            | None     | team size m in 3..16 (None: the system's, 8); below 6    |
+    |                       |          | the payload task drops to ``[x, y, z]``                  |
+    | control_ticks_per_step| 5        | control ticks (10 ms) per env step                       |
+    | max_rate              | 0.5      | rad/s of cable rotation at \|action\| = 1                |
+    | action_frame          | payload  | ``payload`` or ``world`` (``gap``: world)                |
+    | action_time_constant  | 0.15     | s, smoothing of the commanded rates                      |
+    | neighbours            | 2        | k nearest drones observed (0..15, ≤ m − 1)               |
+    | reference             | per task | payload reference spec (amplitudes, periods, speed, ...) |
+    | goal                  | per task | formation radius schedule or window geometry             |
+    | reward_weights        | per task | weight of each reward term (unknown terms rejected)      |
+    | termination           | see above| ``slack_tension``, ``slack_time``, ``infeasible_time``,  |
+    |                       |          | ``max_position_error``, ``max_rotation_error``,          |
+    |                       |          | ``min_drone_distance``                                   |
+    | randomize             | {}       | relative spreads of ``payload_mass``, ``payload_inertia``,|
+    |                       |          | ``cable_length``; ``payload_com`` in m (physics only)    |
+    | wind_force_std        | 0.0      | N, Ornstein-Uhlenbeck gusts on drones and payload        |
+    | wind_time_constant    | 1.0      | s                                                        |
+    | observation_noise_std | 0.0      | std of Gaussian noise on the scaled observations         |
+    | action_delay_steps    | 0        | env steps between an action and its effect               |
+
+    The MuJoCo handles are ``env.unwrapped.model`` and ``env.unwrapped.data``; the
+    shared core is ``env.unwrapped.core``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    # Class default for gymnasium.make; each instance sets its own render_fps (as in
+    # Gymnasium's MuJoCo envs), so this is an overridable attribute, not a ClassVar.
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 20}  # noqa: RUF012
+
+    def __init__(
+        self, task: str = "balance", render_mode: str | None = None, **overrides: Any
+    ) -> None:
+        check_render_mode(render_mode)
+        self.core = TransportCore(task, render_mode, **overrides)
+        self.render_mode = render_mode
+        self.num_agents = self.core.num_agents
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.core.step_dt)}
+        m = self.num_agents
+        self.action_space = spaces.Box(-1.0, 1.0, (ACTION_DIM * m,), np.float32)
+        self.observation_space = spaces.Box(
+            -OBS_LIMIT, OBS_LIMIT, (m * self.core.obs_dim,), np.float32
+        )
+
+    # ------------------------------------------------------------------ handles
+    @property
+    def model(self) -> Any:
+        """The MuJoCo ``MjModel`` of the current episode."""
+        return self.core.model
+
+    @property
+    def data(self) -> Any:
+        """The MuJoCo ``MjData`` of the current episode."""
+        return self.core.data
+
+    @property
+    def dt(self) -> float:
+        """Duration of one env step (s)."""
+        return self.core.step_dt
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode; everything random is drawn from ``self.np_random``."""
+        super().reset(seed=seed)
+        obs, info = self.core.reset(self.np_random)
+        if self.render_mode == "human":
+            self.core.render()
+        return obs.reshape(-1).copy(), info
+
+    def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Advance one env step (``control_ticks_per_step`` control ticks)."""
+        a = np.asarray(action, dtype=float)
+        expected = self.action_space.shape
+        if a.shape != expected:
+            raise ValueError(
+                f"action must have shape {expected} (2 entries per drone, drone_i at 2i, 2i+1), "
+                f"got {a.shape}"
+            )
+        out = self.core.step(a.reshape(self.num_agents, ACTION_DIM))
+        if self.render_mode == "human":
+            self.core.render()
+        return out.observations.reshape(-1).copy(), out.reward, out.terminated, False, out.info
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """An ``(H, W, 3)`` uint8 frame (``rgb_array``), a viewer sync (``human``) or None."""
+        return self.core.render()
+
+    def close(self) -> None:
+        """Release rendering resources (safe to call twice)."""
+        self.core.close()

@@ -1,0 +1,241 @@
+"""PettingZoo face of the cable transport environment (one agent per drone)."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from pettingzoo import ParallelEnv
+
+from rcdpr_env.config import ConfigError
+from rcdpr_env.envs.core import ACTION_DIM, TransportCore, agent_name
+from rcdpr_env.envs.gym_env import RENDER_MODES, check_render_mode
+from rcdpr_env.envs.observations import OBS_LIMIT
+
+AgentID = str
+Observation = NDArray[np.float32]
+Action = NDArray[np.float32]
+
+
+class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
+    r"""## Description
+
+    The multi-agent face of the cable transport environment: one agent per drone,
+    ``"drone_0"`` … ``"drone_{m-1}"``, all acting at once (PettingZoo Parallel API).
+    The physics, the paper's controller running inside each step, the tasks, the
+    action basis, the observation layout, the reward terms, the starting state and the
+    termination reasons are exactly those of the Gymnasium face: see
+    :class:`rcdpr_env.envs.gym_env.CableTransportEnv`, whose env card this one only
+    complements. Both faces run the same :class:`rcdpr_env.envs.core.TransportCore`.
+
+    ```python
+    import rcdpr_env
+
+    env = rcdpr_env.parallel_env(task="formation", num_drones=8)
+    observations, infos = env.reset(seed=0)
+    actions = {agent: env.action_space(agent).sample() for agent in env.agents}
+    observations, rewards, terminations, truncations, infos = env.step(actions)
+    ```
+
+    ## Action Space
+
+    Per agent ``Box(-1, 1, (2,), float32)``: drone ``i``'s ``(a_i0, a_i1)``, the
+    azimuth and elevation rates of its cable in the tangent basis of the action frame
+    (see the Gymnasium env card; the zero action is the paper's eq. 29 when
+    ``action_frame`` is ``payload``). Values outside ``[-1, 1]`` are clipped. A missing
+    agent, an unknown agent, a wrong shape or a NaN / inf action raise ``ValueError``
+    naming the agent.
+
+    ## Observation Space
+
+    Per agent ``Box(-10, 10, (obs_dim,), float32)`` with ``obs_dim = 28 + 3k``
+    (``k = neighbours``, 2 by default: 34): the agent's own row of the observation
+    table of the Gymnasium env card (shared payload error and twist, own cable, own
+    tension, goal, own rate, k nearest neighbours). Every agent gets its own array.
+
+    ``state()`` is the global observation, the concatenation of every agent's row,
+    drone 0 first: ``state_space = Box(-10, 10, (m · obs_dim,), float32)``, equal to
+    the Gymnasium face's observation.
+
+    ## Rewards
+
+    A team reward: every agent receives the same value, the weighted sum of the terms in
+    ``infos[agent]["reward_terms"]`` (table in the Gymnasium env card).
+
+    ## Starting State
+
+    As in the Gymnasium face. ``reset(seed=s)`` draws everything random from
+    ``np.random.default_rng(s)``: the same seed gives the same trajectory bit for bit.
+    ``reset()`` without a seed continues the env's generator (seeded by the last seeded
+    reset, or fresh OS entropy when the env was never seeded), like Gymnasium.
+
+    ## Episode End
+
+    On a termination (reasons in the Gymnasium env card) every agent's termination is
+    True; every agent's truncation is True when the episode reaches
+    ``max_episode_steps`` (400 by default, 20 s), as with Gymnasium's ``TimeLimit``.
+    After either, ``agents`` is empty until the next ``reset``.
+
+    ## Info
+
+    ``infos[agent]`` is the core info dict of the Gymnasium face (each agent gets its
+    own copy) plus ``"agent_index"`` (``i`` for ``"drone_i"``).
+
+    ## Arguments
+
+    ```python
+    rcdpr_env.parallel_env(task="balance", render_mode=None, max_episode_steps=400, **overrides)
+    ```
+
+    ``task``, ``render_mode`` and ``overrides`` as in the Gymnasium env card
+    (every :class:`rcdpr_env.envs.tasks.TaskConfig` field); ``max_episode_steps``: the
+    episode length before truncation.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    # Each instance sets its own render_fps: an overridable attribute, not a ClassVar.
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "name": "rcdpr_cable_transport_v0",
+        "render_modes": list(RENDER_MODES),
+        "is_parallelizable": True,
+        "render_fps": 20,
+    }
+
+    def __init__(
+        self,
+        task: str = "balance",
+        render_mode: str | None = None,
+        max_episode_steps: int = 400,
+        **overrides: Any,
+    ) -> None:
+        check_render_mode(render_mode)
+        if (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):
+            raise ConfigError(
+                "max_episode_steps", f"must be an integer >= 1, got {max_episode_steps!r}"
+            )
+        self.core = TransportCore(task, render_mode, **overrides)
+        self.render_mode = render_mode
+        self.max_episode_steps = int(max_episode_steps)
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.core.step_dt)}
+        m, obs_dim = self.core.num_agents, self.core.obs_dim
+        self.possible_agents = [agent_name(i) for i in range(m)]
+        self.agents: list[AgentID] = []
+        self._obs_boxes = {
+            agent: spaces.Box(-OBS_LIMIT, OBS_LIMIT, (obs_dim,), np.float32)
+            for agent in self.possible_agents
+        }
+        self._act_boxes = {
+            agent: spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
+            for agent in self.possible_agents
+        }
+        # PettingZoo's optional dicts, holding the very same space objects.
+        self.observation_spaces = dict[AgentID, spaces.Space](self._obs_boxes)
+        self.action_spaces = dict[AgentID, spaces.Space](self._act_boxes)
+        self.state_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (m * obs_dim,), np.float32)
+        self._rng = np.random.default_rng()
+        self._steps = 0
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: AgentID) -> spaces.Box:
+        """``Box(-10, 10, (obs_dim,), float32)`` (the same object on every call)."""
+        return self._obs_boxes[agent]
+
+    def action_space(self, agent: AgentID) -> spaces.Box:
+        """``Box(-1, 1, (2,), float32)`` (the same object on every call)."""
+        return self._act_boxes[agent]
+
+    def state(self) -> NDArray[np.float32]:
+        """The global observation: every agent's latest row concatenated, drone 0 first."""
+        return self.core.last_obs.reshape(-1).astype(np.float32, copy=True)
+
+    # ------------------------------------------------------------------ handles
+    @property
+    def model(self) -> Any:
+        """The MuJoCo ``MjModel`` of the current episode."""
+        return self.core.model
+
+    @property
+    def data(self) -> Any:
+        """The MuJoCo ``MjData`` of the current episode."""
+        return self.core.data
+
+    # ------------------------------------------------------------------ API
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[AgentID, Observation], dict[AgentID, dict[str, Any]]]:
+        """Start an episode; ``seed`` reseeds the env's generator (``default_rng(seed)``)."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        obs, info = self.core.reset(self._rng)
+        self.agents = self.possible_agents[:]
+        self._steps = 0
+        if self.render_mode == "human":
+            self.core.render()
+        return self._observations(obs), self._infos(info)
+
+    def step(
+        self, actions: dict[AgentID, Any]
+    ) -> tuple[
+        dict[AgentID, Observation],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
+        """Advance one env step with one ``(2,)`` action per live agent."""
+        if not self.agents:
+            raise RuntimeError("no live agents: call reset() before step()")
+        unknown = sorted(set(actions) - set(self.agents), key=str)
+        if unknown:
+            raise ValueError(f"actions given for unknown or finished agents: {unknown}")
+        rows = []
+        for agent in self.possible_agents:
+            if agent not in actions:
+                raise ValueError(f"no action for {agent}")
+            a = np.asarray(actions[agent], dtype=float)
+            if a.shape != (ACTION_DIM,):
+                raise ValueError(
+                    f"action for {agent} must have shape {(ACTION_DIM,)}, got {a.shape}"
+                )
+            rows.append(a)
+        out = self.core.step(np.stack(rows))
+        self._steps += 1
+        truncated = self._steps >= self.max_episode_steps
+        agents = self.agents
+        rewards = dict.fromkeys(agents, out.reward)
+        terminations = dict.fromkeys(agents, out.terminated)
+        truncations = dict.fromkeys(agents, truncated)
+        observations, infos = self._observations(out.observations), self._infos(out.info)
+        if out.terminated or truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.core.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """An ``(H, W, 3)`` uint8 frame (``rgb_array``), a viewer sync (``human``) or None."""
+        return self.core.render()
+
+    def close(self) -> None:
+        """Release rendering resources (safe to call twice)."""
+        self.core.close()
+
+    # ------------------------------------------------------------------ helpers
+    def _observations(self, obs: NDArray[np.float32]) -> dict[AgentID, Observation]:
+        return {agent: obs[i].copy() for i, agent in enumerate(self.possible_agents)}
+
+    def _infos(self, info: dict[str, Any]) -> dict[AgentID, dict[str, Any]]:
+        return {
+            agent: {**copy.deepcopy(info), "agent_index": i}
+            for i, agent in enumerate(self.possible_agents)
+        }
