@@ -33,12 +33,20 @@ class CheckpointError(RuntimeError):
     """A run folder or checkpoint that cannot be used (missing, corrupt, other task)."""
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
     """``write(tmp_path)``, then rename onto ``path``; the temporary file never lingers."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
     os.close(fd)
     try:
+        # mkstemp creates the file 0600; give it the mode a plain open() would (umask).
+        os.chmod(tmp, 0o666 & ~_umask())
         write(Path(tmp))
         os.replace(tmp, path)
     finally:

@@ -81,7 +81,8 @@ USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, FileNotFoundError, 
 
 
 def _fail(prog: str, err: BaseException) -> int:
-    print(f"{prog}: error: {err}", file=sys.stderr)
+    message = " ".join(str(err).split())  # one line, whatever the exception says
+    print(f"{prog}: error: {message}", file=sys.stderr)
     return 2
 
 
@@ -129,7 +130,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             stamp = time.strftime("%Y%m%d-%H%M%S")
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
             done = train(cfg, run_dir, progress_bar=not args.no_progress)
-    except (*USER_ERRORS, CheckpointError) as err:
+    except (ConfigError, FileNotFoundError, ValueError, CheckpointError) as err:
         return _fail("rcdpr-train", err)
     status = "finished" if done else "interrupted (checkpoint saved; continue with --resume)"
     print(f"rcdpr-train: {status}: {run_dir}")
@@ -169,6 +170,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         from train.config import parse_overrides
         from train.evaluate import run_evaluation
 
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         env = dict(parse_overrides(args.env_override))
         table = run_evaluation(
             args.policy, args.task, env, args.episodes, args.seed, args.out, video=args.video

@@ -9,6 +9,7 @@ wrong types raise :class:`rcdpr_env.config.ConfigError` naming the field.
 from __future__ import annotations
 
 import copy
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -19,6 +20,22 @@ import yaml
 from rcdpr_env.config import ConfigError, config_dir
 
 MODES = ("single", "shared")
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 safe loading, plus YAML 1.2 floats: ``1e-4`` is a float, not a string."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def _yaml_load(text: str) -> Any:
+    return yaml.load(text, Loader=_Loader)
+
 
 PPO_KEYS = {
     "learning_rate",
@@ -77,6 +94,11 @@ class TrainConfig:
             )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise ConfigError("train.seed", f"must be an integer, got {self.seed!r}")
+        for name in ("env", "ppo"):
+            if not isinstance(getattr(self, name), Mapping):
+                raise ConfigError(
+                    f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
+                )
         for key in self.ppo:
             if key not in PPO_KEYS:
                 raise ConfigError(f"train.ppo.{key}", f"unknown key; allowed: {sorted(PPO_KEYS)}")
@@ -109,7 +131,14 @@ def parse_overrides(overrides: Sequence[str]) -> list[tuple[str, Any]]:
         if "=" not in item:
             raise ConfigError("train", f"override {item!r} must look like key=value")
         key, raw = item.split("=", 1)
-        out.append((key.strip(), yaml.safe_load(raw)))
+        try:
+            value = _yaml_load(raw)
+        except yaml.YAMLError as err:
+            problem = " ".join(str(err).split())
+            raise ConfigError(
+                f"train.{key.strip()}", f"unreadable value {raw!r} ({problem})"
+            ) from None
+        out.append((key.strip(), value))
     return out
 
 
@@ -147,8 +176,17 @@ def load_train_config(
     if isinstance(source, Mapping):
         data = copy.deepcopy(dict(source))
     else:
-        loaded = yaml.safe_load(resolve_path(source).read_text()) or {}
-        data = dict(loaded.get("train", loaded))
+        path = resolve_path(source)
+        try:
+            loaded = _yaml_load(path.read_text()) or {}
+        except yaml.YAMLError as err:
+            problem = " ".join(str(err).split())
+            raise ConfigError(str(path), f"unreadable YAML ({problem})") from None
+        if isinstance(loaded, Mapping):
+            loaded = loaded.get("train", loaded)
+        if not isinstance(loaded, Mapping):
+            raise ConfigError(str(path), "expected a mapping of training settings")
+        data = dict(loaded)
     for key, value in parse_overrides(overrides):
         _set_dotted(data, key, value)
     return train_config_from_dict(data)

@@ -163,7 +163,9 @@ def _frame_recorder(frames: list[np.ndarray]) -> Callable[..., None]:
     """An ``on_step`` callback appending one rendered frame per env step (20 Hz)."""
 
     def record(core: TransportCore, actions: Any, outcome: Any) -> None:
-        frames.append(core.render())
+        frame = core.render()
+        if frame is not None:
+            frames.append(frame)
 
     return record
 

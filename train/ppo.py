@@ -8,15 +8,23 @@ Ctrl-C (KeyboardInterrupt) saves a checkpoint before returning.
 from __future__ import annotations
 
 import json
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
 import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
-from stable_baselines3.common.logger import configure
+from stable_baselines3.common.logger import (
+    CSVOutputFormat,
+    HumanOutputFormat,
+    Logger,
+    TensorBoardOutputFormat,
+)
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from rcdpr_env.config import ConfigError
 from train.callbacks import EpisodeInfoLogger, PeriodicCheckpoint, PeriodicEvaluation
 from train.checkpoints import (
     CheckpointError,
@@ -58,6 +66,38 @@ def _vecnorm(venv: VecEnv) -> VecNormalize | None:
     return venv if isinstance(venv, VecNormalize) else None
 
 
+class AppendingCSVOutputFormat(CSVOutputFormat):
+    """SB3's CSV log, but an existing file is continued rather than truncated (resume)."""
+
+    def __init__(self, filename: str) -> None:
+        path = Path(filename)
+        if not path.is_file() or path.stat().st_size == 0:
+            super().__init__(filename)
+            return
+        self.file = open(filename, "r+")  # noqa: SIM115 - closed by Logger.close
+        header = self.file.readline().rstrip("\n")
+        self.keys = header.split(",") if header else []
+        self.file.seek(0, os.SEEK_END)
+        self.separator = ","
+        self.quotechar = '"'
+
+
+def _logger(run_dir: Path) -> Logger:
+    """stdout table (keys up to 64 characters: ``eval/<policy>/<metric>`` would collide
+    when truncated to SB3's default 36), ``tb/progress.csv`` (continued on resume) and
+    TensorBoard."""
+    folder = run_dir / "tb"
+    folder.mkdir(parents=True, exist_ok=True)
+    return Logger(
+        folder=str(folder),
+        output_formats=[
+            HumanOutputFormat(sys.stdout, max_length=64),
+            AppendingCSVOutputFormat(str(folder / "progress.csv")),
+            TensorBoardOutputFormat(str(folder)),
+        ],
+    )
+
+
 def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv) -> CallbackList:
     from train.evaluate import evaluation_during_training
 
@@ -76,7 +116,7 @@ def _learn(
     model: PPO, cfg: TrainConfig, run_dir: Path, venv: VecEnv, remaining: int, progress_bar: bool
 ) -> bool:
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
-    model.set_logger(configure(str(run_dir / "tb"), ["stdout", "csv", "tensorboard"]))
+    model.set_logger(_logger(run_dir))
     completed = True
     try:
         model.learn(
@@ -102,14 +142,19 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
         raise CheckpointError(
             f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
         )
-    run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(
-        run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
-    )
+    # The env and the model are built before anything is written, so bad settings leave
+    # no half-made run folder behind (one that --run-dir would then refuse).
     venv = _with_normalisation(cfg, make_vec_env(cfg))
     try:
         params = {**DEFAULT_PPO, **dict(cfg.ppo)}
-        model = PPO("MlpPolicy", venv, seed=cfg.seed, device=cfg.device, verbose=0, **params)
+        try:
+            model = PPO("MlpPolicy", venv, seed=cfg.seed, device=cfg.device, verbose=0, **params)
+        except (TypeError, ValueError, AssertionError) as err:
+            raise ConfigError("train.ppo", f"invalid PPO settings ({err})") from None
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(
+            run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
+        )
         return _learn(model, cfg, run_dir, venv, cfg.total_timesteps, progress_bar)
     finally:
         venv.close()
@@ -133,7 +178,12 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     venv: VecEnv = make_vec_env(cfg)
     try:
         if norm_path is not None:
-            venv = VecNormalize.load(str(norm_path), venv)
+            try:
+                venv = VecNormalize.load(str(norm_path), venv)
+            except Exception as err:
+                raise CheckpointError(
+                    f"{norm_path}: cannot load normalisation ({type(err).__name__}: {err})"
+                ) from None
         try:
             model = PPO.load(model_path, env=venv, device=cfg.device)
         except Exception as err:

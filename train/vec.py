@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -30,9 +30,8 @@ from train.config import TrainConfig
 class StackedAgentsEnv(gym.Env):
     """A PettingZoo parallel env as one Gymnasium env with stacked per-agent arrays."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
-
     def __init__(self, task: str, overrides: Mapping[str, Any] | None = None) -> None:
+        self.metadata = {"render_modes": []}
         import rcdpr_env
 
         self.penv = rcdpr_env.parallel_env(task=task, **dict(overrides or {}))
@@ -153,7 +152,13 @@ def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
     n = cfg.n_envs if n_envs is None else n_envs
     factory = _single_env if cfg.mode == "single" else _stacked_env
     fns = [factory(cfg.task, cfg.env) for _ in range(n)]
-    venv: VecEnv = SubprocVecEnv(fns) if cfg.vec_env == "subproc" and n > 1 else DummyVecEnv(fns)
+    if cfg.vec_env == "subproc" and n > 1:
+        # Build one env here first: bad task settings then raise their ConfigError in
+        # this process instead of crashing a worker (a broken pipe and two tracebacks).
+        fns[0]().close()
+        venv: VecEnv = SubprocVecEnv(fns)
+    else:
+        venv = DummyVecEnv(fns)
     venv.seed(cfg.seed)
     venv = VecMonitor(venv)
     return AgentsAsEnvs(venv) if cfg.mode == "shared" else venv

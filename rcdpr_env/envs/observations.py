@@ -20,6 +20,10 @@ slice        size  content
 
 Every entry is clipped to ``[−OBS_LIMIT, OBS_LIMIT]`` so observations always lie
 inside their declared Box.
+
+The states are those the controller measured at the start of the step's last control
+tick, i.e. one control period (10 ms) before the step ends: a sensing latency of one
+tick, as for a real team whose state estimate arrives with the control loop.
 """
 
 from __future__ import annotations

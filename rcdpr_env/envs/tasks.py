@@ -141,6 +141,8 @@ def default_task_dict(task: str) -> dict[str, Any]:
 
 def make_task_config(task: str, overrides: Mapping[str, Any] | None = None) -> TaskConfig:
     """Defaults of ``task`` merged with ``overrides``; validated."""
+    if overrides and "name" in overrides:
+        raise ConfigError("task.name", "is chosen by the task argument, not an override")
     data = _merge(default_task_dict(task), overrides or {})
     data["name"] = task
     allowed = {f.name for f in fields(TaskConfig)}
