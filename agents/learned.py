@@ -8,6 +8,7 @@ for the whole team or is shared by the drones is read from its action space.
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -47,8 +48,12 @@ class LearnedPolicy:
         if path.is_dir():
             config = path / "config.yaml"
             if config.is_file():
-                train = (yaml.safe_load(config.read_text()) or {}).get("train", {})
-                task, overrides = train.get("task"), dict(train.get("env") or {})
+                try:
+                    train = (yaml.safe_load(config.read_text()) or {}).get("train", {})
+                    task, overrides = train.get("task"), dict(train.get("env") or {})
+                except (yaml.YAMLError, AttributeError, TypeError, ValueError) as err:
+                    problem = " ".join(str(err).split())
+                    raise PolicyLoadError(f"{config}: unreadable run config ({problem})") from None
             model_path = path / "model.zip"
             norm = read_obs_norm(path / "obs_norm.npz")
         if not model_path.is_file():
@@ -95,12 +100,12 @@ def read_obs_norm(path: Path) -> tuple[np.ndarray, np.ndarray, float] | None:
     if not path.is_file():
         return None
     try:
-        with np.load(path) as data:
+        with open(path, "rb") as fh, np.load(fh) as data:
             if not bool(data["enabled"]):
                 return None
             std = np.sqrt(np.asarray(data["var"]) + float(data["epsilon"]))
             return np.asarray(data["mean"]), std, float(data["clip"])
-    except (OSError, KeyError, ValueError) as err:
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
         raise PolicyLoadError(f"{path}: unreadable normalisation ({err})") from None
 
 

@@ -174,19 +174,22 @@ def load_train_config(
 ) -> TrainConfig:
     """Load a training config and apply dotted ``key=value`` overrides."""
     if isinstance(source, Mapping):
-        data = copy.deepcopy(dict(source))
+        where, loaded = "train", copy.deepcopy(dict(source))
     else:
         path = resolve_path(source)
+        where = str(path)
         try:
             loaded = _yaml_load(path.read_text()) or {}
         except yaml.YAMLError as err:
             problem = " ".join(str(err).split())
-            raise ConfigError(str(path), f"unreadable YAML ({problem})") from None
-        if isinstance(loaded, Mapping):
-            loaded = loaded.get("train", loaded)
-        if not isinstance(loaded, Mapping):
-            raise ConfigError(str(path), "expected a mapping of training settings")
-        data = dict(loaded)
+            raise ConfigError(where, f"unreadable YAML ({problem})") from None
+    # Unwrap ``train:`` first, so that overrides apply to the settings themselves.
+    if isinstance(loaded, Mapping):
+        loaded = loaded.get("train", loaded)
+    if not isinstance(loaded, Mapping):
+        raise ConfigError(where, "expected a mapping of training settings")
+    data = dict(loaded)
     for key, value in parse_overrides(overrides):
-        _set_dotted(data, key, value)
+        # Error messages name fields "train.<key>": accept that spelling as well.
+        _set_dotted(data, key.removeprefix("train."), value)
     return train_config_from_dict(data)

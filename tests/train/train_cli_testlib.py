@@ -1,0 +1,157 @@
+"""Helpers for the ``rcdpr-train`` / ``rcdpr-eval`` tests: subprocess runs and run-folder checks.
+
+Every training run here is tiny (a few hundred env steps, one env in-process, no
+evaluation unless a test asks for it); the commands run as ``python -m train.cli ...``
+from the repository root with ``MUJOCO_GL=egl``.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[2]
+TIMEOUT_S = 300
+
+SHARED_STEPS = 1024  # drone slots: 128 env steps of 8 drones
+SINGLE_STEPS = 256  # env steps: 2 envs x 64 steps x 2 rollouts
+INTERRUPT_TARGET = 2048  # slots; that run is stopped with SIGINT after its first checkpoint
+OBS_DIM = 34  # per drone, with the default 2 neighbours
+
+
+@dataclass
+class Run:
+    """A finished (or interrupted) CLI run and its folder."""
+
+    run_dir: Path
+    result: subprocess.CompletedProcess
+
+
+TINY = (
+    "-o",
+    "n_envs=1",
+    "-o",
+    "vec_env=dummy",
+    "-o",
+    "ppo.n_steps=32",
+    "-o",
+    "ppo.batch_size=64",
+    "-o",
+    "ppo.n_epochs=2",
+    "-o",
+    "eval_episodes=0",
+)
+"""Overrides that make any training config a run of seconds (add total_timesteps)."""
+
+
+def cli_env() -> dict[str, str]:
+    """The environment of every CLI subprocess: headless rendering (run from the repo root,
+    so ``-m train.cli`` imports this checkout)."""
+    return {**os.environ, "MUJOCO_GL": "egl"}
+
+
+def cli_command(command: str, *args: Any) -> list[str]:
+    """``python -m train.cli COMMAND ARGS...``."""
+    return [sys.executable, "-m", "train.cli", command, *map(str, args)]
+
+
+def run_cli(command: str, *args: Any, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
+    """Run ``train.cli COMMAND`` to completion, capturing its output."""
+    return subprocess.run(
+        cli_command(command, *args),
+        cwd=REPO,
+        env=cli_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def console_script(name: str) -> Path | None:
+    """The installed console script (``rcdpr-train``...) beside the interpreter, if any."""
+    path = Path(sys.executable).parent / name
+    return path if path.is_file() else None
+
+
+def describe(result: subprocess.CompletedProcess) -> str:
+    """Exit code and output tails, for assertion messages."""
+    return (
+        f"exit code {result.returncode}\n--- stdout (tail) ---\n{result.stdout[-3000:]}"
+        f"\n--- stderr (tail) ---\n{result.stderr[-3000:]}"
+    )
+
+
+def assert_ok(result: subprocess.CompletedProcess) -> None:
+    """Exit code 0."""
+    assert result.returncode == 0, describe(result)
+
+
+def assert_one_line_error(result: Any, prog: str, *needles: str) -> str:
+    """Exit code 2 and exactly one line on stderr, ``PROG: error: ...`` naming every needle.
+
+    ``result`` is a CompletedProcess, or a ``(returncode, stderr)`` pair for in-process calls.
+    """
+    if isinstance(result, subprocess.CompletedProcess):
+        code, stderr, detail = result.returncode, result.stderr, describe(result)
+    else:
+        code, stderr = result
+        detail = f"exit code {code}, stderr:\n{stderr}"
+    assert code == 2, detail
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, f"expected a one-line error, got {len(lines)} lines:\n{detail}"
+    line = lines[0]
+    assert line.startswith(f"{prog}: error: "), line
+    assert "Traceback" not in line, line
+    for needle in needles:
+        assert needle in line, f"{needle!r} not in the error {line!r}"
+    return line
+
+
+def snapshot(folder: Path) -> dict[str, tuple[str, int, int]]:
+    """Every file under ``folder``: relative path -> (sha256, size, mtime_ns)."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        if path.is_file():
+            st = path.stat()
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+            out[str(path.relative_to(folder))] = (digest, st.st_size, st.st_mtime_ns)
+    return out
+
+
+def latest(run_dir: Path) -> dict[str, Any]:
+    """``checkpoints/latest.json`` of a run."""
+    return json.loads((run_dir / "checkpoints" / "latest.json").read_text())
+
+
+def read_progress(run_dir: Path) -> tuple[list[str], list[dict[str, str]]]:
+    """Header and rows of ``tb/progress.csv``."""
+    with open(run_dir / "tb" / "progress.csv", newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)
+        return list(reader.fieldnames or []), rows
+
+
+def progress_steps(run_dir: Path) -> list[int]:
+    """The ``time/total_timesteps`` column of ``tb/progress.csv``, row by row."""
+    _, rows = read_progress(run_dir)
+    return [int(float(r["time/total_timesteps"])) for r in rows if r.get("time/total_timesteps")]
+
+
+def tensorboard_scalar_tags(run_dir: Path) -> set[str]:
+    """Scalar tags over every TensorBoard event file of a run."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags: set[str] = set()
+    for path in sorted((run_dir / "tb").glob("events.out.tfevents.*")):
+        acc = EventAccumulator(str(path))
+        acc.Reload()
+        tags.update(acc.Tags()["scalars"])
+    return tags
