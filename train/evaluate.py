@@ -170,8 +170,16 @@ def _frame_recorder(frames: list[np.ndarray]) -> Callable[..., None]:
     return record
 
 
-def _policy_label(name: str) -> str:
-    return Path(name).name if name not in BASELINES else name
+def _unique_labels(names: Sequence[str]) -> list[str]:
+    """Short labels (a run folder's name), made unique with ``-2``, ``-3`` ... suffixes."""
+    labels: list[str] = []
+    for name in names:
+        base = name if name in BASELINES else Path(name).name
+        label, k = base, 2
+        while label in labels:
+            label, k = f"{base}-{k}", k + 1
+        labels.append(label)
+    return labels
 
 
 def run_evaluation(
@@ -193,7 +201,10 @@ def run_evaluation(
     """
     from train.plots import plot_episode
 
-    resolved = [(_policy_label(name), resolve_policy(name, task)) for name in policies]
+    resolved = [
+        (label, resolve_policy(name, task))
+        for label, name in zip(_unique_labels(policies), policies, strict=True)
+    ]
     probe = TransportCore(task, **dict(env_overrides))
     for label, policy in resolved:
         if isinstance(policy, LearnedPolicy):
