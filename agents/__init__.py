@@ -1,1 +1,47 @@
-"""Policies that choose the internal motions (baselines and learned); filled by the env issue."""
+"""Policies that choose the internal motions (baselines and learned).
+
+A :class:`~agents.base.Policy` maps the per-agent observations ``(m, obs_dim)`` (and,
+for model-based baselines, the privileged :class:`~rcdpr_env.envs.core.TransportCore`)
+to actions ``(m, 2)``; :mod:`agents.base` converts to and from the Gymnasium and
+PettingZoo forms and runs episodes on a core.
+"""
+
+from agents.base import (
+    EpisodeStats,
+    Policy,
+    gym_action,
+    observations_from_gym,
+    observations_from_parallel,
+    parallel_actions,
+    run_episode,
+    tension_balance_cost,
+)
+from agents.baselines import (
+    BASELINES,
+    FixedFrame,
+    ShrinkBloom,
+    ZeroWorld,
+    default_lead,
+    make_baseline,
+    rates_to_actions,
+)
+from agents.greedy import GreedyTension
+
+__all__ = [
+    "BASELINES",
+    "EpisodeStats",
+    "FixedFrame",
+    "GreedyTension",
+    "Policy",
+    "ShrinkBloom",
+    "ZeroWorld",
+    "default_lead",
+    "gym_action",
+    "make_baseline",
+    "observations_from_gym",
+    "observations_from_parallel",
+    "parallel_actions",
+    "rates_to_actions",
+    "run_episode",
+    "tension_balance_cost",
+]

@@ -1,0 +1,260 @@
+"""Model-based baselines from the paper's Sec. VI and their conversion to env actions.
+
+Each baseline decides a world-frame cable angular velocity ω_n per cable (eq. 29,
+eq. 30, or none) and converts it to the env's action: the env's target for action a
+is ``max_rate · n × (a0 u + a1 v)`` in the action frame, with ``(u, v)`` the
+:func:`~rcdpr_env.core.geometry.tangent_basis` of n there. That target is ⊥ n, so only
+the part of ω_n that moves the cable can be realised: the desired tangent velocity
+``ṅ_rel = ω_rel × n`` is projected on ``(u, v)`` and divided by ``max_rate``
+(:func:`rates_to_actions`). In the payload action frame the env composes
+``ω_n = ω_d + R_d ω_rel``, so ``ω_rel = R_dᵀ (ω_n − ω_d)``.
+
+The env smooths the commanded rate with a critically damped 2nd-order filter (time
+constant τ, see :class:`rcdpr_env.sim.strategies.FilteredRates`) and holds the target
+for one env step: the realised rate lags a slowly varying target by about
+``2τ + step_dt / 2``. Baselines that follow the payload's reference rotation therefore
+evaluate it that much ahead (``lead``; the reference is planned, so this is known), which
+turns a lag error of a few degrees into a fraction of one (see the tests).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from agents.base import Policy
+from agents.greedy import GreedyTension
+from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
+from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.scenes import formation_radius
+from rcdpr_env.envs.tasks import TaskConfig
+
+__all__ = [
+    "BASELINES",
+    "SHRINK_BLOOM_DEFAULTS",
+    "FixedFrame",
+    "ShrinkBloom",
+    "ZeroWorld",
+    "default_lead",
+    "make_baseline",
+    "rates_to_actions",
+]
+
+
+def default_lead(core: TransportCore) -> float:
+    """Lag of the env's rate filter plus half a held step (s): ``2τ + step_dt / 2``."""
+    return 2.0 * core.task.action_time_constant + 0.5 * core.step_dt
+
+
+def rates_to_actions(
+    core: TransportCore, omega_n: Array, lead: float = 0.0, clip: bool = True
+) -> NDArray[np.float64]:
+    """Actions ``(m, 2)`` whose targets realise the world ω_n ``(m, 3)`` (its part ⊥ n).
+
+    ``lead`` (s) picks the time ``t + lead`` at which the payload reference's rotation
+    and ω_d are read for the payload-frame composition (0: the env's own instant, for
+    which the conversion is exact). Actions are divided by ``max_rate`` and, with
+    ``clip``, clipped to [−1, 1].
+    """
+    loop = core.loop
+    n = loop.n_ref
+    omega_rel = np.asarray(omega_n, dtype=float)
+    if core.task.action_frame == "payload":
+        t = loop.sim.time
+        R_now = loop.reference.sample(t).rotation
+        ref = loop.reference.sample(t + lead) if lead else loop.reference.sample(t)
+        n = n @ R_now  # rows R_dᵀ n_i: the cable directions in the payload frame
+        omega_rel = (omega_rel - ref.velocity[3:]) @ ref.rotation  # rows R_dᵀ (ω_n − ω_d)
+    u, v = tangent_basis(n)
+    n_dot = cross(omega_rel, n)
+    scale = 1.0 / core.task.max_rate
+    actions = np.stack([np.sum(n_dot * u, axis=1), np.sum(n_dot * v, axis=1)], axis=1) * scale
+    return np.clip(actions, -1.0, 1.0) if clip else actions
+
+
+class _LeadMixin:
+    """Resolves the ``lead`` option at reset: None means :func:`default_lead`."""
+
+    lead: float | None
+    _lead: float
+
+    def _resolve_lead(self, core: TransportCore) -> None:
+        self._lead = default_lead(core) if self.lead is None else float(self.lead)
+
+
+class ZeroWorld(_LeadMixin):
+    """No internal motion in the world frame (ω_n = 0): cables keep their world directions.
+
+    In the world action frame this is the zero action. In the payload frame the action
+    cancels the payload's rotation, ``ω_rel = −R_dᵀ ω_d`` (read ``lead`` ahead).
+    """
+
+    def __init__(self, lead: float | None = None) -> None:
+        self.lead = lead
+        self._lead = 0.0
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        """Resolve the lead for this core."""
+        self._resolve_lead(core)
+
+    def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
+        """Zero action (world frame) or the action cancelling ω_d (payload frame)."""
+        m = core.num_agents
+        if core.task.action_frame == "world":
+            return np.zeros((m, 2))
+        return rates_to_actions(core, np.zeros((m, 3)), self._lead)
+
+
+class FixedFrame(_LeadMixin):
+    """Eq. (29): cables fixed in the payload frame, ω_ni = ω_d for every cable.
+
+    In the payload action frame this is the zero action; in the world frame the target
+    is ω_d read ``lead`` ahead.
+    """
+
+    def __init__(self, lead: float | None = None) -> None:
+        self.lead = lead
+        self._lead = 0.0
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        """Resolve the lead for this core."""
+        self._resolve_lead(core)
+
+    def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
+        """Zero action (payload frame) or the action realising ω_d (world frame)."""
+        m = core.num_agents
+        if core.task.action_frame == "payload":
+            return np.zeros((m, 2))
+        t = core.loop.sim.time + self._lead
+        omega_d = core.loop.reference.sample(t).velocity[3:]
+        return rates_to_actions(core, np.tile(omega_d, (m, 1)))
+
+
+class ShrinkBloom(_LeadMixin):
+    """Eq. (30): ω_ni = α (n_i × e3); α > 0 shrinks (cables towards vertical), α < 0 blooms.
+
+    ``frame="world"`` is the paper's law, written for a payload that only translates (its
+    experiment). ``frame="payload"`` applies it relative to the payload reference,
+    ``ω_ni = ω_d + α (n_i × R_d e3)``: cables turn towards the payload's z axis while
+    following its rotation; with α = 0 it is eq. (29). On a rotating payload the world
+    law with α = 0 holds the cables still while the payload turns under them, and on
+    the ``balance`` task the tension distribution becomes infeasible within 1.5 s.
+    ``frame=None`` (default) uses the task's action frame.
+
+    α comes from ``schedule``, windows ``(t_start, t_end, alpha)`` that add up (with an
+    optional quintic ``ramp`` in and out, s; 0 gives steps, which the env's filter
+    smooths), or, when ``radius_gain`` k is set, from the closed loop
+    ``α = k (r − r_target(t))`` on the formation radius r (the paper allows α to be
+    "the result of a closed loop strategy"), limited to ``±max_alpha`` rad/s. The
+    schedule is read ``lead`` ahead so that the realised α follows it in time.
+    """
+
+    def __init__(
+        self,
+        schedule: Sequence[Sequence[float]] = (),
+        ramp: float = 0.0,
+        radius_gain: float | None = None,
+        max_alpha: float = 0.4,
+        frame: str | None = None,
+        lead: float | None = None,
+    ) -> None:
+        self.schedule = [(float(a), float(b), float(c)) for a, b, c in schedule]
+        for k, (start, end, _) in enumerate(self.schedule):
+            if end - start < 2 * ramp:
+                raise ValueError(f"schedule[{k}]: window must last >= 2 * ramp = {2 * ramp} s")
+        if ramp < 0 or max_alpha <= 0:
+            raise ValueError(f"need ramp >= 0 and max_alpha > 0, got {ramp}, {max_alpha}")
+        self.ramp = float(ramp)
+        self.radius_gain = None if radius_gain is None else float(radius_gain)
+        self.max_alpha = float(max_alpha)
+        if frame not in (None, "world", "payload"):
+            raise ValueError(f"frame must be None, 'world' or 'payload', got {frame!r}")
+        self.frame = frame
+        self._frame = frame or "world"
+        self.lead = lead
+        self._lead = 0.0
+
+    @classmethod
+    def for_task(cls, task_name: str, lead: float | None = None) -> ShrinkBloom:
+        """A sensible default per task: scheduled shrink/bloom (gap, balance) or the
+        closed-loop radius controller (formation)."""
+        if task_name not in SHRINK_BLOOM_DEFAULTS:
+            raise ValueError(f"no ShrinkBloom default for task {task_name!r}")
+        return cls(**SHRINK_BLOOM_DEFAULTS[task_name], lead=lead)
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        """Resolve the lead and the frame for this core."""
+        self._resolve_lead(core)
+        self._frame = self.frame or core.task.action_frame
+
+    def alpha(self, t: float, core: TransportCore | None = None) -> float:
+        """α at time t: scheduled, or the radius feedback (needs ``core``)."""
+        if self.radius_gain is not None:
+            if core is None or core.last is None:
+                return 0.0
+            out = core.last
+            r = formation_radius(out.payload.position, out.drones.position)
+            a = self.radius_gain * (r - core.scene.target_radius(t))
+            return float(np.clip(a, -self.max_alpha, self.max_alpha))
+        value = 0.0
+        for start, end, amp in self.schedule:
+            if self.ramp == 0.0:
+                value += amp if start <= t < end else 0.0
+                continue
+            up = _smoothstep((t - start) / self.ramp)
+            down = _smoothstep((end - t) / self.ramp)
+            value += amp * up * down
+        return float(np.clip(value, -self.max_alpha, self.max_alpha))
+
+    def omega(self, core: TransportCore, t: float) -> Array:
+        """World ω_n ``(m, 3)`` of eq. (30) at time t on the reference cable directions."""
+        n = core.loop.n_ref
+        alpha = self.alpha(t, core)
+        if self._frame == "world":
+            return alpha * cross(n, np.broadcast_to(E3, n.shape))
+        ref = core.loop.reference.sample(t)
+        axis = np.broadcast_to(ref.rotation[:, 2], n.shape)
+        return ref.velocity[3:] + alpha * cross(n, axis)
+
+    def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
+        """Project α (n × e3) on the action basis (payload rotation read ``lead`` ahead)."""
+        t = core.loop.sim.time
+        return rates_to_actions(core, self.omega(core, t + self._lead), self._lead)
+
+
+SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
+    # (t_start, t_end, alpha) in s, s, rad/s. Gap: the window is reached at about t = 7 s;
+    # shrink before it, hold, bloom back after it.
+    "gap": {"schedule": [(0.0, 4.0, 0.2), (10.0, 16.0, -0.2)]},
+    # Balance: a mild shrink and bloom back while the payload moves.
+    "balance": {"schedule": [(2.0, 6.0, 0.1), (10.0, 14.0, -0.1)], "ramp": 1.0},
+    # Formation: eq. (30) with the closed-loop α = k (r − r_target).
+    "formation": {"radius_gain": 2.0},
+}
+"""Keyword arguments of :meth:`ShrinkBloom.for_task` per task."""
+
+
+def _smoothstep(x: float) -> float:
+    """Quintic smoothstep on [0, 1], clipped outside."""
+    x = min(max(x, 0.0), 1.0)
+    return x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+
+
+BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy")
+
+
+def make_baseline(name: str, task: str | TaskConfig) -> Policy:
+    """Baseline ``name`` (one of :data:`BASELINES`) with its defaults for ``task``."""
+    task_name = task.name if isinstance(task, TaskConfig) else str(task)
+    if name == "zero":
+        return ZeroWorld()
+    if name == "fixed-frame":
+        return FixedFrame()
+    if name == "shrink-bloom":
+        return ShrinkBloom.for_task(task_name)
+    if name == "greedy":
+        return GreedyTension()
+    raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")
