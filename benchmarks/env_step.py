@@ -65,8 +65,10 @@ def main() -> None:
         g = gym_seconds(env)
         env.close()
         p = parallel_seconds(m)
-        print(f"{m:>3} {1e3 * phys:>11.2f} {1e3 * g:>8.2f} {g / phys:>9.2f} {1e3 * p:>7.2f} "
-              f"{p / phys:>8.2f}")
+        print(
+            f"{m:>3} {1e3 * phys:>11.2f} {1e3 * g:>8.2f} {g / phys:>9.2f} {1e3 * p:>7.2f} "
+            f"{p / phys:>8.2f}"
+        )
 
 
 if __name__ == "__main__":
