@@ -46,6 +46,7 @@ Integrator = Literal["implicitfast", "Euler", "RK4"]
 DroneYaw = Literal["fixed"]
 Layout = Literal["ring", "corners", "explicit"]
 TensionSolverName = Literal["osqp", "dual_newton"]
+Backend = Literal["numpy", "numba"]
 
 DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 """Canonical order of the payload task-space DoF (rows of the 6x6 identity)."""
@@ -362,6 +363,9 @@ class SystemConfig(_ArrayFieldsEq):
     initial_position: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     td_relax_weight: float = 1e4  # weight of the tension-distribution slack variables
     drone_yaw: DroneYaw = "fixed"  # desired drone yaw is held at 0
+    # Control-tick implementation: the numpy core (reference) or one compiled numba
+    # function (rcdpr_env.core.fast_tick; same maths, dual-Newton tension solver).
+    backend: Backend = "numpy"
 
     def __post_init__(self) -> None:
         for name, cls in _SECTIONS.items():
@@ -371,6 +375,7 @@ class SystemConfig(_ArrayFieldsEq):
         _choice(self.drone_controller, get_args(DroneController), "system.drone_controller")
         _choice(self.cable_model, get_args(CableModel), "system.cable_model")
         _choice(self.drone_yaw, get_args(DroneYaw), "system.drone_yaw")
+        _choice(self.backend, get_args(Backend), "system.backend")
         _set(self, "gravity", _positive(self.gravity, "system.gravity"))
         _set(self, "td_relax_weight", _positive(self.td_relax_weight, "system.td_relax_weight"))
         _set(

@@ -76,6 +76,7 @@ class TrainConfig:
     eval_baselines: tuple[str, ...] = ("fixed-frame",)
     device: str = "cpu"
     ppo: Mapping[str, Any] = field(default_factory=dict)
+    pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -94,7 +95,7 @@ class TrainConfig:
             )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise ConfigError("train.seed", f"must be an integer, got {self.seed!r}")
-        for name in ("env", "ppo"):
+        for name in ("env", "ppo", "pretrain"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(
                     f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
@@ -102,12 +103,16 @@ class TrainConfig:
         for key in self.ppo:
             if key not in PPO_KEYS:
                 raise ConfigError(f"train.ppo.{key}", f"unknown key; allowed: {sorted(PPO_KEYS)}")
+        from train.pretrain import check_pretrain
+
+        check_pretrain(self.pretrain)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``config.yaml``."""
         out = asdict(self)
         out["eval_baselines"] = list(self.eval_baselines)
         out["env"], out["ppo"] = dict(self.env), dict(self.ppo)
+        out["pretrain"] = dict(self.pretrain)
         return out
 
 

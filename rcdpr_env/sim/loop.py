@@ -8,11 +8,19 @@ Per tick: payload reference → internal motion (ω_n, ω̇_n) → reference anc
 The reference cable directions ``N_d`` are integrated on the sphere with the chosen
 ω_n (Remark 5). The wrench map uses the *measured* cable directions and payload
 attitude, since those are the directions along which the cables actually pull.
+
+``system.backend`` picks how the controller part of a tick runs: ``numpy`` (the readable
+core, the reference) or ``numba`` (one compiled function, :mod:`rcdpr_env.core.fast_tick`,
+with the exact dual-Newton tension solver whatever ``tension.solver`` says; outputs are
+wrapped into the same :class:`TickOutput`). The compiled path has only the geometric
+attitude law: with ``drone_controller: near_hover`` the attitude step runs in numpy.
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +49,7 @@ from rcdpr_env.core.kinematics import (
 from rcdpr_env.core.tension import (
     TensionResult,
     TensionSolver,
+    _BoundedProblem,
     make_tension_solver,
     pseudo_inverse_tensions,
 )
@@ -104,6 +113,9 @@ class ClosedLoop:
         self.yaw_d = np.zeros(m)
         self.n_ref = np.zeros((m, 3))
         self.n_dot_ref = np.zeros((m, 3))
+        self._fast: Any = None  # the compiled tick and its constant inputs, built on demand
+        if cfg.backend == "numba":
+            self._fast_setup()
         self.hover = self.hover_tensions()
         if not self.hover.feasible:
             raise GeometryError(
@@ -137,6 +149,8 @@ class ClosedLoop:
         reset gives the same trajectory bit for bit, whatever ran before.
         """
         self.solver = self._new_solver()
+        self._fast_lam = np.zeros(self.cfg.num_task_dofs)
+        self._fast_t_relaxed = np.full(self.cfg.num_drones, self.cfg.tension.t_mid)
         self.reference.reset()
         self.strategy.reset()
         n0 = np.asarray(self.cfg.cable_dirs)
@@ -173,6 +187,134 @@ class ClosedLoop:
         self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
     ) -> TickOutput:
         """References, wrench, tensions and drone commands for the current state."""
+        if self.cfg.backend == "numba":
+            return self._control_numba(t, ref, omega_n, omega_n_dot)
+        return self._control_numpy(t, ref, omega_n, omega_n_dot)
+
+    def _fast_setup(self) -> None:
+        """Import the compiled tick and pack the constant inputs (clear error without numba)."""
+        try:
+            fast_tick = importlib.import_module("rcdpr_env.core.fast_tick")
+        except ImportError as exc:  # numba missing or broken
+            raise ImportError(
+                f"system.backend = 'numba' needs the numba package, which failed to import "
+                f"({exc}); install numba or set system.backend: numpy"
+            ) from exc
+        cfg = self.cfg
+        scalars = np.zeros(fast_tick.NUM_SCALARS)
+        scalars[fast_tick.S_MASS] = cfg.payload.mass
+        scalars[fast_tick.S_GRAVITY] = cfg.gravity
+        scalars[fast_tick.S_DRONE_KP] = cfg.gains.drone_kp
+        scalars[fast_tick.S_DRONE_KD] = cfg.gains.drone_kd
+        scalars[fast_tick.S_ATT_KR] = cfg.gains.att_kR
+        scalars[fast_tick.S_ATT_KOMEGA] = cfg.gains.att_kOmega
+        scalars[fast_tick.S_MAX_THRUST] = cfg.drone.max_thrust
+        scalars[fast_tick.S_T_MIN] = cfg.tension.t_min
+        scalars[fast_tick.S_T_MAX] = cfg.tension.t_max
+        scalars[fast_tick.S_RELAX_WEIGHT] = cfg.td_relax_weight
+        f64 = np.ascontiguousarray
+        self._fast = (
+            fast_tick.control_tick,
+            (
+                f64(self.attach_local, dtype=float),
+                f64(self.lengths, dtype=float),
+                f64(self.selection, dtype=float),
+                f64(self.body.com_local, dtype=float),
+                f64(self.body.inertia_com, dtype=float),
+                f64(cfg.gains.payload_kp, dtype=float),
+                f64(cfg.gains.payload_kd, dtype=float),
+                f64(self.drone_mass, dtype=float),
+                f64(self.drone_inertia, dtype=float),
+                f64(self.max_torque, dtype=float),
+                f64(self.yaw_d, dtype=float),
+                scalars,
+            ),
+            _BoundedProblem(
+                cfg.num_drones,
+                cfg.num_task_dofs,
+                cfg.tension.t_min,
+                cfg.tension.t_max,
+                cfg.td_relax_weight,
+            ),
+        )
+
+    def _control_numba(
+        self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
+    ) -> TickOutput:
+        """:meth:`_control_numpy` as one compiled call, wrapped into the same TickOutput."""
+        if self._fast is None:
+            self._fast_setup()
+        tick, constants, bounds = self._fast
+        sim = self.sim
+        payload = sim.payload_state()
+        drones = sim.drone_states()
+        f64 = np.ascontiguousarray
+        (
+            anchor_pos,
+            anchor_vel,
+            anchor_acc,
+            n_meas,
+            dists,
+            wrench_d,
+            A,
+            f,
+            tensions,
+            feasible,
+            rank_deficient,
+            iterations,
+            t_no_td,
+            force,
+            thrust,
+            torque,
+            self._fast_lam,
+            self._fast_t_relaxed,
+        ) = tick(
+            ref.position,
+            ref.rotation,
+            ref.velocity,
+            ref.acceleration,
+            f64(omega_n, dtype=float),
+            f64(omega_n_dot, dtype=float),
+            f64(self.n_ref, dtype=float),
+            payload.position,
+            payload.rotation,
+            payload.twist,
+            drones.position,
+            drones.velocity,
+            drones.rotation,
+            drones.body_rate,
+            *constants,
+            self._fast_lam,
+            self._fast_t_relaxed,
+        )
+        tension = bounds._result(
+            A, f, tensions, bool(feasible), bool(rank_deficient), int(iterations)
+        )
+        if self.cfg.drone_controller == "geometric":
+            command = DroneCommand(thrust, torque)
+        else:  # near-hover law: not compiled, numpy on the compiled forces
+            command = self._attitude(force, drones)
+        return TickOutput(
+            time=t,
+            reference=ref,
+            payload=payload,
+            drones=drones,
+            cable_dirs_ref=self.n_ref,
+            cable_dirs=n_meas,
+            cable_dists=dists,
+            anchors_ref=PointKinematics(anchor_pos, anchor_vel, anchor_acc),
+            wrench_d=wrench_d,
+            tension=tension,
+            tension_no_td=t_no_td,
+            command=command,
+            tension_meas=sim.measured_tensions(),
+            stable=sim.is_stable(),
+        )
+
+    def _control_numpy(
+        self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
+    ) -> TickOutput:
+        """The numpy reference of :meth:`_control`."""
         cfg, sim = self.cfg, self.sim
         n_dot, n_ddot = cable_direction_rates(self.n_ref, omega_n, omega_n_dot)
         attach_d = attachment_kinematics(

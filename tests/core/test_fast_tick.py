@@ -1,0 +1,131 @@
+"""The compiled tick (rcdpr_env.core.fast_tick) against the numpy core: recorded ticks of
+paper_sim1 to 1e-9 relative, and its tension distribution against OSQP."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from rcdpr_env.core.fast_tick import solve_tensions
+from rcdpr_env.core.tension import OsqpTensionSolver
+from rcdpr_env.sim.loop import ClosedLoop, TickOutput
+from rcdpr_env.sim.scenario import load_scenario
+
+RTOL = 1e-9
+
+
+def _outputs(out: TickOutput) -> dict[str, np.ndarray]:
+    return {
+        "anchor_pos": out.anchors_ref.position,
+        "anchor_vel": out.anchors_ref.velocity,
+        "anchor_acc": out.anchors_ref.acceleration,
+        "cable_dirs": out.cable_dirs,
+        "cable_dists": out.cable_dists,
+        "wrench_d": out.wrench_d,
+        "tensions": out.tension.tensions,
+        "tension_no_td": out.tension_no_td,
+        "thrust": out.command.thrust,
+        "torque": out.command.torque,
+    }
+
+
+def _compare_tick(loop: ClosedLoop) -> None:
+    """Feed the loop's current state to both paths, from the same warm start."""
+    t = loop.sim.time
+    ref = loop.reference.sample(t)
+    omega_n, omega_n_dot = loop.strategy.rates(t, loop.n_ref, loop.n_dot_ref, ref)
+    loop._fast_lam = loop.solver._lam.copy()  # type: ignore[attr-defined]
+    loop._fast_t_relaxed = loop.solver._t_relaxed.copy()  # type: ignore[attr-defined]
+    fast = loop._control_numba(t, ref, omega_n, omega_n_dot)
+    slow = loop._control_numpy(t, ref, omega_n, omega_n_dot)
+    scales = {"torque": float(np.max(loop.max_torque)), "thrust": loop.cfg.drone.max_thrust}
+    for key, expected in _outputs(slow).items():
+        got = _outputs(fast)[key]
+        scale = max(float(np.abs(expected).max()), scales.get(key, 1e-300))
+        np.testing.assert_allclose(got, expected, rtol=RTOL, atol=RTOL * scale, err_msg=key)
+    a, b = fast.tension, slow.tension
+    assert (a.feasible, a.rank_deficient, a.method, a.iterations) == (
+        b.feasible,
+        b.rank_deficient,
+        b.method,
+        b.iterations,
+    )
+    np.testing.assert_array_equal(a.active_lower, b.active_lower)
+    np.testing.assert_array_equal(a.active_upper, b.active_upper)
+    assert a.wrench_residual == pytest.approx(b.wrench_residual, abs=1e-9)
+    np.testing.assert_allclose(loop._fast_lam, loop.solver._lam, rtol=RTOL, atol=1e-12)  # type: ignore[attr-defined]
+
+
+def test_compiled_tick_matches_numpy_on_recorded_ticks() -> None:
+    scenario = load_scenario("paper_sim1", ["tension.solver=dual_newton"], duration=3.0)
+    loop = scenario.build_loop()
+    for k in range(300):
+        if k % 20 == 0 or k == 299:
+            _compare_tick(loop)
+        assert loop.tick().stable
+
+
+def _random_problem(
+    rng: np.random.Generator, n: int, m: int, t_min: float, t_max: float, active: int
+) -> tuple[np.ndarray, np.ndarray]:
+    dirs = rng.normal(size=(m, 3))
+    dirs[:, 2] = np.abs(dirs[:, 2]) + 0.5
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    b = rng.uniform(-0.2, 0.2, size=(m, 3))
+    J = np.concatenate([dirs, np.cross(b, dirs)], axis=1)
+    A = J.T[:n] if n == 3 else J.T
+    t = rng.uniform(t_min + 0.5, t_max - 0.5, size=m)
+    idx = rng.permutation(m)[:active]
+    t[idx[: active // 2 + 1]] = t_min - rng.uniform(0.0, 3.0, size=len(idx[: active // 2 + 1]))
+    t[idx[active // 2 + 1 :]] = t_max + rng.uniform(0.0, 3.0, size=len(idx[active // 2 + 1 :]))
+    t = np.clip(t, t_min, t_max)
+    return np.ascontiguousarray(A), A @ t
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 4), (6, 8), (6, 16)])
+def test_compiled_td_matches_osqp(n: int, m: int) -> None:
+    t_min, t_max, w = 0.1, 10.0, 1e4
+    osqp = OsqpTensionSolver(m, n, t_min, t_max, w)
+    rng = np.random.default_rng(n * 100 + m)
+    lam, t_rel = np.zeros(n), np.full(m, 0.5 * (t_min + t_max))
+    seen_active = 0
+    for k in range(40):
+        A, f = _random_problem(rng, n, m, t_min, t_max, active=(k % 4) * m // 4)
+        ref = osqp.solve(A, f)
+        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, t_min, t_max, w, lam, t_rel)
+        assert ref.feasible and feasible and not rank_def
+        np.testing.assert_allclose(t, ref.tensions, atol=1e-6 * t_max)
+        np.testing.assert_allclose(A @ t, f, atol=1e-8 * (1 + np.abs(f).max()))
+        seen_active += int(ref.active_lower.any() or ref.active_upper.any())
+    assert seen_active >= 10  # bounds were active in a good share of the problems
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 4), (6, 8)])
+def test_compiled_td_reports_infeasible_like_osqp(n: int, m: int) -> None:
+    t_min, t_max, w = 0.1, 10.0, 1e4
+    osqp = OsqpTensionSolver(m, n, t_min, t_max, w)
+    rng = np.random.default_rng(7 + m)
+    lam, t_rel = np.zeros(n), np.full(m, 0.5 * (t_min + t_max))
+    for _ in range(10):
+        A, _ = _random_problem(rng, n, m, t_min, t_max, active=0)
+        f = A @ np.full(m, 5.0 * t_max)  # far more wrench than the bounds allow
+        ref = osqp.solve(A, f)
+        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, t_min, t_max, w, lam, t_rel)
+        assert not ref.feasible and not feasible and not rank_def
+        assert np.all((t >= t_min) & (t <= t_max))
+        np.testing.assert_allclose(t, ref.tensions, atol=1e-4 * t_max)
+
+
+def test_compiled_td_rank_deficient_goes_relaxed() -> None:
+    t_min, t_max, w = 0.1, 10.0, 1e4
+    A = np.ones((3, 4))  # every cable along the same wrench: rank 1 < 3
+    f = np.array([8.0, 8.0, 8.0])
+    t, feasible, rank_def, _, _, _, t_no_td = solve_tensions(
+        A, f, t_min, t_max, w, np.zeros(3), np.full(4, 5.05)
+    )
+    ref = OsqpTensionSolver(4, 3, t_min, t_max, w).solve(A, f)
+    assert rank_def and not feasible and ref.rank_deficient
+    np.testing.assert_allclose(t, ref.tensions, atol=1e-5 * t_max)
+    np.testing.assert_allclose(t_no_td, np.linalg.pinv(A) @ f, rtol=1e-12)
