@@ -103,9 +103,13 @@ class TrainConfig:
         for key in self.ppo:
             if key not in PPO_KEYS:
                 raise ConfigError(f"train.ppo.{key}", f"unknown key; allowed: {sorted(PPO_KEYS)}")
+        from agents.baselines import BASELINES
         from train.pretrain import check_pretrain
 
         check_pretrain(self.pretrain)
+        for name in self.eval_baselines:
+            if name not in BASELINES:
+                raise ConfigError("train.eval_baselines", f"{name!r} is not one of {BASELINES}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``config.yaml``."""

@@ -17,11 +17,10 @@ from typing import Any
 import numpy as np
 
 from agents.base import EpisodeStats, Policy, run_episode
+from agents.baselines import BASELINES, make_baseline
 from agents.learned import LearnedPolicy, norm_from_vecnormalize
 from rcdpr_env.envs.core import TransportCore
 from train.checkpoints import atomic_write_text
-
-BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy")
 
 METRICS = (
     ("episode_reward", "total_reward"),
@@ -37,8 +36,6 @@ METRICS = (
 def resolve_policy(name: str, task: str) -> Policy:
     """A baseline by name, or a trained policy from a run folder or ``.zip``."""
     if name in BASELINES:
-        from agents.baselines import make_baseline
-
         return make_baseline(name, task)
     return LearnedPolicy.load(name)
 

@@ -158,8 +158,9 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
         if cfg.pretrain:
             from train.pretrain import warm_start
 
-            fit = warm_start(model, _vecnorm(venv), cfg.pretrain, cfg.task, cfg.env,
-                             shared=cfg.mode == "shared")
+            fit = warm_start(
+                model, _vecnorm(venv), cfg.pretrain, cfg.task, cfg.env, shared=cfg.mode == "shared"
+            )
             atomic_write_text(run_dir / "pretrain.json", json.dumps(fit, indent=2) + "\n")
         return _learn(model, cfg, run_dir, venv, cfg.total_timesteps, progress_bar)
     finally:

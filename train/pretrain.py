@@ -21,18 +21,24 @@ from agents.base import Policy, run_episode
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 
-PRETRAIN_KEYS = {"baseline", "episodes", "epochs", "batch_size", "learning_rate", "log_std",
-                 "seed"}
-DEFAULTS: dict[str, Any] = {"episodes": 8, "epochs": 40, "batch_size": 512,
-                            "learning_rate": 1e-3, "log_std": -2.0, "seed": 20_000}
+PRETRAIN_KEYS = {"baseline", "episodes", "epochs", "batch_size", "learning_rate", "log_std", "seed"}
+DEFAULTS: dict[str, Any] = {
+    "episodes": 8,
+    "epochs": 40,
+    "batch_size": 512,
+    "learning_rate": 1e-3,
+    "log_std": -2.0,
+    "seed": 20_000,
+}
 
 
 def check_pretrain(spec: Mapping[str, Any]) -> None:
     """Validate a ``pretrain:`` mapping (empty means no warm start)."""
     for key in spec:
         if key not in PRETRAIN_KEYS:
-            raise ConfigError(f"train.pretrain.{key}",
-                              f"unknown key; allowed: {sorted(PRETRAIN_KEYS)}")
+            raise ConfigError(
+                f"train.pretrain.{key}", f"unknown key; allowed: {sorted(PRETRAIN_KEYS)}"
+            )
     if spec and "baseline" not in spec:
         raise ConfigError("train.pretrain.baseline", "missing (e.g. greedy)")
 
@@ -55,8 +61,9 @@ class _Recorder:
         return actions
 
 
-def collect(task: str, env_overrides: Mapping[str, Any], baseline: str, episodes: int,
-            seed: int) -> tuple[np.ndarray, np.ndarray]:
+def collect(
+    task: str, env_overrides: Mapping[str, Any], baseline: str, episodes: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-step observations ``(N, m, obs_dim)`` and actions ``(N, m, 2)`` of a baseline."""
     from agents.baselines import make_baseline
 
@@ -70,20 +77,28 @@ def collect(task: str, env_overrides: Mapping[str, Any], baseline: str, episodes
     return np.stack(recorder.observations), np.stack(recorder.actions)
 
 
-def warm_start(model: Any, vecnorm: Any | None, spec: Mapping[str, Any], task: str,
-               env_overrides: Mapping[str, Any], shared: bool) -> dict[str, float]:
+def warm_start(
+    model: Any,
+    vecnorm: Any | None,
+    spec: Mapping[str, Any],
+    task: str,
+    env_overrides: Mapping[str, Any],
+    shared: bool,
+) -> dict[str, float]:
     """Fit ``model``'s actor to the baseline's actions; returns the fit's statistics."""
     p = {**DEFAULTS, **dict(spec)}
-    obs, act = collect(task, env_overrides, str(p["baseline"]), int(p["episodes"]),
-                       int(p["seed"]))
+    obs, act = collect(task, env_overrides, str(p["baseline"]), int(p["episodes"]), int(p["seed"]))
     x = obs.reshape(-1, obs.shape[-1]) if shared else obs.reshape(obs.shape[0], -1)
     y = act.reshape(-1, 2) if shared else act.reshape(act.shape[0], -1)
     if vecnorm is not None and vecnorm.norm_obs:
         vecnorm.obs_rms.mean = x.mean(axis=0).astype(np.float64)
         vecnorm.obs_rms.var = x.var(axis=0).astype(np.float64)
         vecnorm.obs_rms.count = float(len(x))
-        x = np.clip((x - vecnorm.obs_rms.mean) / np.sqrt(vecnorm.obs_rms.var + vecnorm.epsilon),
-                    -vecnorm.clip_obs, vecnorm.clip_obs)
+        x = np.clip(
+            (x - vecnorm.obs_rms.mean) / np.sqrt(vecnorm.obs_rms.var + vecnorm.epsilon),
+            -vecnorm.clip_obs,
+            vecnorm.clip_obs,
+        )
     policy = model.policy
     device = policy.device
     xt = torch.as_tensor(x, dtype=torch.float32, device=device)
@@ -107,5 +122,8 @@ def warm_start(model: Any, vecnorm: Any | None, spec: Mapping[str, Any], task: s
             optimiser.step()
     with torch.no_grad():
         policy.log_std.fill_(float(p["log_std"]))
-    return {"samples": float(len(x)), "final_mse": float(loss.detach()),
-            "action_var": float(np.var(y))}
+    return {
+        "samples": float(len(x)),
+        "final_mse": float(loss.detach()),
+        "action_var": float(np.var(y)),
+    }
