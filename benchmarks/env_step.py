@@ -2,8 +2,8 @@
 
 For m = 4 and 8 on the balance task, one run measures: raw ``mj_step`` of the env's own
 model (``control_ticks_per_step × substeps`` steps make one env step), the Gymnasium
-``env.step`` with random actions, and the PettingZoo ``step``; prints each per-step time
-and the ratio env step / physics.
+``env.step`` with random actions, and the PettingZoo ``step``, for both control-tick
+backends; prints each per-step time and the ratio env step / physics.
 """
 
 from __future__ import annotations
@@ -41,8 +41,10 @@ def gym_seconds(env: gym.Env) -> float:
     return (time.perf_counter() - start) / STEPS
 
 
-def parallel_seconds(m: int) -> float:
-    penv = rcdpr_env.parallel_env(task="balance", num_drones=m)
+def parallel_seconds(m: int, backend: str) -> float:
+    penv = rcdpr_env.parallel_env(
+        task="balance", num_drones=m, system_overrides=[f"backend={backend}"]
+    )
     penv.reset(seed=0)
     rng = np.random.default_rng(0)
     start = time.perf_counter()
@@ -57,18 +59,27 @@ def parallel_seconds(m: int) -> float:
 
 
 def main() -> None:
-    print(f"{'m':>3} {'physics ms':>11} {'gym ms':>8} {'gym/phys':>9} {'pz ms':>7} {'pz/phys':>8}")
+    print(
+        f"{'m':>3} {'backend':>8} {'physics ms':>11} {'gym ms':>8} {'gym/phys':>9} "
+        f"{'pz ms':>7} {'pz/phys':>8}"
+    )
     for m in (4, 8):
-        env = gym.make(rcdpr_env.ENV_ID, task="balance", num_drones=m)
-        env.reset(seed=0)
-        phys = physics_seconds_per_env_step(env)
-        g = gym_seconds(env)
-        env.close()
-        p = parallel_seconds(m)
-        print(
-            f"{m:>3} {1e3 * phys:>11.2f} {1e3 * g:>8.2f} {g / phys:>9.2f} {1e3 * p:>7.2f} "
-            f"{p / phys:>8.2f}"
-        )
+        for backend in ("numpy", "numba"):
+            env = gym.make(
+                rcdpr_env.ENV_ID,
+                task="balance",
+                num_drones=m,
+                system_overrides=[f"backend={backend}"],
+            )
+            env.reset(seed=0)
+            phys = physics_seconds_per_env_step(env)
+            g = gym_seconds(env)
+            env.close()
+            p = parallel_seconds(m, backend)
+            print(
+                f"{m:>3} {backend:>8} {1e3 * phys:>11.2f} {1e3 * g:>8.2f} {g / phys:>9.2f} "
+                f"{1e3 * p:>7.2f} {p / phys:>8.2f}"
+            )
 
 
 if __name__ == "__main__":

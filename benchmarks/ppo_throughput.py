@@ -17,8 +17,14 @@ from stable_baselines3.common.env_util import make_vec_env
 import rcdpr_env
 
 STEPS = 2048
-SETTINGS = {"n_steps": 256, "batch_size": 256, "n_epochs": 4,
-            "policy_kwargs": {"net_arch": [64, 64]}, "device": "cpu", "seed": 0}
+SETTINGS = {
+    "n_steps": 256,
+    "batch_size": 256,
+    "n_epochs": 4,
+    "policy_kwargs": {"net_arch": [64, 64]},
+    "device": "cpu",
+    "seed": 0,
+}
 
 
 def steps_per_second(make: object) -> float:
