@@ -1,12 +1,21 @@
-"""Behaviour-cloning warm start of a PPO policy from a baseline (``pretrain:`` in the config).
+"""Imitation warm start of a PPO policy from a baseline (``pretrain:`` in the config).
 
 PPO from scratch spends most of a short budget learning not to crash the team (random
 cable rates quickly collide drones or make the tension distribution infeasible). A warm
-start copies a baseline first: ``episodes`` seeded episodes of the baseline (seeds
-``seed, seed + 1, ...``, disjoint from training and evaluation seeds) give
-``(observation, action)`` pairs; the observation normaliser is initialised with their
-statistics; the actor's mean is fitted to the actions by least squares (Adam); the
-action log-std is set to ``log_std``. PPO then improves on the copy with its own reward.
+start copies a baseline first:
+
+1. ``episodes`` seeded episodes of the baseline (seeds ``seed, seed + 1, ...``, disjoint
+   from training and evaluation seeds) give ``(observation, action)`` pairs; the
+   observation normaliser is initialised with their statistics and the actor's mean is
+   fitted to the actions by least squares (Adam, ``epochs`` passes).
+2. ``dagger_rounds`` rounds of DAgger (Ross, Gordon, Bagnell 2011): the fitted policy
+   flies ``episodes`` new episodes, the baseline labels every state it visits (a
+   stateful baseline such as the greedy optimiser, whose ``action`` attribute is where
+   its search starts, is re-anchored at the action actually taken before), the pairs
+   join the data set and the actor is fitted again. Plain cloning drifts off the
+   baseline's state distribution within seconds here (drones collide); DAgger teaches
+   the recovery.
+3. The action log-std is set to ``log_std``; PPO then improves on the copy.
 """
 
 from __future__ import annotations
@@ -21,7 +30,16 @@ from agents.base import Policy, run_episode
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 
-PRETRAIN_KEYS = {"baseline", "episodes", "epochs", "batch_size", "learning_rate", "log_std", "seed"}
+PRETRAIN_KEYS = {
+    "baseline",
+    "episodes",
+    "epochs",
+    "batch_size",
+    "learning_rate",
+    "log_std",
+    "seed",
+    "dagger_rounds",
+}
 DEFAULTS: dict[str, Any] = {
     "episodes": 8,
     "epochs": 40,
@@ -29,6 +47,7 @@ DEFAULTS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "log_std": -2.0,
     "seed": 20_000,
+    "dagger_rounds": 0,
 }
 
 
@@ -61,13 +80,50 @@ class _Recorder:
         return actions
 
 
+class _Labeller:
+    """Flies ``learner`` and records, for every state, what ``expert`` would do there."""
+
+    def __init__(self, learner: Policy, expert: Policy) -> None:
+        self.learner, self.expert = learner, expert
+        self.observations: list[np.ndarray] = []
+        self.actions: list[np.ndarray] = []
+        self.previous: np.ndarray | None = None
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        self.learner.reset(core, seed)
+        self.expert.reset(core, seed)
+        self.previous = None
+
+    def act(self, observations: np.ndarray, core: TransportCore) -> np.ndarray:
+        if self.previous is not None and hasattr(self.expert, "action"):
+            self.expert.action = self.previous.copy()  # re-anchor a stateful expert
+        label = self.expert.act(observations, core)
+        actions = self.learner.act(observations, core)
+        self.observations.append(np.array(observations, dtype=np.float32))
+        self.actions.append(np.array(label, dtype=np.float32))
+        self.previous = np.array(actions, dtype=float)
+        return actions
+
+
 def collect(
-    task: str, env_overrides: Mapping[str, Any], baseline: str, episodes: int, seed: int
+    task: str,
+    env_overrides: Mapping[str, Any],
+    baseline: str,
+    episodes: int,
+    seed: int,
+    learner: Policy | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-step observations ``(N, m, obs_dim)`` and actions ``(N, m, 2)`` of a baseline."""
+    """Per-step observations ``(N, m, obs_dim)`` and the baseline's actions ``(N, m, 2)``.
+
+    Without ``learner`` the baseline flies; with one, the learner flies and the
+    baseline labels the visited states (DAgger).
+    """
     from agents.baselines import make_baseline
 
-    recorder = _Recorder(make_baseline(baseline, task))
+    expert = make_baseline(baseline, task)
+    recorder: _Recorder | _Labeller = (
+        _Recorder(expert) if learner is None else _Labeller(learner, expert)
+    )
     core = TransportCore(task, **dict(env_overrides))
     try:
         for k in range(episodes):
@@ -77,28 +133,8 @@ def collect(
     return np.stack(recorder.observations), np.stack(recorder.actions)
 
 
-def warm_start(
-    model: Any,
-    vecnorm: Any | None,
-    spec: Mapping[str, Any],
-    task: str,
-    env_overrides: Mapping[str, Any],
-    shared: bool,
-) -> dict[str, float]:
-    """Fit ``model``'s actor to the baseline's actions; returns the fit's statistics."""
-    p = {**DEFAULTS, **dict(spec)}
-    obs, act = collect(task, env_overrides, str(p["baseline"]), int(p["episodes"]), int(p["seed"]))
-    x = obs.reshape(-1, obs.shape[-1]) if shared else obs.reshape(obs.shape[0], -1)
-    y = act.reshape(-1, 2) if shared else act.reshape(act.shape[0], -1)
-    if vecnorm is not None and vecnorm.norm_obs:
-        vecnorm.obs_rms.mean = x.mean(axis=0).astype(np.float64)
-        vecnorm.obs_rms.var = x.var(axis=0).astype(np.float64)
-        vecnorm.obs_rms.count = float(len(x))
-        x = np.clip(
-            (x - vecnorm.obs_rms.mean) / np.sqrt(vecnorm.obs_rms.var + vecnorm.epsilon),
-            -vecnorm.clip_obs,
-            vecnorm.clip_obs,
-        )
+def _fit(model: Any, x: np.ndarray, y: np.ndarray, p: Mapping[str, Any], seed: int) -> float:
+    """Least-squares fit of the actor's mean to ``y`` on (normalised) ``x``; final MSE."""
     policy = model.policy
     device = policy.device
     xt = torch.as_tensor(x, dtype=torch.float32, device=device)
@@ -107,7 +143,7 @@ def warm_start(
     if policy.share_features_extractor:
         params += list(policy.features_extractor.parameters())
     optimiser = torch.optim.Adam(params, lr=float(p["learning_rate"]))
-    generator = torch.Generator().manual_seed(int(p["seed"]))
+    generator = torch.Generator().manual_seed(seed)
     batch = int(p["batch_size"])
     loss = torch.tensor(0.0)
     for _ in range(int(p["epochs"])):
@@ -120,10 +156,55 @@ def warm_start(
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
+    return float(loss.detach())
+
+
+def warm_start(
+    model: Any,
+    vecnorm: Any | None,
+    spec: Mapping[str, Any],
+    task: str,
+    env_overrides: Mapping[str, Any],
+    shared: bool,
+) -> dict[str, Any]:
+    """Fit ``model``'s actor to the baseline (cloning, then DAgger); the fit's statistics."""
+    from agents.learned import LearnedPolicy, norm_from_vecnormalize
+
+    p = {**DEFAULTS, **dict(spec)}
+    baseline, episodes, seed = str(p["baseline"]), int(p["episodes"]), int(p["seed"])
+
+    def flatten(obs: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if shared:
+            return obs.reshape(-1, obs.shape[-1]), act.reshape(-1, 2)
+        return obs.reshape(obs.shape[0], -1), act.reshape(act.shape[0], -1)
+
+    x, y = flatten(*collect(task, env_overrides, baseline, episodes, seed))
+    if vecnorm is not None and vecnorm.norm_obs:
+        vecnorm.obs_rms.mean = x.mean(axis=0).astype(np.float64)
+        vecnorm.obs_rms.var = x.var(axis=0).astype(np.float64)
+        vecnorm.obs_rms.count = float(len(x))
+    norm = norm_from_vecnormalize(vecnorm)
+
+    def normalised(data: np.ndarray) -> np.ndarray:
+        if norm is None:
+            return data
+        mean, std, clip = norm
+        return np.clip((data - mean) / std, -clip, clip)
+
+    history = [_fit(model, normalised(x), y, p, seed)]
+    for r in range(int(p["dagger_rounds"])):
+        learner = LearnedPolicy(model, norm, "dagger", task)
+        round_seed = seed + (r + 1) * 1000
+        xr, yr = flatten(
+            *collect(task, env_overrides, baseline, episodes, round_seed, learner=learner)
+        )
+        x, y = np.concatenate([x, xr]), np.concatenate([y, yr])
+        history.append(_fit(model, normalised(x), y, p, round_seed))
     with torch.no_grad():
-        policy.log_std.fill_(float(p["log_std"]))
+        model.policy.log_std.fill_(float(p["log_std"]))
     return {
         "samples": float(len(x)),
-        "final_mse": float(loss.detach()),
+        "final_mse": history[-1],
+        "mse_per_round": history,
         "action_var": float(np.var(y)),
     }

@@ -170,7 +170,7 @@ class TransportCore:
         self.loop.reset()
         self.rates.reset()
         self.last = self.loop.readout()
-        obs = self._observe(self.last)
+        obs = self._observe(self.last, self.previous_action)
         self.last_obs = obs
         return obs, self._info(self.last, {}, None)
 
@@ -237,7 +237,7 @@ class TransportCore:
         if reason == "unstable":
             obs = self.last_obs.copy()
         else:
-            obs = self._observe(out)
+            obs = self._observe(out, a)
             reason = reason or self._state_reason(out)
         terms = reward_terms(self._reward_inputs(out, a), self.weights)
         self.previous_action = a
@@ -298,7 +298,7 @@ class TransportCore:
         attach = out.drones.position - out.cable_dists[:, None] * out.cable_dirs
         return attach, out.drones.position
 
-    def _observe(self, out: TickOutput) -> NDArray[np.float32]:
+    def _observe(self, out: TickOutput, last_action: Array) -> NDArray[np.float32]:
         t = out.time
         x = ObservationInputs(
             payload_pos_err=out.reference.position - out.payload.position,
@@ -315,6 +315,7 @@ class TransportCore:
             rates=self.rates.rate,
             max_rate=self.task.max_rate,
             drone_pos=out.drones.position,
+            last_action=last_action,
         )
         obs = build_observations(x, self.task.neighbours)
         if self.task.observation_noise_std > 0:

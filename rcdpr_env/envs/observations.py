@@ -14,7 +14,8 @@ slice        size  content
                    upper margins ``/h``, with ``h = (t_max − t_min)/2``
 22:25        3     task goal (see :mod:`rcdpr_env.envs.scenes`)
 25:28        3     own smoothed internal-motion rate (action frame) / max_rate
-28:28+3k     3k    positions of the k nearest drones relative to this one, payload
+28:30        2     own last action (the command the rate filter is following)
+30:30+3k     3k    positions of the k nearest drones relative to this one, payload
                    frame, / 1 m, nearest first
 ===========  ====  ============================================================
 
@@ -36,7 +37,7 @@ from numpy.typing import NDArray
 from rcdpr_env.core.geometry import Array, rotation_error
 
 OBS_LIMIT = 10.0
-BASE_SIZE = 28
+BASE_SIZE = 30
 
 
 def observation_size(neighbours: int) -> int:
@@ -62,6 +63,7 @@ class ObservationInputs:
     rates: Array  # (m, 3) action frame
     max_rate: float
     drone_pos: Array  # (m, 3) world
+    last_action: Array  # (m, 2) in [-1, 1]
 
 
 def build_observations(x: ObservationInputs, neighbours: int) -> NDArray[np.float32]:
@@ -92,6 +94,7 @@ def build_observations(x: ObservationInputs, neighbours: int) -> NDArray[np.floa
             ((x.t_max - x.tension_cmd) / h)[:, None],
             np.broadcast_to(x.goal, (m, 3)),
             x.rates / x.max_rate,
+            x.last_action,
             nearest.reshape(m, -1),
         ],
         axis=1,

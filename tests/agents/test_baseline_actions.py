@@ -181,7 +181,7 @@ def test_api_helpers_round_trip() -> None:
     np.testing.assert_array_equal(d["drone_5"], actions[5].astype(np.float32))
     with pytest.raises(ValueError):
         parallel_actions(actions[:3], agents)
-    obs = np.arange(M * 34, dtype=np.float32).reshape(M, 34)
+    obs = np.arange(M * 36, dtype=np.float32).reshape(M, 36)
     np.testing.assert_array_equal(observations_from_gym(obs.reshape(-1), M), obs)
     with pytest.raises(ValueError):
         observations_from_gym(np.zeros(7), M)

@@ -33,7 +33,7 @@ from rcdpr_env.sim.strategies import FixedInPayloadFrame
 
 ENV_ID = "rcdpr_env/CableTransport-v0"
 M = 8  # default team size
-OBS_DIM = 34  # 28 + 3 * 2 neighbours
+OBS_DIM = 36  # 30 + 3 * 2 neighbours
 
 
 def rollout(env: gymnasium.Env, seed: int, actions: np.ndarray) -> list:

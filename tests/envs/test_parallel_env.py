@@ -24,7 +24,7 @@ from rcdpr_env.envs import CableTransportEnv, CableTransportParallelEnv
 from rcdpr_env.envs.observations import OBS_LIMIT
 
 M = 8
-OBS_DIM = 34
+OBS_DIM = 36
 AGENTS = [f"drone_{i}" for i in range(M)]
 
 
@@ -261,10 +261,10 @@ def test_termination_empties_agents() -> None:
 def test_overrides_and_team_size() -> None:
     env = rcdpr_env.parallel_env("gap", num_drones=6, neighbours=3)
     assert env.possible_agents == [f"drone_{i}" for i in range(6)]
-    assert env.observation_space("drone_5").shape == (28 + 9,)
-    assert env.state_space.shape == (6 * 37,)
+    assert env.observation_space("drone_5").shape == (30 + 9,)
+    assert env.state_space.shape == (6 * 39,)
     obs, _ = env.reset(seed=0)
-    assert obs["drone_5"].shape == (37,)
+    assert obs["drone_5"].shape == (39,)
     with pytest.raises(ConfigError, match=r"task\.foo"):
         rcdpr_env.parallel_env(foo=1)
     with pytest.raises(ConfigError, match="task"):

@@ -249,12 +249,12 @@ def test_eval_of_a_policy_from_another_task(shared_run: Run, tmp_path: Path) -> 
 
 
 def test_eval_of_a_policy_whose_spaces_do_not_fit(single_run: Run, tmp_path: Path) -> None:
-    """A team policy for 4 drones (4 x 34 observations) on the default 8-drone task."""
+    """A team policy for 4 drones (4 x 36 observations) on the default 8-drone task."""
     out = tmp_path / "eval"
     before = _previous_results(out)
     result = run_cli("eval", "--policy", single_run.run_dir, "--episodes", 1, "--out", out)
     line = assert_one_line_error(
-        result, "rcdpr-eval", "shape (136,)", "needs (272,)", "8 drones x 34"
+        result, "rcdpr-eval", "shape (144,)", "needs (288,)", "8 drones x 36"
     )
     assert "team policy" in line
     assert snapshot(out) == before

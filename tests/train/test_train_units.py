@@ -297,12 +297,12 @@ def test_agents_as_envs_maps_slots_and_replicates_team_data() -> None:
     reference = _stacked(n_envs, overrides)  # the same envs and seeds, unwrapped
     try:
         assert wrapped.num_envs == n_envs * m
-        assert wrapped.observation_space.shape == (34,)
+        assert wrapped.observation_space.shape == (36,)
         assert wrapped.action_space.shape == (2,)
-        assert reference.observation_space.shape == (m, 34)
+        assert reference.observation_space.shape == (m, 36)
         obs, ref = wrapped.reset(), reference.reset()
-        assert obs.shape == (n_envs * m, 34)
-        np.testing.assert_array_equal(obs, ref.reshape(n_envs * m, 34))  # slot = env * m + agent
+        assert obs.shape == (n_envs * m, 36)
+        np.testing.assert_array_equal(obs, ref.reshape(n_envs * m, 36))  # slot = env * m + agent
         assert wrapped.env_is_wrapped(gym.Wrapper) == [False] * (n_envs * m)
 
         rng = np.random.default_rng(3)
@@ -312,9 +312,9 @@ def test_agents_as_envs_maps_slots_and_replicates_team_data() -> None:
             ref_obs, ref_rewards, ref_dones, ref_infos = reference.step(
                 actions.reshape(n_envs, m, 2)
             )
-            assert obs.shape == (n_envs * m, 34)
+            assert obs.shape == (n_envs * m, 36)
             assert rewards.shape == dones.shape == (n_envs * m,) and len(infos) == n_envs * m
-            np.testing.assert_array_equal(obs, ref_obs.reshape(n_envs * m, 34))
+            np.testing.assert_array_equal(obs, ref_obs.reshape(n_envs * m, 36))
             np.testing.assert_array_equal(rewards, np.repeat(ref_rewards, m))
             np.testing.assert_array_equal(dones, np.repeat(ref_dones, m))
             assert [info["agent_index"] for info in infos] == list(range(m)) * n_envs
@@ -328,7 +328,7 @@ def test_agents_as_envs_maps_slots_and_replicates_team_data() -> None:
         for k, info in enumerate(infos):
             env, agent = divmod(k, m)
             terminal = ref_infos[env]["terminal_observation"]
-            assert terminal.shape == (m, 34)
+            assert terminal.shape == (m, 36)
             np.testing.assert_array_equal(info["terminal_observation"], terminal[agent])
             assert info["TimeLimit.truncated"]
     finally:
@@ -342,9 +342,9 @@ def test_make_vec_env_in_both_modes() -> None:
     single = make_vec_env(TrainConfig(mode="single", n_envs=2, vec_env="dummy", env=env))
     try:
         assert isinstance(shared, AgentsAsEnvs) and shared.num_envs == 8
-        assert shared.observation_space.shape == (34,) and shared.action_space.shape == (2,)
+        assert shared.observation_space.shape == (36,) and shared.action_space.shape == (2,)
         assert single.num_envs == 2
-        assert single.observation_space.shape == (4 * 34,) and single.action_space.shape == (8,)
+        assert single.observation_space.shape == (4 * 36,) and single.action_space.shape == (8,)
         shared.reset()
         for _ in range(3):
             _, _, dones, infos = shared.step(np.zeros((8, 2), np.float32))
@@ -415,24 +415,24 @@ class _FakePPO:
 
 
 def test_check_spaces_messages() -> None:
-    shared = LearnedPolicy(_FakePPO((34,), (2,)), name="runs/shared")
+    shared = LearnedPolicy(_FakePPO((36,), (2,)), name="runs/shared")
     assert shared.shared
-    shared.check_spaces(8, 34)
-    shared.check_spaces(4, 34)  # a shared policy fits any team size
+    shared.check_spaces(8, 36)
+    shared.check_spaces(4, 36)  # a shared policy fits any team size
     with pytest.raises(PolicyLoadError) as info:
         shared.check_spaces(8, 50)
     assert str(info.value) == (
-        "runs/shared: policy observes shape (34,), the environment needs (50,) "
+        "runs/shared: policy observes shape (36,), the environment needs (50,) "
         "(8 drones x 50 per drone, shared policy)"
     )
-    team = LearnedPolicy(_FakePPO((136,), (8,)), name="runs/team")
+    team = LearnedPolicy(_FakePPO((144,), (8,)), name="runs/team")
     assert not team.shared
-    team.check_spaces(4, 34)
+    team.check_spaces(4, 36)
     with pytest.raises(PolicyLoadError) as info:
-        team.reset(SimpleNamespace(num_agents=8, obs_dim=34), seed=0)
+        team.reset(SimpleNamespace(num_agents=8, obs_dim=36), seed=0)
     assert str(info.value) == (
-        "runs/team: policy observes shape (136,), the environment needs (272,) "
-        "(8 drones x 34 per drone, team policy)"
+        "runs/team: policy observes shape (144,), the environment needs (288,) "
+        "(8 drones x 36 per drone, team policy)"
     )
     assert isinstance(info.value, ValueError)  # the CLI turns it into exit status 2
 

@@ -23,7 +23,7 @@ TIMEOUT_S = 300
 SHARED_STEPS = 1024  # drone slots: 128 env steps of 8 drones
 SINGLE_STEPS = 256  # env steps: 2 envs x 64 steps x 2 rollouts
 INTERRUPT_TARGET = 2048  # slots; that run is stopped with SIGINT after its first checkpoint
-OBS_DIM = 34  # per drone, with the default 2 neighbours
+OBS_DIM = 36  # per drone, with the default 2 neighbours
 
 
 @dataclass
