@@ -78,8 +78,13 @@ def rates_to_actions(
 class _LeadMixin:
     """Resolves the ``lead`` option at reset: None means :func:`default_lead`."""
 
-    lead: float | None
-    _lead: float
+    def __init__(self, lead: float | None = None) -> None:
+        self.lead = lead
+        self._lead = 0.0
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        """Resolve the lead for this core."""
+        self._resolve_lead(core)
 
     def _resolve_lead(self, core: TransportCore) -> None:
         self._lead = default_lead(core) if self.lead is None else float(self.lead)
@@ -91,14 +96,6 @@ class ZeroWorld(_LeadMixin):
     In the world action frame this is the zero action. In the payload frame the action
     cancels the payload's rotation, ``ω_rel = −R_dᵀ ω_d`` (read ``lead`` ahead).
     """
-
-    def __init__(self, lead: float | None = None) -> None:
-        self.lead = lead
-        self._lead = 0.0
-
-    def reset(self, core: TransportCore, seed: int | None) -> None:
-        """Resolve the lead for this core."""
-        self._resolve_lead(core)
 
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
         """Zero action (world frame) or the action cancelling ω_d (payload frame)."""
@@ -114,14 +111,6 @@ class FixedFrame(_LeadMixin):
     In the payload action frame this is the zero action; in the world frame the target
     is ω_d read ``lead`` ahead.
     """
-
-    def __init__(self, lead: float | None = None) -> None:
-        self.lead = lead
-        self._lead = 0.0
-
-    def reset(self, core: TransportCore, seed: int | None) -> None:
-        """Resolve the lead for this core."""
-        self._resolve_lead(core)
 
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
         """Zero action (payload frame) or the action realising ω_d (world frame)."""
