@@ -363,9 +363,10 @@ class SystemConfig(_ArrayFieldsEq):
     initial_position: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     td_relax_weight: float = 1e4  # weight of the tension-distribution slack variables
     drone_yaw: DroneYaw = "fixed"  # desired drone yaw is held at 0
-    # Control-tick implementation: the numpy core (reference) or one compiled numba
-    # function (rcdpr_env.core.fast_tick; same maths, dual-Newton tension solver).
-    backend: Backend = "numpy"
+    # Control-tick implementation: one compiled numba function (rcdpr_env.core.fast_tick,
+    # the default: same maths, compiled dual-Newton tension solver) or the numpy core
+    # (the readable reference, with tension.solver choosing OSQP or dual Newton).
+    backend: Backend = "numba"
 
     def __post_init__(self) -> None:
         for name, cls in _SECTIONS.items():

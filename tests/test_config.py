@@ -487,11 +487,11 @@ def test_unknown_tension_solver_names_field_and_choices() -> None:
         system_config_from_dict(data)
 
 
-def test_backend_defaults_to_numpy_and_is_a_validated_choice() -> None:
-    assert system_config_from_dict(raw()).backend == "numpy"
+def test_backend_defaults_to_numba_and_is_a_validated_choice() -> None:
+    assert system_config_from_dict(raw()).backend == "numba"
     data = raw()
-    data["backend"] = "numba"
-    assert system_config_from_dict(data).backend == "numba"
+    data["backend"] = "numpy"
+    assert system_config_from_dict(data).backend == "numpy"
     data["backend"] = "jax"
     with pytest.raises(ConfigError, match=r"system\.backend.*'numpy', 'numba'.*'jax'"):
         system_config_from_dict(data)
