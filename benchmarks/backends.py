@@ -24,7 +24,7 @@ import numpy as np
 from rcdpr_env.config import load_system_config
 from rcdpr_env.core.fast_tick import solve_tensions
 from rcdpr_env.core.tension import OsqpTensionSolver
-from rcdpr_env.sim.loop import ClosedLoop
+from rcdpr_env.sim.loop import ClosedLoop, TickPlan
 from rcdpr_env.sim.references import HoldReference
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
 
@@ -104,15 +104,7 @@ def tension_distribution() -> None:
         loop.reset()
         for _ in range(200):
             loop.tick()
-            t = loop.sim.time
-            ref = loop.reference.sample(t)
-            zeros = np.zeros_like(loop.n_ref)
-            fast, constants, _ = loop._fast
-            res = fast(
-                ref.position, ref.rotation, ref.velocity, ref.acceleration, zeros, zeros,
-                loop.n_ref, *_state(loop), *constants, np.zeros(n), np.full(m, cfg.tension.t_mid),
-            )  # fmt: skip
-            rec.append((res[6], res[7]))
+            rec.append(_problem(loop))
         lam, t_rel = np.zeros(n), np.full(m, cfg.tension.t_mid)
         solve_tensions(*rec[0], t_min, t_max, w, lam, t_rel)  # load this entry point first
         start = time.perf_counter()
@@ -128,9 +120,12 @@ def tension_distribution() -> None:
         print(f"{m:>3} {n:>3} {1e6 * fast_s:>12.1f} {1e6 * osqp_s:>13.1f} {osqp_s / fast_s:>11.1f}")
 
 
-def _state(loop: ClosedLoop) -> tuple[np.ndarray, ...]:
-    p, d = loop.sim.payload_state(), loop.sim.drone_states()
-    return (p.position, p.rotation, p.twist, d.position, d.velocity, d.rotation, d.body_rate)
+def _problem(loop: ClosedLoop) -> tuple[np.ndarray, np.ndarray]:
+    """The tension-distribution problem ``(A, f)`` of the loop's current state."""
+    t = loop.sim.time
+    zeros = np.zeros_like(loop.n_ref)
+    out = loop._fast_call(TickPlan(t, loop.reference.sample(t), zeros, zeros))
+    return out[13], out[14]
 
 
 def compile_times() -> None:

@@ -7,6 +7,7 @@ environment classes are imported only when an env is made)::
     import rcdpr_env
 
     env = gymnasium.make("rcdpr_env/CableTransport-v0", task="balance")
+    vec = gymnasium.make_vec("rcdpr_env/CableTransport-v0", num_envs=16)  # batched
     par = rcdpr_env.parallel_env(task="gap")
 """
 
@@ -28,6 +29,7 @@ if ENV_ID not in gymnasium.envs.registry:  # importlib.reload must not register 
     gymnasium.register(
         id=ENV_ID,
         entry_point="rcdpr_env.envs.gym_env:CableTransportEnv",
+        vector_entry_point="rcdpr_env.envs.vector_env:CableTransportVectorEnv",
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 

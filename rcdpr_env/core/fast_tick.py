@@ -546,3 +546,276 @@ def control_tick(  # type: ignore[no-untyped-def]
         lam,
         t_relaxed,
     )
+
+
+# ----------------------------------------------------------------------------- state and batch
+
+
+@numba.njit(cache=True)
+def _quat_rotation(q: Array) -> Array:
+    """Rotation of a unit quaternion (w, x, y, z), as ``simulator._quat_rotations``."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+@numba.njit(cache=True)
+def read_state(  # type: ignore[no-untyped-def]
+    qpos: Array, qvel: Array, payload_qv: Array, drone_q: Array, drone_v: Array
+):
+    """Payload and drone states from ``qpos``/``qvel`` (``Simulator.payload_state`` and
+    ``drone_states``): ``(pay_pos, pay_rot, pay_twist, drone_pos, drone_vel, drone_rot,
+    drone_rate)``, the payload twist world-frame, the drone rates body-frame."""
+    pq, pv = payload_qv[0], payload_qv[1]
+    pay_pos = qpos[pq : pq + 3].copy()
+    pay_rot = _quat_rotation(qpos[pq + 3 : pq + 7])
+    pay_twist = np.empty(6)
+    pay_twist[:3] = qvel[pv : pv + 3]
+    pay_twist[3:] = _matvec(pay_rot, qvel[pv + 3 : pv + 6].copy())
+    m = drone_q.shape[0]
+    drone_pos = np.empty((m, 3))
+    drone_vel = np.empty((m, 3))
+    drone_rot = np.empty((m, 3, 3))
+    drone_rate = np.empty((m, 3))
+    for i in range(m):
+        q, v = drone_q[i], drone_v[i]
+        drone_pos[i] = qpos[q : q + 3]
+        drone_rot[i] = _quat_rotation(qpos[q + 3 : q + 7])
+        drone_vel[i] = qvel[v : v + 3]
+        drone_rate[i] = qvel[v + 3 : v + 6]
+    return pay_pos, pay_rot, pay_twist, drone_pos, drone_vel, drone_rot, drone_rate
+
+
+@numba.njit(cache=True)
+def rotate_directions(n: Array, omega_n: Array, dt: float):  # type: ignore[no-untyped-def]
+    """:func:`rcdpr_env.core.kinematics.integrate_directions` and ``ṅ = ω × n`` after it."""
+    m = n.shape[0]
+    n_next = np.empty((m, 3))
+    n_dot = np.empty((m, 3))
+    for i in range(m):
+        p0, p1, p2 = omega_n[i, 0] * dt, omega_n[i, 1] * dt, omega_n[i, 2] * dt
+        theta = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+        if theta < 1e-8:
+            a = 1.0 - theta**2 / 6.0
+            b = 0.5 - theta**2 / 24.0
+        else:
+            a = np.sin(theta) / theta
+            b = (1.0 - np.cos(theta)) / theta**2
+        v0, v1, v2 = n[i, 0], n[i, 1], n[i, 2]
+        k1 = _cross(p0, p1, p2, v0, v1, v2)
+        k2 = _cross(p0, p1, p2, k1[0], k1[1], k1[2])
+        r0 = v0 + a * k1[0] + b * k2[0]
+        r1 = v1 + a * k1[1] + b * k2[1]
+        r2 = v2 + a * k1[2] + b * k2[2]
+        norm = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        n_next[i, 0], n_next[i, 1], n_next[i, 2] = r0 / norm, r1 / norm, r2 / norm
+        o0, o1, o2 = omega_n[i, 0], omega_n[i, 1], omega_n[i, 2]
+        c = _cross(o0, o1, o2, n_next[i, 0], n_next[i, 1], n_next[i, 2])
+        n_dot[i, 0], n_dot[i, 1], n_dot[i, 2] = c[0], c[1], c[2]
+    return n_next, n_dot
+
+
+@numba.njit(cache=True)
+def tick_from_state(  # type: ignore[no-untyped-def]
+    qpos: Array,
+    qvel: Array,
+    payload_qv: Array,
+    drone_q: Array,
+    drone_v: Array,
+    ref_pos: Array,
+    ref_rot: Array,
+    ref_vel: Array,
+    ref_acc: Array,
+    omega_n: Array,
+    omega_n_dot: Array,
+    n_ref: Array,
+    dt: float,
+    attach_local: Array,
+    lengths: Array,
+    selection: Array,
+    com: Array,
+    inertia_com: Array,
+    payload_kp: Array,
+    payload_kd: Array,
+    drone_mass: Array,
+    drone_inertia: Array,
+    max_torque: Array,
+    yaw_d: Array,
+    scalars: Array,
+    lam0: Array,
+    t_relax0: Array,
+):
+    """:func:`read_state`, :func:`control_tick` and :func:`rotate_directions` in one call.
+
+    Returns the 7 state arrays of :func:`read_state`, the 18 outputs of
+    :func:`control_tick`, then ``n_ref`` and ``ṅ_ref`` for the next tick (27 items).
+    """
+    state = read_state(qpos, qvel, payload_qv, drone_q, drone_v)
+    control = control_tick(
+        ref_pos,
+        ref_rot,
+        ref_vel,
+        ref_acc,
+        omega_n,
+        omega_n_dot,
+        n_ref,
+        state[0],
+        state[1],
+        state[2],
+        state[3],
+        state[4],
+        state[5],
+        state[6],
+        attach_local,
+        lengths,
+        selection,
+        com,
+        inertia_com,
+        payload_kp,
+        payload_kd,
+        drone_mass,
+        drone_inertia,
+        max_torque,
+        yaw_d,
+        scalars,
+        lam0,
+        t_relax0,
+    )
+    n_next, n_dot_next = rotate_directions(n_ref, omega_n, dt)
+    return state + control + (n_next, n_dot_next)
+
+
+NUM_TICK_OUTPUTS = 27
+
+
+@numba.njit(cache=True)
+def tick_batch(  # type: ignore[no-untyped-def]
+    qpos: Array,
+    qvel: Array,
+    payload_qv: Array,
+    drone_q: Array,
+    drone_v: Array,
+    ref_pos: Array,
+    ref_rot: Array,
+    ref_vel: Array,
+    ref_acc: Array,
+    omega_n: Array,
+    omega_n_dot: Array,
+    n_ref: Array,
+    dt: float,
+    attach_local: Array,
+    lengths: Array,
+    selection: Array,
+    com: Array,
+    inertia_com: Array,
+    payload_kp: Array,
+    payload_kd: Array,
+    drone_mass: Array,
+    drone_inertia: Array,
+    max_torque: Array,
+    yaw_d: Array,
+    scalars: Array,
+    lam0: Array,
+    t_relax0: Array,
+):
+    """:func:`tick_from_state` for K systems of one design, stacked on a leading axis.
+
+    Every per-system input (``qpos`` … ``n_ref``, ``lam0``, ``t_relax0``) has a leading
+    axis of length K; the design constants are shared. Returns the 27 outputs of
+    :func:`tick_from_state`, each stacked to ``(K, ...)``; system k's slice is exactly
+    what :func:`tick_from_state` gives for it alone.
+    """
+    K, m, ns = n_ref.shape[0], n_ref.shape[1], selection.shape[0]
+    pay_pos, pay_rot, pay_twist = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6))
+    d_pos, d_vel, d_rot, d_rate = (
+        np.empty((K, m, 3)),
+        np.empty((K, m, 3)),
+        np.empty((K, m, 3, 3)),
+        np.empty((K, m, 3)),
+    )
+    a_pos, a_vel, a_acc = np.empty((K, m, 3)), np.empty((K, m, 3)), np.empty((K, m, 3))
+    dirs, dists, wrench = np.empty((K, m, 3)), np.empty((K, m)), np.empty((K, 6))
+    A, f, tens = np.empty((K, ns, m)), np.empty((K, ns)), np.empty((K, m))
+    feas, rank_def = np.empty(K, dtype=np.bool_), np.empty(K, dtype=np.bool_)
+    iters = np.empty(K, dtype=np.int64)
+    no_td, force = np.empty((K, m)), np.empty((K, m, 3))
+    thrust, torque = np.empty((K, m)), np.empty((K, m, 3))
+    lam, t_relax = np.empty((K, ns)), np.empty((K, m))
+    n_next, n_dot = np.empty((K, m, 3)), np.empty((K, m, 3))
+    for k in range(K):
+        o = tick_from_state(
+            qpos[k],
+            qvel[k],
+            payload_qv,
+            drone_q,
+            drone_v,
+            ref_pos[k],
+            ref_rot[k],
+            ref_vel[k],
+            ref_acc[k],
+            omega_n[k],
+            omega_n_dot[k],
+            n_ref[k],
+            dt,
+            attach_local,
+            lengths,
+            selection,
+            com,
+            inertia_com,
+            payload_kp,
+            payload_kd,
+            drone_mass,
+            drone_inertia,
+            max_torque,
+            yaw_d,
+            scalars,
+            lam0[k],
+            t_relax0[k],
+        )
+        pay_pos[k], pay_rot[k], pay_twist[k] = o[0], o[1], o[2]
+        d_pos[k], d_vel[k], d_rot[k], d_rate[k] = o[3], o[4], o[5], o[6]
+        a_pos[k], a_vel[k], a_acc[k] = o[7], o[8], o[9]
+        dirs[k], dists[k], wrench[k] = o[10], o[11], o[12]
+        A[k], f[k], tens[k] = o[13], o[14], o[15]
+        feas[k], rank_def[k], iters[k] = o[16], o[17], o[18]
+        no_td[k], force[k], thrust[k], torque[k] = o[19], o[20], o[21], o[22]
+        lam[k], t_relax[k] = o[23], o[24]
+        n_next[k], n_dot[k] = o[25], o[26]
+    return (
+        pay_pos,
+        pay_rot,
+        pay_twist,
+        d_pos,
+        d_vel,
+        d_rot,
+        d_rate,
+        a_pos,
+        a_vel,
+        a_acc,
+        dirs,
+        dists,
+        wrench,
+        A,
+        f,
+        tens,
+        feas,
+        rank_def,
+        iters,
+        no_td,
+        force,
+        thrust,
+        torque,
+        lam,
+        t_relax,
+        n_next,
+        n_dot,
+    )

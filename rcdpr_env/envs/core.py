@@ -221,26 +221,38 @@ class TransportCore:
 
     def step(self, actions: Any) -> StepOutcome:
         """Advance one env step with ``(m, 2)`` actions."""
-        a = self.validate(actions)
-        self.pending.append(a)
-        applied = self.pending.popleft()
-        self.rates.set_target(self.target_rates(applied))
-        self._blow_wind()
-        reason: str | None = None
-        out = self.last
+        applied = self.begin_step(actions)
+        out, reason = self.last, None
         for _ in range(self.task.control_ticks_per_step):
             out = self.loop.tick()
-            reason = self._tick_reason(out)
+            reason = self.tick_reason(out)
             if reason is not None:
                 break
         assert out is not None
+        return self.finish_step(out, reason, applied)
+
+    def begin_step(self, actions: Any) -> Array:
+        """Validate ``(m, 2)`` actions and command the rates; the validated actions.
+
+        The control ticks follow (:meth:`tick_reason` after each, stopping at the
+        first reason), then :meth:`finish_step`: :meth:`step` in three parts, so that
+        a batched env can tick many cores together.
+        """
+        a = self.validate(actions)
+        self.pending.append(a)
+        self.rates.set_target(self.target_rates(self.pending.popleft()))
+        self._blow_wind()
+        return a
+
+    def finish_step(self, out: TickOutput, reason: str | None, actions: Array) -> StepOutcome:
+        """Observations, rewards and the termination reason after the step's last tick."""
         if reason == "unstable":
             obs = self.last_obs.copy()
         else:
-            obs = self._observe(out, a)
+            obs = self._observe(out, actions)
             reason = reason or self._state_reason(out)
-        terms = reward_terms(self._reward_inputs(out, a), self.weights)
-        self.previous_action = a
+        terms = reward_terms(self._reward_inputs(out, actions), self.weights)
+        self.previous_action = actions
         self.last, self.last_obs = out, obs
         return StepOutcome(
             obs, float(sum(terms.values())), reason is not None, self._info(out, terms, reason)
@@ -255,7 +267,7 @@ class TransportCore:
         self.wind += -self.wind * dt / tau + sigma * np.sqrt(2 * dt / tau) * noise
         self.loop.sim.apply_forces(self.wind[0], self.wind[1:])
 
-    def _tick_reason(self, out: TickOutput) -> str | None:
+    def tick_reason(self, out: TickOutput) -> str | None:
         """Reasons checked after every control tick (they can end a step early)."""
         term = self.task.termination
         if not out.stable or not np.isfinite(out.tension_meas).all():

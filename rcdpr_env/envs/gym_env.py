@@ -21,6 +21,14 @@ def check_render_mode(render_mode: str | None) -> None:
         raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
 
 
+def team_spaces(core: TransportCore) -> tuple[spaces.Box, spaces.Box]:
+    """Flat action ``(2m,)`` and observation ``(m · obs_dim,)`` spaces of one team."""
+    m = core.num_agents
+    action = spaces.Box(-1.0, 1.0, (ACTION_DIM * m,), np.float32)
+    observation = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (m * core.obs_dim,), np.float32)
+    return action, observation
+
+
 class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
     r"""## Description
 
@@ -232,11 +240,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
         self.render_mode = render_mode
         self.num_agents = self.core.num_agents
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.core.step_dt)}
-        m = self.num_agents
-        self.action_space = spaces.Box(-1.0, 1.0, (ACTION_DIM * m,), np.float32)
-        self.observation_space = spaces.Box(
-            -OBS_LIMIT, OBS_LIMIT, (m * self.core.obs_dim,), np.float32
-        )
+        self.action_space, self.observation_space = team_spaces(self.core)
 
     # ------------------------------------------------------------------ handles
     @property

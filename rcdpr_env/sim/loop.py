@@ -19,6 +19,7 @@ attitude law: with ``drone_controller: near_hover`` the attitude step runs in nu
 from __future__ import annotations
 
 import importlib
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -79,6 +80,29 @@ class TickOutput:
     stable: bool
 
 
+_NOT_MEASURED = np.zeros(0)  # placeholder until end_tick reads the sensors
+
+
+@dataclass(frozen=True)
+class TickPlan:
+    """What a tick starts from: its time, the payload reference and the rates ω_n, ω̇_n."""
+
+    time: float
+    reference: PayloadReference
+    omega_n: Array  # (m, 3)
+    omega_n_dot: Array  # (m, 3)
+
+
+@dataclass(frozen=True)
+class FastTick:
+    """The compiled tick (one system, and K stacked), its design constants, its bounds."""
+
+    tick: Any  # fast_tick.tick_from_state
+    batch: Any  # fast_tick.tick_batch
+    constants: tuple[Array, ...]
+    bounds: _BoundedProblem
+
+
 def drone_attitude_for_force(force: Array, yaw: float = 0.0) -> Array:
     """Quaternions (m, 4) whose body z axis is along each force, heading ``yaw``."""
     R = desired_attitude(force, np.full(force.shape[0], yaw))
@@ -113,7 +137,10 @@ class ClosedLoop:
         self.yaw_d = np.zeros(m)
         self.n_ref = np.zeros((m, 3))
         self.n_dot_ref = np.zeros((m, 3))
-        self._fast: Any = None  # the compiled tick and its constant inputs, built on demand
+        self._fast: FastTick | None = None  # compiled tick and its constants, built on demand
+        self._next_dirs: tuple[Array, Array] | None = None
+        self._omega_n = np.zeros((m, 3))
+        self._state_index = self.state_index()  # refreshed at reset: the sim may be replaced
         if cfg.backend == "numba":
             self._fast_setup()
         self.hover = self.hover_tensions()
@@ -149,6 +176,8 @@ class ClosedLoop:
         reset gives the same trajectory bit for bit, whatever ran before.
         """
         self.solver = self._new_solver()
+        self._state_index = self.state_index()
+        self._next_dirs = None
         self._fast_lam = np.zeros(self.cfg.num_task_dofs)
         self._fast_t_relaxed = np.full(self.cfg.num_drones, self.cfg.tension.t_mid)
         self.reference.reset()
@@ -161,17 +190,29 @@ class ClosedLoop:
         self.n_ref = n0 @ ref.rotation.T
         self.n_dot_ref = np.zeros_like(self.n_ref)
 
-    def tick(self) -> TickOutput:
-        """One control period: compute, actuate, step the physics ``substeps`` times."""
+    def begin_tick(self) -> TickPlan:
+        """The reference and the internal-motion rates for the tick about to run."""
         t = self.sim.time
         ref = self.reference.sample(t)
         omega_n, omega_n_dot = self.strategy.rates(t, self.n_ref, self.n_dot_ref, ref)
-        out = self._control(t, ref, omega_n, omega_n_dot)
-        self.sim.apply(out.command)
-        stable = self.sim.step(self.cfg.timing.substeps)
-        self.n_ref = integrate_directions(self.n_ref, omega_n, self.cfg.timing.control_dt)
-        self.n_dot_ref = cross(omega_n, self.n_ref)
+        return TickPlan(t, ref, omega_n, omega_n_dot)
+
+    def end_tick(self, out: TickOutput, stable: bool) -> TickOutput:
+        """After the physics steps: advance ``N_d`` (Remark 5), attach the measurements."""
+        if self._next_dirs is not None:  # integrated by the compiled tick
+            self.n_ref, self.n_dot_ref = self._next_dirs
+            self._next_dirs = None
+        else:
+            omega_n = self._omega_n
+            self.n_ref = integrate_directions(self.n_ref, omega_n, self.cfg.timing.control_dt)
+            self.n_dot_ref = cross(omega_n, self.n_ref)
         return replace(out, tension_meas=self.sim.measured_tensions(), stable=stable)
+
+    def tick(self) -> TickOutput:
+        """One control period: compute, actuate, step the physics ``substeps`` times."""
+        out = self.control(self.begin_tick(), measure=False)
+        self.sim.apply(out.command)
+        return self.end_tick(out, self.sim.step(self.cfg.timing.substeps))
 
     def readout(self) -> TickOutput:
         """What a tick would compute now with no internal motion, without acting.
@@ -181,15 +222,20 @@ class ClosedLoop:
         """
         t = self.sim.time
         zeros = np.zeros_like(self.n_ref)
-        return self._control(t, self.reference.sample(t), zeros, zeros)
+        out = self.control(TickPlan(t, self.reference.sample(t), zeros, zeros))
+        self._next_dirs = None
+        return out
 
-    def _control(
-        self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
-    ) -> TickOutput:
-        """References, wrench, tensions and drone commands for the current state."""
+    def control(self, plan: TickPlan, measure: bool = True) -> TickOutput:
+        """References, wrench, tensions and drone commands for the current state.
+
+        With ``measure=False`` the measured tensions and the stability flag are left for
+        :meth:`end_tick` (they are read after the physics steps).
+        """
+        self._omega_n = plan.omega_n
         if self.cfg.backend == "numba":
-            return self._control_numba(t, ref, omega_n, omega_n_dot)
-        return self._control_numpy(t, ref, omega_n, omega_n_dot)
+            return self.wrap_fast(plan, self._fast_call(plan), measure)
+        return self._control_numpy(plan, measure)
 
     def _fast_setup(self) -> None:
         """Import the compiled tick and pack the constant inputs (clear error without numba)."""
@@ -213,8 +259,9 @@ class ClosedLoop:
         scalars[fast_tick.S_T_MAX] = cfg.tension.t_max
         scalars[fast_tick.S_RELAX_WEIGHT] = cfg.td_relax_weight
         f64 = np.ascontiguousarray
-        self._fast = (
-            fast_tick.control_tick,
+        self._fast = FastTick(
+            fast_tick.tick_from_state,
+            fast_tick.tick_batch,
             (
                 f64(self.attach_local, dtype=float),
                 f64(self.lengths, dtype=float),
@@ -238,84 +285,79 @@ class ClosedLoop:
             ),
         )
 
-    def _control_numba(
-        self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
-    ) -> TickOutput:
-        """:meth:`_control_numpy` as one compiled call, wrapped into the same TickOutput."""
+    @property
+    def fast(self) -> FastTick:
+        """The compiled tick and its constants (``backend: numba``), built on first use."""
         if self._fast is None:
             self._fast_setup()
-        tick, constants, bounds = self._fast
-        sim = self.sim
-        payload = sim.payload_state()
-        drones = sim.drone_states()
+        return self._fast
+
+    def state_index(self) -> tuple[Array, Array, Array]:
+        """``qpos``/``qvel`` addresses read by the compiled tick: payload, drones."""
+        idx = self.sim.index
+        payload = np.array([idx.payload_qpos, idx.payload_qvel], dtype=np.int64)
+        return payload, idx.drone_qpos.astype(np.int64), idx.drone_qvel.astype(np.int64)
+
+    def fast_inputs(self, plan: TickPlan) -> tuple[Any, ...]:
+        """Per-tick inputs of the compiled tick, in its argument order (before the constants)."""
         f64 = np.ascontiguousarray
-        (
-            anchor_pos,
-            anchor_vel,
-            anchor_acc,
-            n_meas,
-            dists,
-            wrench_d,
-            A,
-            f,
-            tensions,
-            feasible,
-            rank_deficient,
-            iterations,
-            t_no_td,
-            force,
-            thrust,
-            torque,
-            self._fast_lam,
-            self._fast_t_relaxed,
-        ) = tick(
-            ref.position,
-            ref.rotation,
-            ref.velocity,
-            ref.acceleration,
-            f64(omega_n, dtype=float),
-            f64(omega_n_dot, dtype=float),
+        ref = plan.reference
+        return (
+            self.sim.data.qpos,
+            self.sim.data.qvel,
+            *self._state_index,
+            f64(ref.position, dtype=float),
+            f64(ref.rotation, dtype=float),
+            f64(ref.velocity, dtype=float),
+            f64(ref.acceleration, dtype=float),
+            f64(plan.omega_n, dtype=float),
+            f64(plan.omega_n_dot, dtype=float),
             f64(self.n_ref, dtype=float),
-            payload.position,
-            payload.rotation,
-            payload.twist,
-            drones.position,
-            drones.velocity,
-            drones.rotation,
-            drones.body_rate,
-            *constants,
-            self._fast_lam,
-            self._fast_t_relaxed,
+            self.cfg.timing.control_dt,
         )
-        tension = bounds._result(
-            A, f, tensions, bool(feasible), bool(rank_deficient), int(iterations)
+
+    def _fast_call(self, plan: TickPlan) -> tuple[Any, ...]:
+        fast = self.fast
+        return fast.tick(
+            *self.fast_inputs(plan), *fast.constants, self._fast_lam, self._fast_t_relaxed
+        )
+
+    def wrap_fast(self, plan: TickPlan, o: Sequence[Any], measure: bool = True) -> TickOutput:
+        """The compiled tick's 27 outputs ``o`` as a :class:`TickOutput`; keeps its warm
+        starts and its ``N_d`` for the next tick (taken by :meth:`end_tick`)."""
+        self._fast_lam, self._fast_t_relaxed = o[23], o[24]
+        self._next_dirs = (o[25], o[26])
+        self._omega_n = plan.omega_n
+        payload = PayloadState(o[0], o[1], o[2])
+        drones = DroneStates(o[3], o[4], o[5], o[6])
+        tension = self.fast.bounds._result(
+            o[13], o[14], o[15], bool(o[16]), bool(o[17]), int(o[18])
         )
         if self.cfg.drone_controller == "geometric":
-            command = DroneCommand(thrust, torque)
+            command = DroneCommand(o[21], o[22])
         else:  # near-hover law: not compiled, numpy on the compiled forces
-            command = self._attitude(force, drones)
+            command = self._attitude(o[20], drones)
         return TickOutput(
-            time=t,
-            reference=ref,
+            time=plan.time,
+            reference=plan.reference,
             payload=payload,
             drones=drones,
             cable_dirs_ref=self.n_ref,
-            cable_dirs=n_meas,
-            cable_dists=dists,
-            anchors_ref=PointKinematics(anchor_pos, anchor_vel, anchor_acc),
-            wrench_d=wrench_d,
+            cable_dirs=o[10],
+            cable_dists=o[11],
+            anchors_ref=PointKinematics(o[7], o[8], o[9]),
+            wrench_d=o[12],
             tension=tension,
-            tension_no_td=t_no_td,
+            tension_no_td=o[19],
             command=command,
-            tension_meas=sim.measured_tensions(),
-            stable=sim.is_stable(),
+            tension_meas=self.sim.measured_tensions() if measure else _NOT_MEASURED,
+            stable=self.sim.is_stable() if measure else True,
         )
 
-    def _control_numpy(
-        self, t: float, ref: PayloadReference, omega_n: Array, omega_n_dot: Array
-    ) -> TickOutput:
-        """The numpy reference of :meth:`_control`."""
+    def _control_numpy(self, plan: TickPlan, measure: bool) -> TickOutput:
+        """The numpy reference of :meth:`control`."""
         cfg, sim = self.cfg, self.sim
+        t, ref, omega_n, omega_n_dot = plan.time, plan.reference, plan.omega_n, plan.omega_n_dot
         n_dot, n_ddot = cable_direction_rates(self.n_ref, omega_n, omega_n_dot)
         attach_d = attachment_kinematics(
             ref.position, ref.rotation, ref.velocity, ref.acceleration, self.attach_local
@@ -365,8 +407,8 @@ class ClosedLoop:
             tension=tension,
             tension_no_td=pseudo_inverse_tensions(A, f),
             command=self._attitude(force, drones),
-            tension_meas=sim.measured_tensions(),
-            stable=sim.is_stable(),
+            tension_meas=sim.measured_tensions() if measure else _NOT_MEASURED,
+            stable=sim.is_stable() if measure else True,
         )
 
     def _attitude(self, force: Array, drones: DroneStates) -> DroneCommand:

@@ -9,6 +9,7 @@ import pytest
 pytest.importorskip("numba")
 
 from rcdpr_env.core.fast_tick import solve_tensions
+from rcdpr_env.core.kinematics import integrate_directions
 from rcdpr_env.core.tension import OsqpTensionSolver
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.scenario import load_scenario
@@ -33,13 +34,12 @@ def _outputs(out: TickOutput) -> dict[str, np.ndarray]:
 
 def _compare_tick(loop: ClosedLoop) -> None:
     """Feed the loop's current state to both paths, from the same warm start."""
-    t = loop.sim.time
-    ref = loop.reference.sample(t)
-    omega_n, omega_n_dot = loop.strategy.rates(t, loop.n_ref, loop.n_dot_ref, ref)
+    plan = loop.begin_tick()
     loop._fast_lam = loop.solver._lam.copy()  # type: ignore[attr-defined]
     loop._fast_t_relaxed = loop.solver._t_relaxed.copy()  # type: ignore[attr-defined]
-    fast = loop._control_numba(t, ref, omega_n, omega_n_dot)
-    slow = loop._control_numpy(t, ref, omega_n, omega_n_dot)
+    compiled = loop._fast_call(plan)
+    fast = loop.wrap_fast(plan, compiled)
+    slow = loop._control_numpy(plan, measure=True)
     scales = {"torque": float(np.max(loop.max_torque)), "thrust": loop.cfg.drone.max_thrust}
     for key, expected in _outputs(slow).items():
         got = _outputs(fast)[key]
@@ -56,6 +56,16 @@ def _compare_tick(loop: ClosedLoop) -> None:
     np.testing.assert_array_equal(a.active_upper, b.active_upper)
     assert a.wrench_residual == pytest.approx(b.wrench_residual, abs=1e-9)
     np.testing.assert_allclose(loop._fast_lam, loop.solver._lam, rtol=RTOL, atol=1e-12)  # type: ignore[attr-defined]
+    # The compiled state readout and the N_d integration against the simulator / kinematics.
+    for got, expected in (
+        (fast.payload.rotation, slow.payload.rotation),
+        (fast.payload.twist, slow.payload.twist),
+        (fast.drones.rotation, slow.drones.rotation),
+        (fast.drones.body_rate, slow.drones.body_rate),
+        (compiled[25], integrate_directions(loop.n_ref, plan.omega_n, loop.cfg.timing.control_dt)),
+    ):
+        np.testing.assert_allclose(got, expected, rtol=RTOL, atol=1e-12)
+    loop._next_dirs = None  # this comparison does not advance the loop
 
 
 def test_compiled_tick_matches_numpy_on_recorded_ticks() -> None:

@@ -1,0 +1,235 @@
+"""Batched Gymnasium vector env: K teams in one process, controller batched, physics threaded.
+
+``gymnasium.make_vec("rcdpr_env/CableTransport-v0", num_envs=K,
+vectorization_mode="vector_entry_point", task=..., **overrides)`` builds this class.
+It runs K :class:`~rcdpr_env.envs.core.TransportCore` (one MuJoCo model each); every
+control tick of the K teams is one batched controller call and one threaded round of
+physics (:func:`rcdpr_env.sim.batch.tick_loops`). Env k is the single env
+``gymnasium.make(..., **same overrides)`` reset with seed ``seed + k``: the same
+observations, rewards, terminations and infos bit for bit (tested against
+:class:`gymnasium.vector.SyncVectorEnv`).
+
+Autoreset follows Gymnasium's vector API: ``next_step`` by default (the step after an
+episode ends resets that env, ignores its action and returns reward 0), ``same_step``
+(the final observation and info in ``info["final_obs"]`` / ``info["final_info"]``) or
+``disabled`` (reset with ``options={"reset_mask": mask}``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from rcdpr_env.envs.core import ACTION_DIM, TransportCore
+from rcdpr_env.envs.gym_env import team_spaces
+from rcdpr_env.sim.batch import PhysicsPool, tick_loops
+
+EnvStep = tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]
+
+
+class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
+    """K cable-transport teams stepped together (see the module docstring)."""
+
+    metadata: dict[str, Any] = {  # noqa: RUF012 - per-instance copy below
+        "render_modes": ["rgb_array"],
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        task: str = "balance",
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        num_threads: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if max_episode_steps is not None and max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps}")
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.max_episode_steps = max_episode_steps
+        self.cores = [TransportCore(task, render_mode, **overrides) for _ in range(self.num_envs)]
+        first = self.cores[0]
+        self.num_agents = first.num_agents
+        self.metadata = {
+            **type(self).metadata,
+            "autoreset_mode": self.autoreset_mode,
+            "render_fps": round(1.0 / first.step_dt),
+        }
+        self.single_action_space, self.single_observation_space = team_spaces(first)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.pool = PhysicsPool(num_threads)
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+        self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._observations = np.zeros(self.observation_space.shape, dtype=np.float32)
+        self._started = False
+
+    @property
+    def dt(self) -> float:
+        """Duration of one env step (s)."""
+        return self.cores[0].step_dt
+
+    # ------------------------------------------------------------------ one env at a time
+    def reset_env(
+        self, k: int, seed: int | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset env k alone, as ``CableTransportEnv.reset(seed=seed)`` would."""
+        if seed is not None or self._rngs[k] is None:
+            self._rngs[k], _ = seeding.np_random(seed)
+        rng = self._rngs[k]
+        assert rng is not None
+        obs, info = self.cores[k].reset(rng)
+        self._elapsed[k] = 0
+        self._needs_reset[k] = False
+        return obs.reshape(-1).copy(), info
+
+    def step_envs(self, actions: Any, indices: Sequence[int]) -> list[EnvStep]:
+        """Step the envs ``indices`` with rows of ``actions`` ``(len(indices), 2m)``, no
+        autoreset: ``(obs, reward, terminated, truncated, info)`` per env, as the
+        single env (under its time limit) returns them. Bad actions raise before any
+        env moves."""
+        a = np.asarray(actions, dtype=float)
+        expected = (len(indices), *self.single_action_space.shape)
+        if a.shape != expected:
+            raise ValueError(f"actions must have shape {expected}, got {a.shape}")
+        per_env = a.reshape(len(indices), self.num_agents, ACTION_DIM)
+        for row, k in enumerate(indices):
+            try:
+                self.cores[k].validate(per_env[row])
+            except ValueError as exc:
+                raise ValueError(f"env {k}: {exc}") from exc
+        applied = {k: self.cores[k].begin_step(per_env[row]) for row, k in enumerate(indices)}
+        outs = {k: self.cores[k].last for k in indices}
+        reasons: dict[int, str] = {}
+        running = list(indices)
+        for _ in range(self.cores[0].task.control_ticks_per_step):
+            if not running:
+                break
+            ticks = tick_loops([self.cores[k].loop for k in running], self.pool)
+            still = []
+            for k, out in zip(running, ticks, strict=True):
+                outs[k] = out
+                reason = self.cores[k].tick_reason(out)
+                if reason is None:
+                    still.append(k)
+                else:
+                    reasons[k] = reason
+            running = still
+        results: list[EnvStep] = []
+        for k in indices:
+            out = outs[k]
+            assert out is not None
+            step = self.cores[k].finish_step(out, reasons.get(k), applied[k])
+            self._elapsed[k] += 1
+            limit = self.max_episode_steps
+            truncated = limit is not None and bool(self._elapsed[k] >= limit)
+            results.append(
+                (
+                    step.observations.reshape(-1).copy(),
+                    step.reward,
+                    step.terminated,
+                    truncated,
+                    step.info,
+                )
+            )
+            self._needs_reset[k] = step.terminated or truncated
+        return results
+
+    # ------------------------------------------------------------------ Gymnasium vector API
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every env (or those of ``options["reset_mask"]``); env k gets ``seed + k``."""
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + k for k in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(
+                f"seed list must have length num_envs={self.num_envs}, got {len(seeds)}"
+            )
+        mask = np.ones(self.num_envs, dtype=np.bool_)
+        if options is not None and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (self.num_envs,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(
+                    f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) "
+                    f"with at least one True, got {mask!r}"
+                )
+        self._started = True
+        infos: dict[str, Any] = {}
+        for k in np.flatnonzero(mask):
+            self._observations[k], info = self.reset_env(int(k), seeds[k])
+            infos = self._add_info(infos, info, int(k))
+        return self._observations.copy(), infos
+
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        """Step every env with ``actions`` ``(K, 2m)``, autoresetting as configured."""
+        a = np.asarray(actions, dtype=float)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=np.bool_)
+        truncated = np.zeros(self.num_envs, dtype=np.bool_)
+        infos: dict[str, Any] = {}
+        restart = self._needs_reset.copy()
+        if self.autoreset_mode == AutoresetMode.DISABLED and restart.any():
+            raise RuntimeError(
+                f"envs {np.flatnonzero(restart).tolist()} ended: reset them with "
+                "options={'reset_mask': mask} before stepping (autoreset_mode=disabled)"
+            )
+        moving = [k for k in range(self.num_envs) if not restart[k]]
+        results = dict(zip(moving, self.step_envs(a[moving], moving), strict=True))
+        for k in range(self.num_envs):
+            if restart[k]:  # next-step autoreset: this step only resets env k
+                self._observations[k], info = self.reset_env(k)
+            else:
+                self._observations[k], rewards[k], terminated[k], truncated[k], info = results[k]
+                if self.autoreset_mode == AutoresetMode.SAME_STEP and self._needs_reset[k]:
+                    final = {"final_obs": self._observations[k].copy(), "final_info": info}
+                    infos = self._add_info(infos, final, k)
+                    self._observations[k], info = self.reset_env(k)
+            infos = self._add_info(infos, info, k)
+        return self._observations.copy(), rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[NDArray[np.uint8] | None, ...] | None:
+        """One ``rgb_array`` frame per env (``render_mode="rgb_array"``), else None."""
+        if self.render_mode is None:
+            return None
+        return tuple(core.render() for core in self.cores)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Stop the physics threads and release the renderers."""
+        self.pool.close()
+        for core in self.cores:
+            core.close()

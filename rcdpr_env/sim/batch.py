@@ -1,0 +1,92 @@
+"""K closed loops of one system design ticked together: batched controller, threaded physics.
+
+:func:`tick_loops` runs one control tick of every loop. With the compiled backend the
+controller of all K loops is one call (:func:`rcdpr_env.core.fast_tick.tick_batch`);
+the physics steps of the K ``MjData`` are spread over a :class:`PhysicsPool` of
+threads (``mj_step`` releases the GIL). Each loop's arithmetic and its sequence of
+``mj_step`` calls are exactly those of :meth:`ClosedLoop.tick`, so the result is the
+same bit for bit whatever K and the number of threads.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from rcdpr_env.sim.loop import ClosedLoop, TickOutput
+from rcdpr_env.sim.simulator import Simulator
+
+
+def default_threads() -> int:
+    """Physics threads by default: the CPUs this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+class PhysicsPool:
+    """Steps many simulators, each by one thread, ``num_threads`` at a time."""
+
+    def __init__(self, num_threads: int | None = None) -> None:
+        threads = default_threads() if num_threads is None else num_threads
+        if threads < 1:
+            raise ValueError(f"num_threads must be >= 1, got {threads}")
+        self.num_threads = threads
+        self._executor = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def step(self, sims: Sequence[Simulator], substeps: int) -> list[bool]:
+        """``sim.step(substeps)`` for every simulator; their stability flags, in order."""
+        if self._executor is None or len(sims) < 2:
+            return [sim.step(substeps) for sim in sims]
+        chunks = [sims[i :: self.num_threads] for i in range(self.num_threads)]
+        futures = [
+            self._executor.submit(lambda part: [s.step(substeps) for s in part], chunk)
+            for chunk in chunks
+            if chunk
+        ]
+        results = [f.result() for f in futures]
+        stable = [False] * len(sims)
+        for i, part in enumerate(results):
+            stable[i :: self.num_threads] = part
+        return stable
+
+    def close(self) -> None:
+        """Stop the threads (safe to call twice)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+            self._executor = None
+
+
+def tick_loops(loops: Sequence[ClosedLoop], pool: PhysicsPool) -> list[TickOutput]:
+    """One :meth:`ClosedLoop.tick` of every loop (all of one system design and backend)."""
+    if not loops:
+        return []
+    plans = [loop.begin_tick() for loop in loops]
+    first = loops[0]
+    if first.cfg.backend == "numba":
+        fast = first.fast
+        per_loop = [loop.fast_inputs(plan) for loop, plan in zip(loops, plans, strict=True)]
+        qpos = np.stack([p[0] for p in per_loop])
+        qvel = np.stack([p[1] for p in per_loop])
+        stacked = [np.stack([p[j] for p in per_loop]) for j in range(5, 12)]
+        outputs = fast.batch(
+            qpos,
+            qvel,
+            *per_loop[0][2:5],  # state addresses, shared by one design
+            *stacked,
+            per_loop[0][12],  # control_dt
+            *fast.constants,
+            np.stack([loop._fast_lam for loop in loops]),
+            np.stack([loop._fast_t_relaxed for loop in loops]),
+        )
+        outs = [
+            loop.wrap_fast(plan, [o[k] for o in outputs], measure=False)
+            for k, (loop, plan) in enumerate(zip(loops, plans, strict=True))
+        ]
+    else:
+        outs = [loop.control(plan, measure=False) for loop, plan in zip(loops, plans, strict=True)]
+    for loop, out in zip(loops, outs, strict=True):
+        loop.sim.apply(out.command)
+    stable = pool.step([loop.sim for loop in loops], first.cfg.timing.substeps)
+    return [loop.end_tick(out, ok) for loop, out, ok in zip(loops, outs, stable, strict=True)]
