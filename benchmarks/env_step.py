@@ -1,9 +1,10 @@
 """Env step cost against the raw physics of the same model and substeps, both APIs.
 
-For m = 4 and 8 on the balance task, one run measures: raw ``mj_step`` of the env's own
+For m = 4, 8 and 16 on the balance task, one run measures: raw ``mj_step`` of the env's own
 model (``control_ticks_per_step × substeps`` steps make one env step), the Gymnasium
 ``env.step`` with random actions, and the PettingZoo ``step``, for both control-tick
-backends; prints each per-step time and the ratio env step / physics.
+backends; prints each per-step time and the ratio env step / physics, then the cost
+at m = 16 over the cost at m = 4 per backend.
 """
 
 from __future__ import annotations
@@ -63,7 +64,8 @@ def main() -> None:
         f"{'m':>3} {'backend':>8} {'physics ms':>11} {'gym ms':>8} {'gym/phys':>9} "
         f"{'pz ms':>7} {'pz/phys':>8}"
     )
-    for m in (4, 8):
+    gym_cost: dict[tuple[int, str], float] = {}
+    for m in (4, 8, 16):
         for backend in ("numpy", "numba"):
             env = gym.make(
                 rcdpr_env.ENV_ID,
@@ -76,10 +78,14 @@ def main() -> None:
             g = gym_seconds(env)
             env.close()
             p = parallel_seconds(m, backend)
+            gym_cost[m, backend] = g
             print(
                 f"{m:>3} {backend:>8} {1e3 * phys:>11.2f} {1e3 * g:>8.2f} {g / phys:>9.2f} "
                 f"{1e3 * p:>7.2f} {p / phys:>8.2f}"
             )
+    for backend in ("numpy", "numba"):
+        ratio = gym_cost[16, backend] / gym_cost[4, backend]
+        print(f"{backend}: env step at m = 16 / at m = 4 = {ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,12 @@
 """PPO training throughput on this env against Gymnasium's HalfCheetah-v5, same settings.
 
-Both run SB3 PPO (MlpPolicy [64, 64], n_steps 256, batch 256, 4 epochs) on one
-DummyVecEnv environment for the same number of env steps, in one process, one after
-the other; prints env steps per second and the ratio. The cable-transport env is the
-single-policy Gymnasium face on the balance task (m = 8).
+Both run SB3 PPO (MlpPolicy [64, 64], n_steps 256 per env, batch 256, 4 epochs) for the
+same number of env steps, in one process, one after the other: with one env
+(DummyVecEnv), and with 8 envs (HalfCheetah in a DummyVecEnv, ours in the batched
+vector env through :class:`train.vec.BatchedVecEnv`). Prints env steps per second,
+the ratios, and each env's bare step time (random actions, no learning): HalfCheetah
+steps 5 ``mj_step`` of a 9-DoF model, ours 50 of a 62-DoF model, so the physics
+alone bounds the ratio far below 1.
 """
 
 from __future__ import annotations
@@ -13,8 +16,11 @@ import time
 import gymnasium as gym
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecEnv
 
 import rcdpr_env
+from rcdpr_env.envs.vector_env import CableTransportVectorEnv
+from train.vec import BatchedVecEnv
 
 STEPS = 2048
 SETTINGS = {
@@ -27,8 +33,7 @@ SETTINGS = {
 }
 
 
-def steps_per_second(make: object) -> float:
-    venv = make_vec_env(make, n_envs=1, seed=0)
+def steps_per_second(venv: VecEnv) -> float:
     model = PPO("MlpPolicy", venv, **SETTINGS)
     start = time.perf_counter()
     model.learn(total_timesteps=STEPS)
@@ -37,13 +42,43 @@ def steps_per_second(make: object) -> float:
     return STEPS / elapsed
 
 
+def bare_step_seconds(env: gym.Env) -> float:
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    start = time.perf_counter()
+    for _ in range(200):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample() * 0.2)
+        if terminated or truncated:
+            env.reset()
+    env.close()
+    return (time.perf_counter() - start) / 200
+
+
 def main() -> None:
-    ours = steps_per_second(lambda: gym.make(rcdpr_env.ENV_ID, task="balance"))
-    cheetah = steps_per_second(lambda: gym.make("HalfCheetah-v5"))
-    print(f"{'env':<28} {'steps/s':>9}")
-    print(f"{'rcdpr CableTransport (m=8)':<28} {ours:>9.0f}")
-    print(f"{'HalfCheetah-v5':<28} {cheetah:>9.0f}")
-    print(f"ratio ours / HalfCheetah: {ours / cheetah:.3f}")
+    def ours() -> gym.Env:
+        return gym.make(rcdpr_env.ENV_ID, task="balance")
+
+    def cheetah() -> gym.Env:
+        return gym.make("HalfCheetah-v5")
+
+    batched = CableTransportVectorEnv(8, "balance", max_episode_steps=rcdpr_env.MAX_EPISODE_STEPS)
+    rates = {
+        ("rcdpr CableTransport (m=8)", 1): steps_per_second(make_vec_env(ours, 1, seed=0)),
+        ("HalfCheetah-v5", 1): steps_per_second(make_vec_env(cheetah, 1, seed=0)),
+        ("rcdpr CableTransport (m=8)", 8): steps_per_second(BatchedVecEnv(batched)),
+        ("HalfCheetah-v5", 8): steps_per_second(make_vec_env(cheetah, 8, seed=0)),
+    }
+    print(f"{'env':<28} {'n_envs':>6} {'steps/s':>9}")
+    for (name, n), rate in rates.items():
+        print(f"{name:<28} {n:>6} {rate:>9.0f}")
+    for n in (1, 8):
+        ratio = rates["rcdpr CableTransport (m=8)", n] / rates["HalfCheetah-v5", n]
+        print(f"ratio ours / HalfCheetah, {n} env(s): {ratio:.3f}")
+    ours_step, cheetah_step = bare_step_seconds(ours()), bare_step_seconds(cheetah())
+    print(
+        f"bare env step: ours {1e3 * ours_step:.2f} ms, HalfCheetah {1e3 * cheetah_step:.3f} ms "
+        f"({ours_step / cheetah_step:.0f}x)"
+    )
 
 
 if __name__ == "__main__":

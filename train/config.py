@@ -56,6 +56,9 @@ PPO_KEYS = {
 """PPO constructor arguments that may be set from the config (``ppo:``)."""
 
 
+VEC_ENVS = ("subproc", "dummy", "batched")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """A resolved training run: task and env overrides, PPO settings, logistics."""
@@ -65,7 +68,7 @@ class TrainConfig:
     env: Mapping[str, Any] = field(default_factory=dict)  # overrides for the task
     total_timesteps: int = 100_000
     n_envs: int = 2
-    vec_env: str = "subproc"  # subproc | dummy
+    vec_env: str = "subproc"  # subproc | dummy | batched (one process, batched vector env)
     seed: int = 0
     normalize_obs: bool = True
     normalize_reward: bool = True
@@ -81,10 +84,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ConfigError("train.mode", f"must be one of {MODES}, got {self.mode!r}")
-        if self.vec_env not in ("subproc", "dummy"):
-            raise ConfigError(
-                "train.vec_env", f"must be 'subproc' or 'dummy', got {self.vec_env!r}"
-            )
+        if self.vec_env not in VEC_ENVS:
+            raise ConfigError("train.vec_env", f"must be one of {VEC_ENVS}, got {self.vec_env!r}")
         for name in ("total_timesteps", "n_envs", "checkpoint_every", "eval_every"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:

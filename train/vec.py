@@ -1,12 +1,14 @@
 """Vectorised environments for stable-baselines3, in both training modes.
 
 * ``single``: ``gymnasium.make("rcdpr_env/CableTransport-v0")`` in SB3's Subproc/Dummy
-  VecEnv; one policy outputs every drone's command.
+  VecEnv, or all envs in one batched vector env (``vec_env: batched``,
+  :class:`BatchedVecEnv`); one policy outputs every drone's command.
 * ``shared``: parameter sharing over the PettingZoo API. Each parallel env becomes a
   :class:`StackedAgentsEnv` (``(m, obs_dim)`` observations, ``(m, 2)`` actions), those
   run in Subproc/Dummy VecEnv, and :class:`AgentsAsEnvs` presents every drone as one env
   slot, so a single PPO policy acts for all drones (each drone's experience is a
-  separate trajectory with the shared team reward).
+  separate trajectory with the shared team reward). With ``vec_env: batched`` the
+  teams run in one batched vector env presented with stacked per-agent arrays.
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ from stable_baselines3.common.vec_env import (
     VecEnvWrapper,
     VecMonitor,
 )
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from train.config import TrainConfig
 
 
@@ -77,6 +81,103 @@ class StackedAgentsEnv(gym.Env):
     def close(self) -> None:
         """Close the parallel env."""
         self.penv.close()
+
+
+class BatchedVecEnv(VecEnv):
+    """stable-baselines3's ``VecEnv`` over one :class:`CableTransportVectorEnv`.
+
+    SB3 semantics: an env whose episode ends is reset in the same step, its last
+    observation in ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]``
+    set for time-limit ends; seeds given by :meth:`seed` apply to the next
+    :meth:`reset`. ``stacked=True`` gives ``(m, obs_dim)`` observations and takes
+    ``(m, 2)`` actions per env (for :class:`AgentsAsEnvs`).
+    """
+
+    def __init__(self, venv: CableTransportVectorEnv, stacked: bool = False) -> None:
+        self.venv = venv
+        self.stacked = stacked
+        single_obs, single_act = venv.single_observation_space, venv.single_action_space
+        assert isinstance(single_obs, gym.spaces.Box) and isinstance(single_act, gym.spaces.Box)
+        m = venv.num_agents
+        if stacked:
+            obs_space = gym.spaces.Box(
+                single_obs.low.reshape(m, -1), single_obs.high.reshape(m, -1), dtype=np.float32
+            )
+            act_space = gym.spaces.Box(
+                single_act.low.reshape(m, -1), single_act.high.reshape(m, -1), dtype=np.float32
+            )
+        else:
+            obs_space, act_space = single_obs, single_act
+        super().__init__(venv.num_envs, obs_space, act_space)
+        self._obs_shape = obs_space.shape
+        self._actions: np.ndarray | None = None
+
+    def _shape(self, obs: np.ndarray) -> np.ndarray:
+        return obs.reshape(self._obs_shape)
+
+    def reset(self) -> np.ndarray:
+        """Reset every env (with the seeds of :meth:`seed`, once)."""
+        obs = [self.venv.reset_env(k, seed) for k, seed in enumerate(self._seeds)]
+        self.reset_infos = [info for _, info in obs]
+        self._reset_seeds()
+        self._reset_options()
+        return np.stack([self._shape(o) for o, _ in obs])
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Store the actions ``(n_envs, ...)`` for :meth:`step_wait`."""
+        self._actions = np.asarray(actions).reshape(self.num_envs, -1)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step every env together; reset those that ended."""
+        assert self._actions is not None, "step_async first"
+        results = self.venv.step_envs(self._actions, list(range(self.num_envs)))
+        obs = np.empty((self.num_envs, *self._obs_shape), dtype=np.float32)
+        rewards = np.empty(self.num_envs, dtype=np.float32)
+        dones = np.empty(self.num_envs, dtype=bool)
+        infos: list[dict[str, Any]] = []
+        for k, (o, reward, terminated, truncated, info) in enumerate(results):
+            info = dict(info)
+            info["TimeLimit.truncated"] = truncated and not terminated
+            dones[k], rewards[k] = terminated or truncated, reward
+            if dones[k]:
+                info["terminal_observation"] = self._shape(o)
+                o, self.reset_infos[k] = self.venv.reset_env(k)
+            obs[k] = self._shape(o)
+            infos.append(info)
+        return obs, rewards, dones, infos
+
+    def close(self) -> None:
+        """Close the vector env."""
+        self.venv.close()
+
+    def _cores(self, indices: VecEnvIndices) -> list[Any]:
+        return [self.venv.cores[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """Attribute of each env's transport core (``render_mode`` of the vector env)."""
+        if attr_name == "render_mode":
+            return [self.venv.render_mode for _ in self._get_indices(indices)]
+        return [getattr(core, attr_name) for core in self._cores(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set an attribute of each env's transport core."""
+        for core in self._cores(indices):
+            setattr(core, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
+    ) -> list[Any]:
+        """Call a method of each env's transport core."""
+        return [getattr(c, method_name)(*method_args, **kwargs) for c in self._cores(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        """The batched envs carry no Gymnasium wrappers."""
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> list[np.ndarray | None]:
+        """One frame per env (``render_mode="rgb_array"``)."""
+        frames = self.venv.render()
+        return list(frames) if frames is not None else [None] * self.num_envs
 
 
 class AgentsAsEnvs(VecEnvWrapper):
@@ -150,13 +251,22 @@ def _stacked_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.En
 def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
     """The training VecEnv of a config (monitored; normalisation is added by the caller)."""
     n = cfg.n_envs if n_envs is None else n_envs
+    if cfg.vec_env == "batched":
+        from rcdpr_env import MAX_EPISODE_STEPS
+
+        kwargs = {"max_episode_steps": MAX_EPISODE_STEPS, **dict(cfg.env)}
+        batched = CableTransportVectorEnv(n, cfg.task, **kwargs)
+        venv: VecEnv = BatchedVecEnv(batched, stacked=cfg.mode == "shared")
+        venv.seed(cfg.seed)
+        venv = VecMonitor(venv)
+        return AgentsAsEnvs(venv) if cfg.mode == "shared" else venv
     factory = _single_env if cfg.mode == "single" else _stacked_env
     fns = [factory(cfg.task, cfg.env) for _ in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
         # Build one env here first: bad task settings then raise their ConfigError in
         # this process instead of crashing a worker (a broken pipe and two tracebacks).
         fns[0]().close()
-        venv: VecEnv = SubprocVecEnv(fns)
+        venv = SubprocVecEnv(fns)
     else:
         venv = DummyVecEnv(fns)
     venv.seed(cfg.seed)

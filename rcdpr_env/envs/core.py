@@ -16,6 +16,7 @@ is ``ω_i = max_rate · n_i × (a_i0 u_i + a_i1 v_i)`` in the action frame.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, replace
 from typing import Any
@@ -51,6 +52,16 @@ class StepOutcome:
     reward: float
     terminated: bool
     info: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class StepMeasures:
+    """Quantities of a step's last tick read by several of reasons, rewards and info."""
+
+    position_error: float  # |p_d − p| (m)
+    rotation_error: float  # |log(R_d Rᵀ)| (rad)
+    drone_distances: Array  # (m, m), inf on the diagonal
+    formation_error: float
 
 
 # Cable twists tried, largest first, when a team size makes neighbouring drones overlap.
@@ -214,7 +225,7 @@ class TransportCore:
         """Target ω (m, 3) in the action frame for validated actions (see module doc)."""
         n = self.loop.n_ref
         if self.task.action_frame == "payload":
-            n = n @ self.loop.reference.sample(self.loop.sim.time).rotation
+            n = n @ self.loop.reference_now().rotation
         u, v = tangent_basis(n)
         tangent = actions[:, :1] * u + actions[:, 1:] * v
         return self.task.max_rate * cross(n, tangent)
@@ -246,16 +257,27 @@ class TransportCore:
 
     def finish_step(self, out: TickOutput, reason: str | None, actions: Array) -> StepOutcome:
         """Observations, rewards and the termination reason after the step's last tick."""
+        measures = self._measures(out)
         if reason == "unstable":
             obs = self.last_obs.copy()
         else:
             obs = self._observe(out, actions)
-            reason = reason or self._state_reason(out)
-        terms = reward_terms(self._reward_inputs(out, actions), self.weights)
+            reason = reason or self._state_reason(out, measures)
+        terms = reward_terms(self._reward_inputs(out, actions, measures), self.weights)
         self.previous_action = actions
         self.last, self.last_obs = out, obs
-        return StepOutcome(
-            obs, float(sum(terms.values())), reason is not None, self._info(out, terms, reason)
+        info = self._info(out, terms, reason, measures)
+        return StepOutcome(obs, float(sum(terms.values())), reason is not None, info)
+
+    def _measures(self, out: TickOutput) -> StepMeasures:
+        pos = out.drones.position
+        return StepMeasures(
+            position_error=float(np.linalg.norm(out.reference.position - out.payload.position)),
+            rotation_error=float(
+                np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
+            ),
+            drone_distances=self._drone_distances(pos),
+            formation_error=self.scene.formation_error(out.time, out.payload.position, pos),
         )
 
     def _blow_wind(self) -> None:
@@ -282,20 +304,19 @@ class TransportCore:
             return "td_infeasible"
         return None
 
-    def _state_reason(self, out: TickOutput) -> str | None:
+    def _state_reason(self, out: TickOutput, measures: StepMeasures) -> str | None:
         """Reasons checked on the state at the end of a step."""
         term = self.task.termination
         pos = out.drones.position
-        if self._drone_distances(pos).min() < self.safe_distance:
+        if measures.drone_distances.min() < self.safe_distance:
             return "drone_collision"
         if self.scene.wall_collision(pos):
             return "wall_collision"
         if pos[:, 2].min() < self.system.drone.radius or out.payload.position[2] < 0.1:
             return "ground_contact"
-        if np.linalg.norm(out.reference.position - out.payload.position) > term.max_position_error:
+        if measures.position_error > term.max_position_error:
             return "payload_error"
-        rot = np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
-        if rot > term.max_rotation_error:
+        if measures.rotation_error > term.max_rotation_error:
             return "payload_error"
         return None
 
@@ -335,7 +356,9 @@ class TransportCore:
             obs = np.clip(obs + noise, -10.0, 10.0).astype(np.float32)
         return obs
 
-    def _reward_inputs(self, out: TickOutput, action: Array) -> RewardInputs:
+    def _reward_inputs(
+        self, out: TickOutput, action: Array, measures: StepMeasures
+    ) -> RewardInputs:
         needs_cables = self.weights.get("cable_clearance", 0.0) > 0
         cables = (
             segment_distances(*self._cable_segments(out))
@@ -346,23 +369,33 @@ class TransportCore:
             tension_cmd=out.tension.tensions,
             t_min=self.system.tension.t_min,
             t_max=self.system.tension.t_max,
-            formation_error=self.scene.formation_error(
-                out.time, out.payload.position, out.drones.position
-            ),
-            drone_distances=self._drone_distances(out.drones.position),
+            formation_error=measures.formation_error,
+            drone_distances=measures.drone_distances,
             safe_distance=self.safe_distance,
             cable_distances=cables,
-            position_error=float(np.linalg.norm(out.reference.position - out.payload.position)),
-            rotation_error=float(
-                np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
-            ),
+            position_error=measures.position_error,
+            rotation_error=measures.rotation_error,
             action=action,
             previous_action=self.previous_action,
         )
 
-    def _info(self, out: TickOutput, terms: dict[str, float], reason: str | None) -> dict[str, Any]:
+    def _info(
+        self,
+        out: TickOutput,
+        terms: dict[str, float],
+        reason: str | None,
+        measures: StepMeasures | None = None,
+    ) -> dict[str, Any]:
         def finite(x: Array) -> Array:
-            return np.nan_to_num(np.asarray(x, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+            x = np.asarray(x, dtype=float)
+            if np.isfinite(x).all():
+                return x.copy()
+            return np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
+
+        measures = measures or self._measures(out)
+        pos_err = measures.position_error
+        if not math.isfinite(pos_err):  # a blown-up state: report its finite part
+            pos_err = float(np.linalg.norm(finite(out.reference.position - out.payload.position)))
 
         return {
             "tension_cmd": finite(out.tension.tensions),
@@ -370,15 +403,9 @@ class TransportCore:
             "tension_no_td": finite(out.tension_no_td),
             "td_feasible": bool(out.tension.feasible),
             "cable_dirs": finite(out.cable_dirs),
-            "payload_pos_err": float(
-                np.linalg.norm(finite(out.reference.position - out.payload.position))
-            ),
-            "payload_rot_err": float(
-                np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
-            ),
-            "formation_err": self.scene.formation_error(
-                out.time, out.payload.position, out.drones.position
-            ),
+            "payload_pos_err": pos_err,
+            "payload_rot_err": measures.rotation_error,
+            "formation_err": measures.formation_error,
             "formation_radius": formation_radius(out.payload.position, out.drones.position),
             "reward_terms": dict(terms),
             "termination_reason": reason,

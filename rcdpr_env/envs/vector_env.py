@@ -9,7 +9,8 @@ physics (:func:`rcdpr_env.sim.batch.tick_loops`). Env k is the single env
 observations, rewards, terminations and infos bit for bit (tested against
 :class:`gymnasium.vector.SyncVectorEnv`).
 
-Autoreset follows Gymnasium's vector API: ``next_step`` by default (the step after an
+Autoreset follows Gymnasium's vector API (``autoreset_mode``: an ``AutoresetMode``
+or its name): ``next_step`` by default (the step after an
 episode ends resets that env, ignores its action and returns reward 0), ``same_step``
 (the final observation and info in ``info["final_obs"]`` / ``info["final_info"]``) or
 ``disabled`` (reset with ``options={"reset_mask": mask}``).
@@ -28,9 +29,22 @@ from numpy.typing import NDArray
 
 from rcdpr_env.envs.core import ACTION_DIM, TransportCore
 from rcdpr_env.envs.gym_env import team_spaces
-from rcdpr_env.sim.batch import PhysicsPool, tick_loops
+from rcdpr_env.sim.batch import PhysicsPool, run_ticks
+from rcdpr_env.sim.loop import TickOutput
 
 EnvStep = tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]
+
+
+def _autoreset_mode(mode: str | AutoresetMode) -> AutoresetMode:
+    """An :class:`AutoresetMode` from itself, its value (``"NextStep"``) or its name in
+    any case (``"next_step"``)."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    for candidate in AutoresetMode:
+        if mode in (candidate.value, candidate.name, candidate.name.lower()):
+            return candidate
+    allowed = [m.name.lower() for m in AutoresetMode]
+    raise ValueError(f"autoreset_mode must be one of {allowed}, got {mode!r}")
 
 
 class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
@@ -57,7 +71,7 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps}")
-        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.max_episode_steps = max_episode_steps
@@ -114,25 +128,20 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
             except ValueError as exc:
                 raise ValueError(f"env {k}: {exc}") from exc
         applied = {k: self.cores[k].begin_step(per_env[row]) for row, k in enumerate(indices)}
-        outs = {k: self.cores[k].last for k in indices}
         reasons: dict[int, str] = {}
-        running = list(indices)
-        for _ in range(self.cores[0].task.control_ticks_per_step):
-            if not running:
-                break
-            ticks = tick_loops([self.cores[k].loop for k in running], self.pool)
-            still = []
-            for k, out in zip(running, ticks, strict=True):
-                outs[k] = out
-                reason = self.cores[k].tick_reason(out)
-                if reason is None:
-                    still.append(k)
-                else:
-                    reasons[k] = reason
-            running = still
+
+        def stop(row: int, out: TickOutput) -> bool:
+            reason = self.cores[indices[row]].tick_reason(out)
+            if reason is not None:
+                reasons[indices[row]] = reason
+            return reason is not None
+
+        ticks = self.cores[0].task.control_ticks_per_step
+        lasts = run_ticks([self.cores[k].loop for k in indices], ticks, self.pool, stop)
+        outs = dict(zip(indices, lasts, strict=True))
         results: list[EnvStep] = []
         for k in indices:
-            out = outs[k]
+            out = outs[k] or self.cores[k].last
             assert out is not None
             step = self.cores[k].finish_step(out, reasons.get(k), applied[k])
             self._elapsed[k] += 1

@@ -11,7 +11,7 @@ same bit for bit whatever K and the number of threads.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -26,7 +26,13 @@ def default_threads() -> int:
 
 
 class PhysicsPool:
-    """Steps many simulators, each by one thread, ``num_threads`` at a time."""
+    """Steps many simulators at once, split over worker threads.
+
+    The workers only call ``mj_step`` (which releases the GIL); every Python-side check
+    runs in the calling thread afterwards, so the workers never wait for the GIL while
+    Python code holds it. Each simulator is stepped by one thread, in order: the result
+    does not depend on the number of threads.
+    """
 
     def __init__(self, num_threads: int | None = None) -> None:
         threads = default_threads() if num_threads is None else num_threads
@@ -38,18 +44,16 @@ class PhysicsPool:
     def step(self, sims: Sequence[Simulator], substeps: int) -> list[bool]:
         """``sim.step(substeps)`` for every simulator; their stability flags, in order."""
         if self._executor is None or len(sims) < 2:
-            return [sim.step(substeps) for sim in sims]
-        chunks = [sims[i :: self.num_threads] for i in range(self.num_threads)]
-        futures = [
-            self._executor.submit(lambda part: [s.step(substeps) for s in part], chunk)
-            for chunk in chunks
-            if chunk
-        ]
-        results = [f.result() for f in futures]
-        stable = [False] * len(sims)
-        for i, part in enumerate(results):
-            stable[i :: self.num_threads] = part
-        return stable
+            for sim in sims:
+                sim.advance(substeps)
+        else:
+            chunks = [sims[i :: self.num_threads] for i in range(self.num_threads)]
+            futures = [
+                self._executor.submit(_advance_all, chunk, substeps) for chunk in chunks if chunk
+            ]
+            for future in futures:
+                future.result()
+        return [sim.is_stable() for sim in sims]
 
     def close(self) -> None:
         """Stop the threads (safe to call twice)."""
@@ -58,10 +62,13 @@ class PhysicsPool:
             self._executor = None
 
 
-def tick_loops(loops: Sequence[ClosedLoop], pool: PhysicsPool) -> list[TickOutput]:
-    """One :meth:`ClosedLoop.tick` of every loop (all of one system design and backend)."""
-    if not loops:
-        return []
+def _advance_all(sims: Sequence[Simulator], substeps: int) -> None:
+    for sim in sims:
+        sim.advance(substeps)
+
+
+def _control_and_actuate(loops: Sequence[ClosedLoop]) -> list[TickOutput]:
+    """The controller part of a tick for loops of one design (one compiled call), actuated."""
     plans = [loop.begin_tick() for loop in loops]
     first = loops[0]
     if first.cfg.backend == "numba":
@@ -88,5 +95,32 @@ def tick_loops(loops: Sequence[ClosedLoop], pool: PhysicsPool) -> list[TickOutpu
         outs = [loop.control(plan, measure=False) for loop, plan in zip(loops, plans, strict=True)]
     for loop, out in zip(loops, outs, strict=True):
         loop.sim.apply(out.command)
-    stable = pool.step([loop.sim for loop in loops], first.cfg.timing.substeps)
-    return [loop.end_tick(out, ok) for loop, out, ok in zip(loops, outs, stable, strict=True)]
+    return outs
+
+
+def run_ticks(
+    loops: Sequence[ClosedLoop],
+    ticks: int,
+    pool: PhysicsPool,
+    stop: Callable[[int, TickOutput], bool],
+) -> list[TickOutput | None]:
+    """Up to ``ticks`` :meth:`ClosedLoop.tick` of every loop (all of one design and backend).
+
+    Loop i stops after the first tick for which ``stop(i, out)`` is true. Returns each
+    loop's last output (None if it ran no tick).
+    """
+    last: list[TickOutput | None] = [None] * len(loops)
+    running = list(range(len(loops)))
+    for _ in range(ticks):
+        if not running:
+            break
+        group = [loops[i] for i in running]
+        outs = _control_and_actuate(group)
+        stable = pool.step([loop.sim for loop in group], group[0].cfg.timing.substeps)
+        still = []
+        for i, out, ok in zip(running, outs, stable, strict=True):
+            last[i] = loops[i].end_tick(out, ok)
+            if not stop(i, last[i]):
+                still.append(i)
+        running = still
+    return last

@@ -139,6 +139,7 @@ class ClosedLoop:
         self.n_dot_ref = np.zeros((m, 3))
         self._fast: FastTick | None = None  # compiled tick and its constants, built on demand
         self._next_dirs: tuple[Array, Array] | None = None
+        self._reference_cache: tuple[ReferenceSource, float, PayloadReference] | None = None
         self._omega_n = np.zeros((m, 3))
         self._state_index = self.state_index()  # refreshed at reset: the sim may be replaced
         if cfg.backend == "numba":
@@ -178,6 +179,7 @@ class ClosedLoop:
         self.solver = self._new_solver()
         self._state_index = self.state_index()
         self._next_dirs = None
+        self._reference_cache = None
         self._fast_lam = np.zeros(self.cfg.num_task_dofs)
         self._fast_t_relaxed = np.full(self.cfg.num_drones, self.cfg.tension.t_mid)
         self.reference.reset()
@@ -190,10 +192,19 @@ class ClosedLoop:
         self.n_ref = n0 @ ref.rotation.T
         self.n_dot_ref = np.zeros_like(self.n_ref)
 
+    def reference_now(self) -> PayloadReference:
+        """The payload reference at the current time (sampled once per instant)."""
+        t = self.sim.time
+        cached = self._reference_cache
+        if cached is None or cached[0] is not self.reference or cached[1] != t:
+            cached = (self.reference, t, self.reference.sample(t))
+            self._reference_cache = cached
+        return cached[2]
+
     def begin_tick(self) -> TickPlan:
         """The reference and the internal-motion rates for the tick about to run."""
         t = self.sim.time
-        ref = self.reference.sample(t)
+        ref = self.reference_now()
         omega_n, omega_n_dot = self.strategy.rates(t, self.n_ref, self.n_dot_ref, ref)
         return TickPlan(t, ref, omega_n, omega_n_dot)
 
@@ -220,9 +231,8 @@ class ClosedLoop:
         Used for the first observation after a reset (references start at rest, so
         ω_n = 0 is then exact); nothing is integrated or stepped.
         """
-        t = self.sim.time
         zeros = np.zeros_like(self.n_ref)
-        out = self.control(TickPlan(t, self.reference.sample(t), zeros, zeros))
+        out = self.control(TickPlan(self.sim.time, self.reference_now(), zeros, zeros))
         self._next_dirs = None
         return out
 

@@ -8,6 +8,8 @@ integration: they lag the state by one physics step (MODEL_NOTES).
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -113,15 +115,22 @@ class Simulator:
 
     def step(self, substeps: int) -> bool:
         """Advance ``substeps`` physics steps; False (and state untouched after) on blow-up."""
-        for _ in range(substeps):
-            mujoco.mj_step(self.model, self.data)
+        self.advance(substeps)
         return self.is_stable()
+
+    def advance(self, substeps: int) -> None:
+        """``substeps`` raw ``mj_step`` calls, nothing else (safe in a worker thread:
+        MuJoCo releases the GIL while it steps)."""
+        model, data = self.model, self.data
+        for _ in range(substeps):
+            mujoco.mj_step(model, data)
 
     def is_stable(self) -> bool:
         """True while the state is finite, speeds are bounded and MuJoCo raised no bad-acc."""
         d = self.data
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        # A NaN or inf anywhere makes the sum non-finite and the speed test fail.
+        if not math.isfinite(d.qpos.sum()):
             return False
-        if np.abs(d.qvel).max(initial=0.0) > MAX_SPEED:
+        if not np.abs(d.qvel).max(initial=0.0) <= MAX_SPEED:
             return False
         return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0

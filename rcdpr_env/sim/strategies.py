@@ -12,7 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from rcdpr_env.core.geometry import Array
+from rcdpr_env.core.geometry import Array, cross
 from rcdpr_env.core.internal_motion import fixed_in_payload_frame, shrink_bloom
 from rcdpr_env.sim.references import PayloadReference, quintic_smoothstep
 
@@ -123,8 +123,8 @@ class FilteredRates:
     def reset(self) -> None:
         """At rest, no command."""
         self.target[:] = 0.0
-        self.rate[:] = 0.0
-        self.rate_dot[:] = 0.0
+        self.rate = np.zeros_like(self.target)
+        self.rate_dot = np.zeros_like(self.target)
 
     def set_target(self, target: Array) -> None:
         """Target ω_rel ``(m, 3)`` in the action frame, held until the next call."""
@@ -132,16 +132,17 @@ class FilteredRates:
 
     def rates(self, t: float, n: Array, n_dot: Array, ref: PayloadReference) -> tuple[Array, Array]:
         """World ``(ω_n, ω̇_n)`` from the current filter state, then advance the filter."""
-        rate, rate_dot = self.rate.copy(), self.rate_dot.copy()
+        rate, rate_dot = self.rate, self.rate_dot
         w = self.natural_freq
-        # Semi-implicit Euler of  r̈ = w² (target − r) − 2 w ṙ.
-        self.rate_dot += self.dt * (w * w * (self.target - self.rate) - 2.0 * w * self.rate_dot)
-        self.rate += self.dt * self.rate_dot
+        # Semi-implicit Euler of  r̈ = w² (target − r) − 2 w ṙ  (new arrays: the returned
+        # state stays as it was).
+        self.rate_dot = rate_dot + self.dt * (w * w * (self.target - rate) - 2.0 * w * rate_dot)
+        self.rate = rate + self.dt * self.rate_dot
         if self.frame == "world":
             return rate, rate_dot
         R, omega, omega_dot = ref.rotation, ref.velocity[3:], ref.acceleration[3:]
         rate_w = rate @ R.T
-        return omega + rate_w, omega_dot + rate_dot @ R.T + np.cross(omega, rate_w)
+        return omega + rate_w, omega_dot + rate_dot @ R.T + cross(omega, rate_w)
 
 
 def make_strategy(spec: Mapping[str, Any], num_cables: int) -> InternalMotionStrategy:
