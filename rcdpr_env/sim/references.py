@@ -1,4 +1,5 @@
-"""Payload reference trajectories for the cable-suspended payload (pure numpy).
+"""Payload reference trajectories for the cable-suspended payload (numpy; the
+per-tick sample of :class:`SmoothTrajectory6D` is one compiled numba call).
 
 A *reference source* tells the controller where the payload should be at time
 ``t``: pose, twist and acceleration, all in the world frame (z up, SI units).
@@ -29,6 +30,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -145,6 +147,7 @@ def _as_rotation(value: Any, name: str) -> Array:
 # --------------------------------------------------------------------------- #
 # Shared maths
 # --------------------------------------------------------------------------- #
+@numba.njit(cache=True)
 def quintic_smoothstep(u: float) -> tuple[float, float, float]:
     """``(s, ds/du, d2s/du2)`` of ``s(u) = 10u^3 - 15u^4 + 6u^5`` clamped to ``u in [0, 1]``.
 
@@ -306,29 +309,71 @@ class SmoothTrajectory6D:
     def reset(self) -> None:
         """Nothing to reset: the trajectory is a pure function of time."""
 
-    def _envelope(self, t: float) -> tuple[float, float, float]:
-        tr = self._ramp_time
-        a, da, dda = quintic_smoothstep(t / tr)
-        da, dda = da / tr, dda / (tr * tr)
-        if math.isinf(self._duration):
-            return a, da, dda
-        b, db, ddb = quintic_smoothstep((self._duration - t) / tr)
-        db, ddb = -db / tr, ddb / (tr * tr)
-        return a * b, da * b + a * db, dda * b + 2.0 * da * db + a * ddb
-
     def sample(self, t: float) -> PayloadReference:
         """Analytic pose, twist and acceleration at time ``t``."""
-        t = float(t)
-        s, ds, dds = self._envelope(t)
-        w = self._freq
-        theta = w * t + self._phases
-        sin, cos = np.sin(theta), np.cos(theta)
-        A = self._amplitude
-        q = A * s * sin
-        qd = A * (ds * sin + s * w * cos)
-        qdd = A * (dds * sin + 2.0 * ds * w * cos - s * w * w * sin)
-        q[:3] += self._center
-        return _reference_from_pose6(q, qd, qdd)
+        position, rotation, velocity, acceleration = _smooth_trajectory_sample(
+            float(t),
+            self._center,
+            self._amplitude,
+            self._freq,
+            self._phases,
+            self._ramp_time,
+            self._duration,
+        )
+        return PayloadReference(position, rotation, velocity, acceleration)
+
+
+@numba.njit(cache=True)
+def _smooth_trajectory_sample(  # type: ignore[no-untyped-def]
+    t: float,
+    center: Array,
+    amplitude: Array,
+    freq: Array,
+    phases: Array,
+    ramp: float,
+    duration: float,
+):
+    """:meth:`SmoothTrajectory6D.sample` as ``(position, R, [ṗ, ω], [p̈, ω̇])``: the
+    documented envelope and sinusoids, then :func:`rpy_rates_to_world`, in one call."""
+    s, ds, dds = quintic_smoothstep(t / ramp)
+    ds, dds = ds / ramp, dds / (ramp * ramp)
+    if not np.isinf(duration):
+        b, db, ddb = quintic_smoothstep((duration - t) / ramp)
+        db, ddb = -db / ramp, ddb / (ramp * ramp)
+        s, ds, dds = s * b, ds * b + s * db, dds * b + 2.0 * ds * db + s * ddb
+    q, qd, qdd = np.empty(6), np.empty(6), np.empty(6)
+    for k in range(6):
+        w = freq[k]
+        sin, cos = np.sin(w * t + phases[k]), np.cos(w * t + phases[k])
+        A = amplitude[k]
+        q[k] = A * s * sin
+        qd[k] = A * (ds * sin + s * w * cos)
+        qdd[k] = A * (dds * sin + 2.0 * ds * w * cos - s * w * w * sin)
+    position = q[:3] + center
+    r, p, y = q[3], q[4], q[5]
+    pd, yd = qd[4], qd[5]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    R[1, 0], R[1, 1], R[1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[2, 0], R[2, 1], R[2, 2] = -sp, cp * sr, cp * cr
+    E = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+    E_dot = np.array(
+        [
+            [-sy * cp * yd - cy * sp * pd, -cy * yd, 0.0],
+            [cy * cp * yd - sy * sp * pd, -sy * yd, 0.0],
+            [-cp * pd, 0.0, 0.0],
+        ]
+    )
+    velocity, acceleration = np.empty(6), np.empty(6)
+    velocity[:3], acceleration[:3] = qd[:3], qdd[:3]
+    for i in range(3):
+        omega, omega_dot = 0.0, 0.0
+        for j in range(3):
+            omega += E[i, j] * qd[3 + j]
+            omega_dot += E[i, j] * qdd[3 + j] + E_dot[i, j] * qd[3 + j]
+        velocity[3 + i], acceleration[3 + i] = omega, omega_dot
+    return position, R, velocity, acceleration
 
 
 # --------------------------------------------------------------------------- #

@@ -10,9 +10,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any, Protocol
 
+import numba
 import numpy as np
 
-from rcdpr_env.core.geometry import Array, cross
+from rcdpr_env.core.geometry import Array
 from rcdpr_env.core.internal_motion import fixed_in_payload_frame, shrink_bloom
 from rcdpr_env.sim.references import PayloadReference, quintic_smoothstep
 
@@ -132,17 +133,55 @@ class FilteredRates:
 
     def rates(self, t: float, n: Array, n_dot: Array, ref: PayloadReference) -> tuple[Array, Array]:
         """World ``(ω_n, ω̇_n)`` from the current filter state, then advance the filter."""
-        rate, rate_dot = self.rate, self.rate_dot
-        w = self.natural_freq
-        # Semi-implicit Euler of  r̈ = w² (target − r) − 2 w ṙ  (new arrays: the returned
-        # state stays as it was).
-        self.rate_dot = rate_dot + self.dt * (w * w * (self.target - rate) - 2.0 * w * rate_dot)
-        self.rate = rate + self.dt * self.rate_dot
-        if self.frame == "world":
-            return rate, rate_dot
-        R, omega, omega_dot = ref.rotation, ref.velocity[3:], ref.acceleration[3:]
-        rate_w = rate @ R.T
-        return omega + rate_w, omega_dot + rate_dot @ R.T + cross(omega, rate_w)
+        omega_n, omega_n_dot, self.rate, self.rate_dot = _filtered_rates(
+            self.rate,
+            self.rate_dot,
+            self.target,
+            self.natural_freq,
+            self.dt,
+            self.frame == "payload",
+            ref.rotation,
+            ref.velocity[3:],
+            ref.acceleration[3:],
+        )
+        return omega_n, omega_n_dot
+
+
+@numba.njit(cache=True)
+def _filtered_rates(  # type: ignore[no-untyped-def]
+    rate: Array,
+    rate_dot: Array,
+    target: Array,
+    w: float,
+    dt: float,
+    payload_frame: bool,
+    R: Array,
+    omega: Array,
+    omega_dot: Array,
+):
+    """:meth:`FilteredRates.rates`: ``(ω_n, ω̇_n, next rate, next rate_dot)``.
+
+    The filter is a semi-implicit Euler step of ``r̈ = w² (target − r) − 2 w ṙ``; in the
+    payload frame ``ω_n = ω_d + R_d r`` and ``ω̇_n = ω̇_d + R_d ṙ + ω_d × (R_d r)``.
+    """
+    m = rate.shape[0]
+    next_rate_dot = rate_dot + dt * (w * w * (target - rate) - 2.0 * w * rate_dot)
+    next_rate = rate + dt * next_rate_dot
+    if not payload_frame:
+        return rate.copy(), rate_dot.copy(), next_rate, next_rate_dot
+    omega_n = np.empty((m, 3))
+    omega_n_dot = np.empty((m, 3))
+    for i in range(m):
+        rw = np.empty(3)
+        for a in range(3):
+            rw[a] = R[a, 0] * rate[i, 0] + R[a, 1] * rate[i, 1] + R[a, 2] * rate[i, 2]
+            rdw = R[a, 0] * rate_dot[i, 0] + R[a, 1] * rate_dot[i, 1] + R[a, 2] * rate_dot[i, 2]
+            omega_n[i, a] = omega[a] + rw[a]
+            omega_n_dot[i, a] = omega_dot[a] + rdw
+        omega_n_dot[i, 0] += omega[1] * rw[2] - omega[2] * rw[1]
+        omega_n_dot[i, 1] += omega[2] * rw[0] - omega[0] * rw[2]
+        omega_n_dot[i, 2] += omega[0] * rw[1] - omega[1] * rw[0]
+    return omega_n, omega_n_dot, next_rate, next_rate_dot
 
 
 def make_strategy(spec: Mapping[str, Any], num_cables: int) -> InternalMotionStrategy:
