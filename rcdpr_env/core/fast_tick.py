@@ -160,7 +160,8 @@ def dual_newton(  # type: ignore[no-untyped-def]
                 for a in range(n):
                     for b in range(n):
                         H[a, b] += A[a, j] * A[b, j]
-        if np.linalg.eigvalsh(H)[0] < floor:
+        exact = np.linalg.eigvalsh(H)[0] >= floor
+        if not exact:
             H += floor * eye
         step = np.linalg.solve(H, grad)
         slope = np.dot(step, grad)
@@ -170,6 +171,16 @@ def dual_newton(  # type: ignore[no-untyped-def]
             z_new, t_new, grad_new, value_new = _dual_evaluate(A, f, t_mid, t_lo, t_hi, lam_new)
             if value_new >= value + 1e-4 * s * slope:
                 break
+            if s == 1.0 and exact:  # same free set: the full step is exact (numpy: same test)
+                same = True
+                for j in range(m):
+                    was = z[j] > t_lo and z[j] < t_hi
+                    now = z_new[j] > t_lo and z_new[j] < t_hi
+                    if was != now:
+                        same = False
+                        break
+                if same:
+                    break
             s *= 0.5
             if s < 1e-30:
                 break

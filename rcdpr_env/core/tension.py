@@ -305,7 +305,8 @@ def dual_newton(
             return t, lam, True, it
         free = (z > t_lo) & (z < t_hi)
         H = (A * free) @ A.T + reg * eye
-        if np.linalg.eigvalsh(H)[0] < floor:
+        exact = np.linalg.eigvalsh(H)[0] >= floor
+        if not exact:
             H += floor * eye  # too few free tensions: Levenberg-regularised step
         step = np.linalg.solve(H, grad)
         slope = step @ grad
@@ -314,6 +315,10 @@ def dual_newton(
             lam_new = lam + s * step
             z_new, t_new, grad_new, value_new = evaluate(lam_new)
             if value_new >= value + 1e-4 * s * slope:
+                break
+            if s == 1.0 and exact and np.array_equal((z_new > t_lo) & (z_new < t_hi), free):
+                # Same free set: the dual is one quadratic piece there and the full step is
+                # its exact maximiser; near the optimum the value test only sees round-off.
                 break
             s *= 0.5
             if s < 1e-30:

@@ -223,6 +223,16 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     The MuJoCo handles are ``env.unwrapped.model`` and ``env.unwrapped.data``; the
     shared core is ``env.unwrapped.core``.
 
+    ## Vectorized environments
+
+    ``gymnasium.make_vec("rcdpr_env/CableTransport-v0", num_envs=K, **overrides)`` builds
+    the batched :class:`rcdpr_env.envs.vector_env.CableTransportVectorEnv` (the
+    ``vector_entry_point``): the K teams' controllers run as one compiled call per control
+    tick and their physics on worker threads (``num_threads``), with Gymnasium's
+    autoreset modes (``autoreset_mode``). Env k equals this env reset with seed
+    ``seed + k``, bit for bit. ``vectorization_mode="sync"`` / ``"async"`` give Gymnasium's
+    own vector envs over this class.
+
     ## Version History
 
     * v0: initial version.
