@@ -175,10 +175,14 @@ class OsqpTensionSolver(_BoundedProblem):
     Two OSQP workspaces are built at construction with fixed sparsity patterns:
     the exact problem (variables t; rows ``A t = f`` and the box) and the relaxed
     one (variables ``(t, s)``; ``A t − s = f``, cost ``½‖t − t_m‖² + (w/2)‖s‖²``).
-    Polishing gives active-set accuracy (about 1e-10 N).
+    Polishing gives active-set accuracy (about 1e-10 N). The rho adaptation runs at a
+    fixed iteration interval, not OSQP's timing-based default, so results are
+    deterministic.
 
-    OSQP decides feasibility only when it says SOLVED or PRIMAL_INFEASIBLE. Any other
-    status (iteration limit, inaccurate) is not a verdict: the exact problem is then
+    OSQP decides feasibility only when it says SOLVED or PRIMAL_INFEASIBLE; a SOLVED
+    answer whose wrench residual (within the bounds) exceeds 1e-9·(1 + |f|) is refined
+    by dual Newton from OSQP's multipliers (polishing fails at degenerate optima). Any
+    other status (iteration limit, inaccurate) is not a verdict: the exact problem is then
     settled by :func:`dual_newton`, and the relaxed one by :func:`box_qp`.
     """
 
@@ -189,6 +193,9 @@ class OsqpTensionSolver(_BoundedProblem):
         "polishing": True,
         "max_iter": 50000,
         "warm_starting": True,
+        # OSQP's default (0) times its setup to pick when rho adapts: results would then
+        # depend on the machine's load. A fixed interval keeps every solve deterministic.
+        "adaptive_rho_interval": 25,
     }
 
     def __init__(
@@ -230,6 +237,11 @@ class OsqpTensionSolver(_BoundedProblem):
             **self._SETTINGS,
         )
 
+    @staticmethod
+    def _residual_tol(f: Array) -> float:
+        """Largest accepted ``|A t − f|`` entry of an exact solution (N, N·m)."""
+        return 1e-9 * (1.0 + float(np.abs(f).max(initial=0.0)))
+
     def _a_values(self, A: Array) -> Array:
         return np.vstack([A, np.ones((1, self.m))]).T.ravel()
 
@@ -243,7 +255,14 @@ class OsqpTensionSolver(_BoundedProblem):
             res = self._exact.solve(raise_error=False)
             status = res.info.status_val
             if status == osqp.SolverStatus.OSQP_SOLVED:
-                return self._result(A, f, res.x, True, False, res.info.iter)
+                t, iters = np.clip(res.x, self.t_lo, self.t_hi), res.info.iter
+                if np.abs(A @ t - f).max() > self._residual_tol(f):
+                    # Solved but to OSQP's tolerance only (polishing fails where LICQ
+                    # does): refine with dual Newton from OSQP's multipliers (λ = −y).
+                    refined, _, ok, more = self._exact_dual_newton(A, f, -res.y[: self.n])
+                    if ok:
+                        t, iters = refined, iters + more
+                return self._result(A, f, t, True, False, iters)
             if status != osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE:
                 t, _, ok, iters = self._exact_dual_newton(A, f, np.zeros(self.n))
                 if ok:

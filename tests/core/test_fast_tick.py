@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("numba")
 
@@ -139,3 +141,30 @@ def test_compiled_td_rank_deficient_goes_relaxed() -> None:
     assert rank_def and not feasible and ref.rank_deficient
     np.testing.assert_allclose(t, ref.tensions, atol=1e-5 * t_max)
     np.testing.assert_allclose(t_no_td, np.linalg.pinv(A) @ f, rtol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    shape=st.sampled_from([(3, 3), (3, 4), (3, 8), (6, 6), (6, 8), (6, 12), (6, 16)]),
+    active_share=st.floats(0.0, 1.0),
+    wrench_scale=st.sampled_from([1.0, 1.0, 1.0, 3.0]),  # 3x the wrench: mostly infeasible
+)
+def test_compiled_td_agrees_with_osqp_on_hypothesis_problems(
+    seed: int, shape: tuple[int, int], active_share: float, wrench_scale: float
+) -> None:
+    """Same verdict as OSQP, and the same tensions to 1e-6 · t_max when feasible."""
+    n, m = shape
+    t_min, t_max, w = 0.1, 10.0, 1e4
+    rng = np.random.default_rng(seed)
+    A, f = _random_problem(rng, n, m, t_min, t_max, active=round(active_share * m))
+    f = wrench_scale * f
+    ref = OsqpTensionSolver(m, n, t_min, t_max, w).solve(A, f)
+    t, feasible, rank_def, _, _, _, _ = solve_tensions(
+        A, f, t_min, t_max, w, np.zeros(n), np.full(m, 0.5 * (t_min + t_max))
+    )
+    assert (feasible, rank_def) == (ref.feasible, ref.rank_deficient)
+    assert np.all((t >= t_min) & (t <= t_max))
+    if feasible:
+        np.testing.assert_allclose(t, ref.tensions, atol=1e-6 * t_max)
+        np.testing.assert_allclose(A @ t, f, atol=1e-8 * (1 + np.abs(f).max()))

@@ -617,3 +617,13 @@ def test_dual_newton_degenerate_feasible_problem():
     r = DualNewtonTensionSolver(3, 2, 0.1, 10.0).solve(A, f)
     assert r.feasible
     assert np.linalg.norm(A @ r.tensions - f) < RESIDUAL_TOL
+
+
+def test_osqp_inaccurate_solved_answer_is_refined():
+    """On the degenerate problem OSQP (fixed rho interval) says SOLVED with tensions 4e-7 N
+    outside the bounds; within them its residual is 1.6e-7, so dual Newton refines it."""
+    A, f = _DEGENERATE_A, _DEGENERATE_A @ _DEGENERATE_T
+    r = OsqpTensionSolver(3, 2, 0.1, 10.0).solve(A, f)
+    assert r.feasible
+    assert np.abs(A @ r.tensions - f).max() <= 1e-9 * (1 + np.abs(f).max())
+    np.testing.assert_allclose(r.tensions, _DEGENERATE_T, atol=1e-7)
