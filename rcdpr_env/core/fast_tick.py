@@ -171,12 +171,10 @@ def dual_newton(  # type: ignore[no-untyped-def]
             z_new, t_new, grad_new, value_new = _dual_evaluate(A, f, t_mid, t_lo, t_hi, lam_new)
             if value_new >= value + 1e-4 * s * slope:
                 break
-            if s == 1.0 and exact:  # same free set: the full step is exact (numpy: same test)
+            if s == 1.0 and exact:  # one quadratic piece along the step (numpy: same test)
                 same = True
                 for j in range(m):
-                    was = z[j] > t_lo and z[j] < t_hi
-                    now = z_new[j] > t_lo and z_new[j] < t_hi
-                    if was != now:
+                    if (z_new[j] <= t_lo) != (z[j] <= t_lo) or (z_new[j] >= t_hi) != (z[j] >= t_hi):
                         same = False
                         break
                 if same:

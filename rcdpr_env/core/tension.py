@@ -335,9 +335,16 @@ def dual_newton(
             z_new, t_new, grad_new, value_new = evaluate(lam_new)
             if value_new >= value + 1e-4 * s * slope:
                 break
-            if s == 1.0 and exact and np.array_equal((z_new > t_lo) & (z_new < t_hi), free):
-                # Same free set: the dual is one quadratic piece there and the full step is
-                # its exact maximiser; near the optimum the value test only sees round-off.
+            if (
+                s == 1.0
+                and exact
+                and np.array_equal(z_new <= t_lo, z <= t_lo)
+                and np.array_equal(z_new >= t_hi, z >= t_hi)
+            ):
+                # Every tension on the same side of its bounds at both ends of the step (so
+                # along all of it, z being linear in λ): the dual is one quadratic piece there
+                # and the full step is its exact maximiser; near the optimum the value test
+                # only sees round-off.
                 break
             s *= 0.5
             if s < 1e-30:
