@@ -22,8 +22,9 @@ $(STAMP): pyproject.toml constraints.txt | $(PY)
 	touch $@
 
 # Full suite, slow physics runs included: CI runs exactly this.
-test: install
+test: install  # the whole suite on the compiled backend (default), then on the numpy reference
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest
+	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -340,6 +341,17 @@ _SECTIONS: dict[str, type] = {
 }
 
 
+BACKEND_ENV = "RCDPR_BACKEND"
+
+
+def default_backend() -> Backend:
+    """The backend of configs that do not set one: ``$RCDPR_BACKEND``, else ``numba``."""
+    value = os.environ.get(BACKEND_ENV, "numba")
+    if value not in get_args(Backend):
+        raise ConfigError(BACKEND_ENV, f"must be one of {get_args(Backend)}, got {value!r}")
+    return value  # type: ignore[return-value]
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class SystemConfig(_ArrayFieldsEq):
     """The whole RCDPR: payload, m identical drones, their cables and the control task.
@@ -365,8 +377,9 @@ class SystemConfig(_ArrayFieldsEq):
     drone_yaw: DroneYaw = "fixed"  # desired drone yaw is held at 0
     # Control-tick implementation: one compiled numba function (rcdpr_env.core.fast_tick,
     # the default: same maths, compiled dual-Newton tension solver) or the numpy core
-    # (the readable reference, with tension.solver choosing OSQP or dual Newton).
-    backend: Backend = "numba"
+    # (the readable reference, with tension.solver choosing OSQP or dual Newton). When a
+    # config does not set it, the RCDPR_BACKEND environment variable may (default numba).
+    backend: Backend = field(default_factory=default_backend)
 
     def __post_init__(self) -> None:
         for name, cls in _SECTIONS.items():

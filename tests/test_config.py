@@ -487,7 +487,10 @@ def test_unknown_tension_solver_names_field_and_choices() -> None:
         system_config_from_dict(data)
 
 
-def test_backend_defaults_to_numba_and_is_a_validated_choice() -> None:
+def test_backend_defaults_to_numba_and_is_a_validated_choice(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv("RCDPR_BACKEND", raising=False)  # make test also runs with numpy
     assert system_config_from_dict(raw()).backend == "numba"
     data = raw()
     data["backend"] = "numpy"
@@ -495,3 +498,16 @@ def test_backend_defaults_to_numba_and_is_a_validated_choice() -> None:
     data["backend"] = "jax"
     with pytest.raises(ConfigError, match=r"system\.backend.*'numpy', 'numba'.*'jax'"):
         system_config_from_dict(data)
+
+
+def test_backend_default_comes_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``$RCDPR_BACKEND`` sets the backend of configs that leave it out (how the suite runs
+    on both backends); an explicit ``system.backend`` wins; a bad value names the variable."""
+    monkeypatch.delenv("RCDPR_BACKEND", raising=False)
+    assert load_system_config("default").backend == "numba"
+    monkeypatch.setenv("RCDPR_BACKEND", "numpy")
+    assert load_system_config("default").backend == "numpy"
+    assert load_system_config("default", ["backend=numba"]).backend == "numba"
+    monkeypatch.setenv("RCDPR_BACKEND", "fortran")
+    with pytest.raises(ConfigError, match=r"RCDPR_BACKEND.*'fortran'"):
+        load_system_config("default")

@@ -1,12 +1,14 @@
 """Rotation and vector helpers shared by the maths core.
 
-All functions are pure numpy. Vectorised functions accept a leading batch axis
-(``(..., 3)``) so the kinematics can treat the m cables without Python loops.
+All functions are pure numpy, except :func:`segment_distances` (numba: the envs call it
+every step). Vectorised functions accept a leading batch axis (``(..., 3)``) so the
+kinematics can treat the m cables without Python loops.
 Quaternions are ``(w, x, y, z)``, the MuJoCo convention.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -169,28 +171,28 @@ def tangent_basis(n: Array) -> tuple[Array, Array]:
     return u, v
 
 
+@numba.njit(cache=True, error_model="numpy")
 def segment_distances(start: Array, end: Array) -> Array:
     """Pairwise minimum distances ``(k, k)`` between segments ``start[i] → end[i]``.
 
     Closed form of the closest points with both parameters clamped to [0, 1]
-    (Lumelsky 1985), vectorised over all pairs; the diagonal is set to +inf.
+    (Lumelsky 1985); the diagonal is +inf. Compiled: the envs call it every step.
     """
-    d1 = (end - start)[:, None, :]
-    d2 = (end - start)[None, :, :]
-    r = start[:, None, :] - start[None, :, :]
-    a = np.sum(d1 * d1, axis=-1)
-    e = np.sum(d2 * d2, axis=-1)
-    f = np.sum(d2 * r, axis=-1)
-    c = np.sum(d1 * r, axis=-1)
-    b = np.sum(d1 * d2, axis=-1)
-    denom = a * e - b * b
-    safe = np.where(denom > 1e-12, denom, 1.0)
-    s = np.where(denom > 1e-12, np.clip((b * f - c * e) / safe, 0.0, 1.0), 0.0)
-    t = (b * s + f) / e
-    # Where t leaves [0, 1], clamp it and recompute s for that end point.
-    t_clamped = np.clip(t, 0.0, 1.0)
-    s = np.where(t == t_clamped, s, np.clip((t_clamped * b - c) / a, 0.0, 1.0))
-    gap = r + s[..., None] * d1 - t_clamped[..., None] * d2
-    dist = np.linalg.norm(gap, axis=-1)
-    np.fill_diagonal(dist, np.inf)
+    k = start.shape[0]
+    dist = np.full((k, k), np.inf)
+    for i in range(k):
+        for j in range(i + 1, k):
+            d1 = end[i] - start[i]
+            d2 = end[j] - start[j]
+            r = start[i] - start[j]
+            a, e = np.dot(d1, d1), np.dot(d2, d2)
+            f, c, b = np.dot(d2, r), np.dot(d1, r), np.dot(d1, d2)
+            denom = a * e - b * b
+            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-12 else 0.0
+            t = (b * s + f) / e
+            if t < 0.0 or t > 1.0:  # clamp t and recompute s for that end point
+                t = min(max(t, 0.0), 1.0)
+                s = min(max((t * b - c) / a, 0.0), 1.0)
+            gap = r + s * d1 - t * d2
+            dist[i, j] = dist[j, i] = np.sqrt(np.dot(gap, gap))
     return dist

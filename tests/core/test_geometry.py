@@ -26,6 +26,7 @@ from rcdpr_env.core.geometry import (
     rotation_from_rpy,
     rotation_to_quat,
     rpy_from_rotation,
+    segment_distances,
     skew,
     tangent_basis,
     vee,
@@ -317,3 +318,30 @@ def test_tangent_basis_vertical_fallback_is_finite_orthonormal(n):
     if n[0, 0] == 0.0 and n[0, 1] == 0.0:
         np.testing.assert_allclose(u[0], [0, 1, 0], atol=TOL)
         np.testing.assert_allclose(v[0], np.cross([0, 1, 0], n[0]), atol=TOL)
+
+
+@HYP
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6))
+def test_segment_distances_match_a_box_constrained_minimiser(seed, k):
+    """|p_i(s) − p_j(t)|² is a convex quadratic on [0, 1]²: L-BFGS-B finds its minimum."""
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+    start = rng.uniform(-1, 1, (k, 3))
+    end = start + rng.uniform(-1, 1, (k, 3))
+    if k > 2:  # a parallel pair too
+        end[2] = start[2] + 0.7 * (end[1] - start[1])
+    dist = segment_distances(start, end)
+    assert np.all(np.isinf(np.diag(dist))) and np.array_equal(dist, dist.T)
+    for i in range(k):
+        for j in range(i + 1, k):
+
+            def gap2(x, i=i, j=j):
+                g = start[i] + x[0] * (end[i] - start[i]) - start[j] - x[1] * (end[j] - start[j])
+                return g @ g
+
+            best = min(
+                minimize(gap2, x0, bounds=[(0, 1), (0, 1)], tol=1e-14).fun
+                for x0 in ([0.5, 0.5], [0, 0], [1, 1], [0, 1], [1, 0])
+            )
+            assert dist[i, j] == pytest.approx(np.sqrt(max(best, 0.0)), abs=1e-6)
