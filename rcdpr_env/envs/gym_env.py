@@ -250,7 +250,10 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
         self.render_mode = render_mode
         self.num_agents = self.core.num_agents
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.core.step_dt)}
-        self.action_space, self.observation_space = team_spaces(self.core)
+        # Box's type parameter admits integer dtypes too; these boxes are float32.
+        action_space, observation_space = team_spaces(self.core)
+        self.action_space = action_space  # type: ignore[assignment]
+        self.observation_space = observation_space  # type: ignore[assignment]
 
     # ------------------------------------------------------------------ handles
     @property

@@ -83,14 +83,18 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
             "autoreset_mode": self.autoreset_mode,
             "render_fps": round(1.0 / first.step_dt),
         }
-        self.single_action_space, self.single_observation_space = team_spaces(first)
+        single_action, single_observation = team_spaces(first)
+        self.single_action_space, self.single_observation_space = single_action, single_observation
+        self._action_shape = single_action.shape
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.pool = PhysicsPool(num_threads)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
-        self._observations = np.zeros(self.observation_space.shape, dtype=np.float32)
+        self._observations = np.zeros(
+            (self.num_envs, *self.single_observation_space.shape), dtype=np.float32
+        )
         self._started = False
 
     @property
@@ -118,7 +122,7 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
         single env (under its time limit) returns them. Bad actions raise before any
         env moves."""
         a = np.asarray(actions, dtype=float)
-        expected = (len(indices), *self.single_action_space.shape)
+        expected = (len(indices), *self._action_shape)
         if a.shape != expected:
             raise ValueError(f"actions must have shape {expected}, got {a.shape}")
         per_env = a.reshape(len(indices), self.num_agents, ACTION_DIM)
@@ -231,7 +235,7 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
             infos = self._add_info(infos, info, k)
         return self._observations.copy(), rewards, terminated, truncated, infos
 
-    def render(self) -> tuple[NDArray[np.uint8] | None, ...] | None:
+    def render(self) -> tuple[Any, ...] | None:
         """One ``rgb_array`` frame per env (``render_mode="rgb_array"``), else None."""
         if self.render_mode is None:
             return None

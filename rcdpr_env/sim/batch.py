@@ -119,8 +119,9 @@ def run_ticks(
         stable = pool.step([loop.sim for loop in group], group[0].cfg.timing.substeps)
         still = []
         for i, out, ok in zip(running, outs, stable, strict=True):
-            last[i] = loops[i].end_tick(out, ok)
-            if not stop(i, last[i]):
+            done = loops[i].end_tick(out, ok)
+            last[i] = done
+            if not stop(i, done):
                 still.append(i)
         running = still
     return last

@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.control import (
@@ -300,9 +301,10 @@ class ClosedLoop:
         """The compiled tick and its constants (``backend: numba``), built on first use."""
         if self._fast is None:
             self._fast_setup()
+        assert self._fast is not None
         return self._fast
 
-    def state_index(self) -> tuple[Array, Array, Array]:
+    def state_index(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
         """``qpos``/``qvel`` addresses read by the compiled tick: payload, drones."""
         idx = self.sim.index
         payload = np.array([idx.payload_qpos, idx.payload_qvel], dtype=np.int64)
