@@ -180,3 +180,17 @@ def test_construction_and_order_errors() -> None:
     with pytest.raises(ValueError, match="length"):
         env.reset(seed=[1, 2])
     env.close()
+
+
+def test_rgb_array_render_gives_one_frame_per_env_like_the_single_env() -> None:
+    env = CableTransportVectorEnv(2, "balance", render_mode="rgb_array")
+    single = gym.make(rcdpr_env.ENV_ID, task="balance", render_mode="rgb_array")
+    env.reset(seed=4)
+    single.reset(seed=5)  # env 1 of the vector env
+    frames = env.render()
+    assert frames is not None and len(frames) == 2
+    assert all(f.dtype == np.uint8 and f.ndim == 3 and f.std() > 0 for f in frames)
+    np.testing.assert_array_equal(frames[1], single.render())
+    assert CableTransportVectorEnv(1).render() is None
+    env.close()
+    single.close()
