@@ -59,7 +59,8 @@ class StepMeasures:
     """Quantities of a step's last tick read by several of reasons, rewards and info."""
 
     position_error: float  # |p_d − p| (m)
-    rotation_error: float  # |log(R_d Rᵀ)| (rad)
+    rotation_error_vector: Array  # log(R_d Rᵀ) (rad, world)
+    rotation_error: float  # its norm
     drone_distances: Array  # (m, m), inf on the diagonal
     formation_error: float
 
@@ -181,9 +182,10 @@ class TransportCore:
         self.loop.reset()
         self.rates.reset()
         self.last = self.loop.readout()
-        obs = self._observe(self.last, self.previous_action)
+        measures = self._measures(self.last)
+        obs = self._observe(self.last, self.previous_action, measures)
         self.last_obs = obs
-        return obs, self._info(self.last, {}, None)
+        return obs, self._info(self.last, {}, None, measures)
 
     def _randomized_system(self, rng: np.random.Generator) -> SystemConfig:
         """Physics-only perturbation of the nominal system (the controller keeps the nominal)."""
@@ -261,7 +263,7 @@ class TransportCore:
         if reason == "unstable":
             obs = self.last_obs.copy()
         else:
-            obs = self._observe(out, actions)
+            obs = self._observe(out, actions, measures)
             reason = reason or self._state_reason(out, measures)
         terms = reward_terms(self._reward_inputs(out, actions, measures), self.weights)
         self.previous_action = actions
@@ -271,11 +273,11 @@ class TransportCore:
 
     def _measures(self, out: TickOutput) -> StepMeasures:
         pos = out.drones.position
+        rot_err = rotation_error(out.reference.rotation, out.payload.rotation)
         return StepMeasures(
             position_error=float(np.linalg.norm(out.reference.position - out.payload.position)),
-            rotation_error=float(
-                np.linalg.norm(rotation_error(out.reference.rotation, out.payload.rotation))
-            ),
+            rotation_error_vector=rot_err,
+            rotation_error=float(np.linalg.norm(rot_err)),
             drone_distances=self._drone_distances(pos),
             formation_error=self.scene.formation_error(out.time, out.payload.position, pos),
         )
@@ -331,12 +333,14 @@ class TransportCore:
         attach = out.drones.position - out.cable_dists[:, None] * out.cable_dirs
         return attach, out.drones.position
 
-    def _observe(self, out: TickOutput, last_action: Array) -> NDArray[np.float32]:
+    def _observe(
+        self, out: TickOutput, last_action: Array, measures: StepMeasures
+    ) -> NDArray[np.float32]:
         t = out.time
         x = ObservationInputs(
             payload_pos_err=out.reference.position - out.payload.position,
             payload_rot=out.payload.rotation,
-            payload_rot_ref=out.reference.rotation,
+            payload_rot_err=measures.rotation_error_vector,
             payload_twist=out.payload.twist,
             cable_dirs=out.cable_dirs,
             attach_local=np.asarray(self.system.attach_points),
@@ -348,6 +352,7 @@ class TransportCore:
             rates=self.rates.rate,
             max_rate=self.task.max_rate,
             drone_pos=out.drones.position,
+            drone_distances=measures.drone_distances,
             last_action=last_action,
         )
         obs = build_observations(x, self.task.neighbours)
@@ -380,11 +385,7 @@ class TransportCore:
         )
 
     def _info(
-        self,
-        out: TickOutput,
-        terms: dict[str, float],
-        reason: str | None,
-        measures: StepMeasures | None = None,
+        self, out: TickOutput, terms: dict[str, float], reason: str | None, measures: StepMeasures
     ) -> dict[str, Any]:
         def finite(x: Array) -> Array:
             x = np.asarray(x, dtype=float)
@@ -392,7 +393,6 @@ class TransportCore:
                 return x.copy()
             return np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
 
-        measures = measures or self._measures(out)
         pos_err = measures.position_error
         if not math.isfinite(pos_err):  # a blown-up state: report its finite part
             pos_err = float(np.linalg.norm(finite(out.reference.position - out.payload.position)))

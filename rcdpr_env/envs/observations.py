@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rcdpr_env.core.geometry import Array, rotation_error
+from rcdpr_env.core.geometry import Array
 
 OBS_LIMIT = 10.0
 BASE_SIZE = 30
@@ -51,7 +51,7 @@ class ObservationInputs:
 
     payload_pos_err: Array  # (3,)
     payload_rot: Array  # (3, 3)
-    payload_rot_ref: Array  # (3, 3)
+    payload_rot_err: Array  # (3,) log(R_d Rᵀ)
     payload_twist: Array  # (6,)
     cable_dirs: Array  # (m, 3) world
     attach_local: Array  # (m, 3)
@@ -63,6 +63,7 @@ class ObservationInputs:
     rates: Array  # (m, 3) action frame
     max_rate: float
     drone_pos: Array  # (m, 3) world
+    drone_distances: Array  # (m, m), inf on the diagonal
     last_action: Array  # (m, 2) in [-1, 1]
 
 
@@ -75,13 +76,12 @@ def build_observations(x: ObservationInputs, neighbours: int) -> NDArray[np.floa
     shared = np.concatenate(
         [
             x.payload_pos_err / 0.1,
-            rotation_error(x.payload_rot_ref, R) / 0.2,
+            x.payload_rot_err / 0.2,
             x.payload_twist,
         ]
     )
     rel = x.drone_pos[None, :, :] - x.drone_pos[:, None, :]  # rel[i, j] = a_j − a_i
-    dist = np.linalg.norm(rel, axis=-1) + np.diag(np.full(m, np.inf))
-    order = np.argsort(dist, axis=1, kind="stable")[:, :neighbours]
+    order = np.argsort(x.drone_distances, axis=1, kind="stable")[:, :neighbours]
     nearest = np.take_along_axis(rel, order[:, :, None], axis=1) @ R  # payload frame
     obs = np.concatenate(
         [

@@ -16,7 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from rcdpr_env.sim.loop import ClosedLoop, TickOutput
+from rcdpr_env.sim.loop import ClosedLoop, TickOutput, TickPlan
 from rcdpr_env.sim.simulator import Simulator
 
 
@@ -67,7 +67,9 @@ def _advance_all(sims: Sequence[Simulator], substeps: int) -> None:
         sim.advance(substeps)
 
 
-def _control_and_actuate(loops: Sequence[ClosedLoop]) -> list[TickOutput]:
+def _control_and_actuate(
+    loops: Sequence[ClosedLoop],
+) -> tuple[list[TickPlan], list[TickOutput]]:
     """The controller part of a tick for loops of one design (one compiled call), actuated."""
     plans = [loop.begin_tick() for loop in loops]
     first = loops[0]
@@ -95,7 +97,7 @@ def _control_and_actuate(loops: Sequence[ClosedLoop]) -> list[TickOutput]:
         outs = [loop.control(plan, measure=False) for loop, plan in zip(loops, plans, strict=True)]
     for loop, out in zip(loops, outs, strict=True):
         loop.sim.apply(out.command)
-    return outs
+    return plans, outs
 
 
 def run_ticks(
@@ -115,11 +117,11 @@ def run_ticks(
         if not running:
             break
         group = [loops[i] for i in running]
-        outs = _control_and_actuate(group)
+        plans, outs = _control_and_actuate(group)
         stable = pool.step([loop.sim for loop in group], group[0].cfg.timing.substeps)
         still = []
-        for i, out, ok in zip(running, outs, stable, strict=True):
-            done = loops[i].end_tick(out, ok)
+        for i, plan, out, ok in zip(running, plans, outs, stable, strict=True):
+            done = loops[i].end_tick(plan, out, ok)
             last[i] = done
             if not stop(i, done):
                 still.append(i)

@@ -141,7 +141,6 @@ class ClosedLoop:
         self._fast: FastTick | None = None  # compiled tick and its constants, built on demand
         self._next_dirs: tuple[Array, Array] | None = None
         self._reference_cache: tuple[ReferenceSource, float, PayloadReference] | None = None
-        self._omega_n = np.zeros((m, 3))
         self._state_index = self.state_index()  # refreshed at reset: the sim may be replaced
         if cfg.backend == "numba":
             self._fast_setup()
@@ -209,22 +208,23 @@ class ClosedLoop:
         omega_n, omega_n_dot = self.strategy.rates(t, self.n_ref, self.n_dot_ref, ref)
         return TickPlan(t, ref, omega_n, omega_n_dot)
 
-    def end_tick(self, out: TickOutput, stable: bool) -> TickOutput:
+    def end_tick(self, plan: TickPlan, out: TickOutput, stable: bool) -> TickOutput:
         """After the physics steps: advance ``N_d`` (Remark 5), attach the measurements."""
         if self._next_dirs is not None:  # integrated by the compiled tick
             self.n_ref, self.n_dot_ref = self._next_dirs
             self._next_dirs = None
         else:
-            omega_n = self._omega_n
+            omega_n = plan.omega_n
             self.n_ref = integrate_directions(self.n_ref, omega_n, self.cfg.timing.control_dt)
             self.n_dot_ref = cross(omega_n, self.n_ref)
         return replace(out, tension_meas=self.sim.measured_tensions(), stable=stable)
 
     def tick(self) -> TickOutput:
         """One control period: compute, actuate, step the physics ``substeps`` times."""
-        out = self.control(self.begin_tick(), measure=False)
+        plan = self.begin_tick()
+        out = self.control(plan, measure=False)
         self.sim.apply(out.command)
-        return self.end_tick(out, self.sim.step(self.cfg.timing.substeps))
+        return self.end_tick(plan, out, self.sim.step(self.cfg.timing.substeps))
 
     def readout(self) -> TickOutput:
         """What a tick would compute now with no internal motion, without acting.
@@ -243,7 +243,6 @@ class ClosedLoop:
         With ``measure=False`` the measured tensions and the stability flag are left for
         :meth:`end_tick` (they are read after the physics steps).
         """
-        self._omega_n = plan.omega_n
         if self.cfg.backend == "numba":
             return self.wrap_fast(plan, self._fast_call(plan), measure)
         return self._control_numpy(plan, measure)
@@ -339,7 +338,6 @@ class ClosedLoop:
         starts and its ``N_d`` for the next tick (taken by :meth:`end_tick`)."""
         self._fast_lam, self._fast_t_relaxed = o[23], o[24]
         self._next_dirs = (o[25], o[26])
-        self._omega_n = plan.omega_n
         payload = PayloadState(o[0], o[1], o[2])
         drones = DroneStates(o[3], o[4], o[5], o[6])
         tension = self.fast.bounds._result(
