@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import numpy as np
@@ -235,7 +234,16 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         return {agent: obs[i].copy() for i, agent in enumerate(self.possible_agents)}
 
     def _infos(self, info: dict[str, Any]) -> dict[AgentID, dict[str, Any]]:
+        """One independent copy of the team's info per agent. The info holds arrays,
+        scalars and flat dicts (``reward_terms``): copying those is a deep copy, at a
+        fraction of ``copy.deepcopy``'s cost."""
+
+        def own(value: Any) -> Any:
+            if isinstance(value, np.ndarray):
+                return value.copy()
+            return dict(value) if isinstance(value, dict) else value
+
         return {
-            agent: {**copy.deepcopy(info), "agent_index": i}
+            agent: {**{key: own(value) for key, value in info.items()}, "agent_index": i}
             for i, agent in enumerate(self.possible_agents)
         }
