@@ -648,18 +648,7 @@ def tick_from_state(  # type: ignore[no-untyped-def]
     omega_n_dot: Array,
     n_ref: Array,
     dt: float,
-    attach_local: Array,
-    lengths: Array,
-    selection: Array,
-    com: Array,
-    inertia_com: Array,
-    payload_kp: Array,
-    payload_kd: Array,
-    drone_mass: Array,
-    drone_inertia: Array,
-    max_torque: Array,
-    yaw_d: Array,
-    scalars: Array,
+    design: tuple[Array, ...],  # attach_local … scalars, as control_tick takes them
     lam0: Array,
     t_relax0: Array,
 ):
@@ -669,7 +658,7 @@ def tick_from_state(  # type: ignore[no-untyped-def]
     :func:`control_tick`, then ``n_ref`` and ``ṅ_ref`` for the next tick (27 items).
     """
     state = read_state(qpos, qvel, payload_qv, drone_q, drone_v)
-    control = control_tick(
+    control = control_tick(  # type: ignore[call-arg]  # numba stub: *design looks unbounded
         ref_pos,
         ref_rot,
         ref_vel,
@@ -684,18 +673,7 @@ def tick_from_state(  # type: ignore[no-untyped-def]
         state[4],
         state[5],
         state[6],
-        attach_local,
-        lengths,
-        selection,
-        com,
-        inertia_com,
-        payload_kp,
-        payload_kd,
-        drone_mass,
-        drone_inertia,
-        max_torque,
-        yaw_d,
-        scalars,
+        *design,
         lam0,
         t_relax0,
     )
@@ -721,18 +699,7 @@ def tick_batch(  # type: ignore[no-untyped-def]
     omega_n_dot: Array,
     n_ref: Array,
     dt: float,
-    attach_local: Array,
-    lengths: Array,
-    selection: Array,
-    com: Array,
-    inertia_com: Array,
-    payload_kp: Array,
-    payload_kd: Array,
-    drone_mass: Array,
-    drone_inertia: Array,
-    max_torque: Array,
-    yaw_d: Array,
-    scalars: Array,
+    design: tuple[Array, ...],  # attach_local … scalars, as control_tick takes them
     lam0: Array,
     t_relax0: Array,
 ):
@@ -743,7 +710,7 @@ def tick_batch(  # type: ignore[no-untyped-def]
     :func:`tick_from_state`, each stacked to ``(K, ...)``; system k's slice is exactly
     what :func:`tick_from_state` gives for it alone.
     """
-    K, m, ns = n_ref.shape[0], n_ref.shape[1], selection.shape[0]
+    K, m, ns = n_ref.shape[0], n_ref.shape[1], lam0.shape[1]
     pay_pos, pay_rot, pay_twist = np.empty((K, 3)), np.empty((K, 3, 3)), np.empty((K, 6))
     d_pos, d_vel, d_rot, d_rate = (
         np.empty((K, m, 3)),
@@ -775,18 +742,7 @@ def tick_batch(  # type: ignore[no-untyped-def]
             omega_n_dot[k],
             n_ref[k],
             dt,
-            attach_local,
-            lengths,
-            selection,
-            com,
-            inertia_com,
-            payload_kp,
-            payload_kd,
-            drone_mass,
-            drone_inertia,
-            max_torque,
-            yaw_d,
-            scalars,
+            design,
             lam0[k],
             t_relax0[k],
         )

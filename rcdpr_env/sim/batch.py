@@ -85,7 +85,7 @@ def _control_and_actuate(
             *per_loop[0][2:5],  # state addresses, shared by one design
             *stacked,
             per_loop[0][12],  # control_dt
-            *fast.constants,
+            fast.constants,
             np.stack([loop._fast_lam for loop in loops]),
             np.stack([loop._fast_t_relaxed for loop in loops]),
         )

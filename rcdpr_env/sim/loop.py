@@ -310,7 +310,7 @@ class ClosedLoop:
         return payload, idx.drone_qpos.astype(np.int64), idx.drone_qvel.astype(np.int64)
 
     def fast_inputs(self, plan: TickPlan) -> tuple[Any, ...]:
-        """Per-tick inputs of the compiled tick, in its argument order (before the constants)."""
+        """Per-tick inputs of the compiled tick, in its argument order (before the design)."""
         f64 = np.ascontiguousarray
         ref = plan.reference
         return (
@@ -330,7 +330,7 @@ class ClosedLoop:
     def _fast_call(self, plan: TickPlan) -> tuple[Any, ...]:
         fast = self.fast
         return fast.tick(
-            *self.fast_inputs(plan), *fast.constants, self._fast_lam, self._fast_t_relaxed
+            *self.fast_inputs(plan), fast.constants, self._fast_lam, self._fast_t_relaxed
         )
 
     def wrap_fast(self, plan: TickPlan, o: Sequence[Any], measure: bool = True) -> TickOutput:
