@@ -25,6 +25,7 @@ from agents.baselines import (
     make_baseline,
     rates_to_actions,
 )
+from agents.feedback import TensionFeedback
 from agents.greedy import GreedyTension
 
 __all__ = [
@@ -34,6 +35,7 @@ __all__ = [
     "GreedyTension",
     "Policy",
     "ShrinkBloom",
+    "TensionFeedback",
     "ZeroWorld",
     "default_lead",
     "gym_action",

@@ -19,13 +19,14 @@ turns a lag error of a few degrees into a fraction of one (see the tests).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from agents.base import Policy
+from agents.feedback import TensionFeedback
 from agents.greedy import GreedyTension
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
@@ -122,6 +123,28 @@ class FixedFrame(_LeadMixin):
         return rates_to_actions(core, np.tile(omega_d, (m, 1)))
 
 
+_PLAN_HORIZON = 30.0
+"""s of payload reference that :meth:`ShrinkBloom.window_schedule` looks at."""
+
+_MIN_ANGLE = np.radians(10.0)
+"""Smallest cable angle from the vertical that a planned shrink goes to (rad)."""
+
+_SEPARATION_MARGIN = 0.03
+"""m above the env's safe drone distance that a planned shrink keeps."""
+
+
+def _bracket(
+    pred: Callable[[float], bool], lo: float, hi: float, tol: float = 1e-3
+) -> tuple[float, float]:
+    """Bisect ``[lo, hi]``, where the monotone ``pred`` changes value, down to ``tol``:
+    ``(a, b)`` with ``pred(a) == pred(lo)`` and ``pred(b) == pred(hi)``."""
+    first = pred(lo)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if pred(mid) == first else (lo, mid)
+    return lo, hi
+
+
 class ShrinkBloom(_LeadMixin):
     """Eq. (30): ω_ni = α (n_i × e3); α > 0 shrinks (cables towards vertical), α < 0 blooms.
 
@@ -139,6 +162,11 @@ class ShrinkBloom(_LeadMixin):
     ``α = k (r − r_target(t))`` on the formation radius r (the paper allows α to be
     "the result of a closed loop strategy"), limited to ``±max_alpha`` rad/s. The
     schedule is read ``lead`` ahead so that the realised α follows it in time.
+
+    With ``window_alpha`` set, the schedule is planned per episode at :meth:`reset` from
+    the scene's window and the payload reference (:meth:`window_schedule`): a shrink
+    that ends just before the resting team would touch a wall, and a bloom of the same
+    amount once the resting team would be clear of the window again (``gap``).
     """
 
     def __init__(
@@ -149,8 +177,20 @@ class ShrinkBloom(_LeadMixin):
         max_alpha: float = 0.4,
         frame: str | None = None,
         lead: float | None = None,
+        window_alpha: float | None = None,
+        window_margin: float = 0.06,
+        window_pad: float = 0.25,
     ) -> None:
         self.schedule = [(float(a), float(b), float(c)) for a, b, c in schedule]
+        if window_alpha is not None and not 0 < window_alpha <= max_alpha:
+            raise ValueError(f"need 0 < window_alpha <= max_alpha, got {window_alpha}")
+        if window_margin < 0 or window_pad < 0:
+            raise ValueError(
+                f"need window_margin, window_pad >= 0, got {window_margin}, {window_pad}"
+            )
+        self.window_alpha = None if window_alpha is None else float(window_alpha)
+        self.window_margin = float(window_margin)
+        self.window_pad = float(window_pad)
         for k, (start, end, _) in enumerate(self.schedule):
             if end - start < 2 * ramp:
                 raise ValueError(f"schedule[{k}]: window must last >= 2 * ramp = {2 * ramp} s")
@@ -175,9 +215,77 @@ class ShrinkBloom(_LeadMixin):
         return cls(**SHRINK_BLOOM_DEFAULTS[task_name], lead=lead)
 
     def reset(self, core: TransportCore, seed: int | None) -> None:
-        """Resolve the lead and the frame for this core."""
+        """Resolve the lead and the frame for this core; plan the window schedule."""
         self._resolve_lead(core)
         self._frame = self.frame or core.task.action_frame
+        if self.window_alpha is not None:
+            self.schedule = self.window_schedule(core)
+
+    def window_schedule(self, core: TransportCore) -> list[tuple[float, float, float]]:
+        """Shrink and bloom windows ``(t_start, t_end, α)`` for the episode just reset.
+
+        The team is predicted rigidly on the payload reference (sampled every env step
+        for :data:`_PLAN_HORIZON` s), cables turned by eq. (30) by the amount
+        ``s = ∫α dt``: each cable's angle θ from the vertical follows ``dθ/dt = −α sin θ``,
+        so ``tan(θ/2) = tan(θ₀/2) e^{−s}``. ``s`` is the least amount (bisection) for
+        which no drone touches the window thickened and narrowed by ``window_margin``,
+        but never so much that two drones come closer than the env's safe distance +
+        :data:`_SEPARATION_MARGIN` or a cable closer than :data:`_MIN_ANGLE` to the
+        vertical. The shrink at ``window_alpha`` (faster, up to ``max_alpha``, when time
+        is short) ends ``window_pad`` s before the resting team would first touch a
+        wall; the bloom by ``s`` back to rest at ``window_alpha`` starts ``window_pad`` s
+        after it would last touch one. No window in the way: no schedule. The prediction
+        assumes a payload that only translates (the ``gap`` reference).
+        """
+        scene, ref = core.scene, core.loop.reference
+        alpha = self.window_alpha if self.window_alpha is not None else self.max_alpha
+        times = np.arange(0.0, _PLAN_HORIZON, core.step_dt)
+        samples = [ref.sample(float(t)) for t in times]
+        pos = np.array([r.position for r in samples])  # (T, 3)
+        rot = np.array([r.rotation for r in samples])  # (T, 3, 3)
+        attach = np.einsum("tij,kj->tki", rot, np.asarray(core.system.attach_points))  # (T, m, 3)
+        lengths = np.asarray(core.system.cable_lengths, dtype=float)[:, None]
+        n0 = core.loop.n_ref
+        theta0 = np.arccos(np.clip(n0[:, 2], -1.0, 1.0))
+        norm = np.linalg.norm(n0[:, :2], axis=1, keepdims=True)
+        horizontal = n0[:, :2] / np.maximum(norm, 1e-12)
+
+        def offsets(s: float) -> Array:
+            """Drone positions relative to the payload origin after shrink s, (T, m, 3)."""
+            theta = 2.0 * np.arctan(np.tan(theta0 / 2) * np.exp(-s))
+            n = np.column_stack([np.sin(theta)[:, None] * horizontal, np.cos(theta)])
+            return attach + lengths * n
+
+        def hits(s: float) -> NDArray[np.bool_]:
+            """Per sampled time: would a drone touch the (margined) window after shrink s."""
+            return scene.wall_hits(pos[:, None] + offsets(s), self.window_margin).any(axis=1)
+
+        def blocked(s: float) -> bool:
+            """Would a drone touch the (margined) window at some time after shrink s."""
+            return bool(hits(s).any())
+
+        def crowded(s: float) -> bool:
+            """Would two drones be too close after shrink s."""
+            p = offsets(s)[0]
+            d = np.linalg.norm(p[:, None] - p[None], axis=-1)[np.triu_indices(len(p), 1)]
+            return bool(d.min() < core.safe_distance + _SEPARATION_MARGIN)
+
+        rest = hits(0.0)
+        if not rest.any():
+            return []
+        t_in = float(times[np.argmax(rest)])
+        t_out = float(times[len(rest) - 1 - np.argmax(rest[::-1])])
+        s_max = float(np.log(np.tan(theta0.max() / 2) / np.tan(_MIN_ANGLE / 2)))
+        if crowded(s_max):
+            s_max = 0.0 if crowded(0.0) else _bracket(crowded, 0.0, s_max)[0]
+        # The least shrink that clears the window, or (when none does) as far as allowed.
+        s = s_max if blocked(s_max) else _bracket(blocked, 0.0, s_max)[1]
+        end = t_in - self.window_pad
+        rate = min(max(alpha, s / max(end - self.ramp, 1e-9)), self.max_alpha)
+        duration = s / rate + self.ramp  # a ramped window integrates to α (duration − ramp)
+        start = max(0.0, end - duration)
+        bloom = t_out + self.window_pad
+        return [(start, start + duration, rate), (bloom, bloom + s / alpha + self.ramp, -alpha)]
 
     def alpha(self, t: float, core: TransportCore | None = None) -> float:
         """α at time t: scheduled, or the radius feedback (needs ``core``)."""
@@ -215,9 +323,11 @@ class ShrinkBloom(_LeadMixin):
 
 
 SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
-    # (t_start, t_end, alpha) in s, s, rad/s. Gap: the window is reached at about t = 7 s;
-    # shrink before it, hold, bloom back after it.
-    "gap": {"schedule": [(0.0, 4.0, 0.2), (10.0, 16.0, -0.2)]},
+    # Gap: planned per episode from the window and the reference (ShrinkBloom.window_schedule):
+    # shrink at 0.2 rad/s (faster when time is short) just enough to pass the window with
+    # 6 cm to spare, hold, bloom back by as much at 0.2 rad/s once the team is clear of it.
+    "gap": {"window_alpha": 0.2, "window_margin": 0.06},
+    # (t_start, t_end, alpha) in s, s, rad/s.
     # Balance: a mild shrink and bloom back while the payload moves.
     "balance": {"schedule": [(2.0, 6.0, 0.1), (10.0, 14.0, -0.1)], "ramp": 1.0},
     # Formation: eq. (30) with the closed-loop α = k (r − r_target).
@@ -232,7 +342,7 @@ def _smoothstep(x: float) -> float:
     return x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
 
 
-BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy")
+BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback")
 
 
 def make_baseline(name: str, task: str | TaskConfig) -> Policy:
@@ -246,4 +356,6 @@ def make_baseline(name: str, task: str | TaskConfig) -> Policy:
         return ShrinkBloom.for_task(task_name)
     if name == "greedy":
         return GreedyTension()
+    if name == "tension-feedback":
+        return TensionFeedback()
     raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")

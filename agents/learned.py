@@ -1,13 +1,50 @@
-"""A trained stable-baselines3 PPO policy (with its observation normalisation) as a Policy.
+"""A trained stable-baselines3 policy (with its observation normalisation) as a Policy.
 
 :meth:`LearnedPolicy.load` takes a run folder written by ``rcdpr-train``
 (``model.zip``, ``obs_norm.npz``, ``config.yaml``: refreshed when training ends or is
-interrupted) or a bare ``.zip`` (then without normalisation). Whether the policy acts
-for the whole team or is shared by the drones is read from its action space.
+interrupted) or a bare ``.zip`` (then without normalisation, training configuration
+unknown). Whether the policy acts for the whole team or is shared by the drones is read
+from its action space.
+
+Run folder format (what a policy needs outside this package; ``examples/load_and_act.py``
+uses nothing else):
+
+``config.yaml``
+    ``train.task`` (task name), ``train.env`` (the env overrides it was trained with,
+    keywords of ``rcdpr_env.parallel_env(task=..., **env)``), ``train.mode`` (``shared``:
+    one policy per drone, ``single``: one policy for the team) and ``train.algo`` (the
+    stable-baselines3 class, a key of :data:`ALGORITHMS`; ``ppo`` when absent).
+``model.zip``
+    The stable-baselines3 model: ``ALGORITHMS[algo].load(path)``.
+``obs_norm.npz``
+    The observation normalisation (``numpy.load``), every entry a NumPy array:
+
+    ==========  =========  ==========  ================================================
+    key         dtype      shape       meaning
+    ==========  =========  ==========  ================================================
+    enabled     bool       ()          False: observations go to the model unchanged,
+                                       and no other key is present
+    mean        float64    (d,)        running mean of the observations
+    var         float64    (d,)        running variance of the observations
+    clip        float64    ()          bound of the normalised observation (10 by default)
+    epsilon     float64    ()          added to ``var`` (1e-8 by default)
+    ==========  =========  ==========  ================================================
+
+    ``d`` is the model's observation size: the per-drone observation ``obs_dim`` for a
+    shared policy (applied to every drone's row), the flat team observation
+    ``num_drones * obs_dim`` (drone 0's observation first, as the Gymnasium env gives it)
+    for a single policy. The model sees, as float32::
+
+        x_norm = clip((x - mean) / sqrt(var + epsilon), -clip, clip)
+
+    (computed in float64, the formula of ``VecNormalize``), and its deterministic action,
+    clipped to [-1, 1], is ``(2,)`` per drone (shared) or ``(2 * num_drones,)`` (single,
+    drone i's pair at ``2i, 2i + 1``).
 """
 
 from __future__ import annotations
 
+import importlib
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -15,13 +52,29 @@ from typing import Any
 import numpy as np
 import yaml
 
+ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC"}
+"""``train.algo`` of a run config -> the stable-baselines3 class (imported when loading)."""
+
 
 class PolicyLoadError(ValueError):
     """A policy file that is missing, unreadable or does not fit the environment."""
 
 
+def algorithm_class(algo: Any, where: str = "train.algo") -> Any:
+    """The stable-baselines3 class named by ``algo`` (a key of :data:`ALGORITHMS`)."""
+    name = ALGORITHMS.get(algo) if isinstance(algo, str) else None
+    if name is None:
+        raise PolicyLoadError(f"{where}: unknown algorithm {algo!r}; known: {sorted(ALGORITHMS)}")
+    return getattr(importlib.import_module("stable_baselines3"), name)
+
+
 class LearnedPolicy:
-    """Deterministic PPO actions from per-agent observations ``(m, obs_dim)``."""
+    """Deterministic actions of a stable-baselines3 model from per-agent observations
+    ``(m, obs_dim)``.
+
+    ``task`` and ``env_overrides`` are its training configuration (``None`` and ``{}``
+    when unknown, e.g. a bare ``.zip``); evaluation runs it there (:mod:`train.evaluate`).
+    """
 
     def __init__(
         self,
@@ -40,26 +93,28 @@ class LearnedPolicy:
     @classmethod
     def load(cls, source: str | Path, device: str = "cpu") -> LearnedPolicy:
         """From a run folder or a ``.zip``; errors are one-line :class:`PolicyLoadError`."""
-        from stable_baselines3 import PPO
-
         path = Path(source)
-        task, overrides, norm = None, {}, None
+        task, overrides, norm, algo = None, {}, None, "ppo"
         model_path = path
+        where = "train.algo"
         if path.is_dir():
             config = path / "config.yaml"
             if config.is_file():
                 try:
                     train = (yaml.safe_load(config.read_text()) or {}).get("train", {})
                     task, overrides = train.get("task"), dict(train.get("env") or {})
+                    algo = train.get("algo", "ppo")
                 except (yaml.YAMLError, AttributeError, TypeError, ValueError) as err:
                     problem = " ".join(str(err).split())
                     raise PolicyLoadError(f"{config}: unreadable run config ({problem})") from None
+                where = f"{config}: train.algo"
             model_path = path / "model.zip"
             norm = read_obs_norm(path / "obs_norm.npz")
+        algorithm = algorithm_class(algo, where)
         if not model_path.is_file():
             raise PolicyLoadError(f"{source}: no model found (expected a run folder or a .zip)")
         try:
-            model = PPO.load(model_path, device=device)
+            model = algorithm.load(model_path, device=device)
         except Exception as err:
             raise PolicyLoadError(f"{model_path}: cannot load policy ({err})") from None
         return cls(model, norm, str(source), task, overrides)

@@ -138,11 +138,14 @@ def train_main(argv: Sequence[str] | None = None) -> int:
 
 
 def eval_main(argv: Sequence[str] | None = None) -> int:
-    """Evaluate baselines and trained policies side by side on the same seeds."""
+    """Evaluate baselines and trained policies side by side on the same seeds, in the
+    trained policies' training configuration (``-e`` goes on top, and is reported)."""
     parser = argparse.ArgumentParser(
         prog="rcdpr-eval",
-        description="Evaluate policies: zero, fixed-frame, shrink-bloom, greedy, or a trained "
-        "run folder / .zip. Several --policy put them side by side.",
+        description="Evaluate policies: zero, fixed-frame, shrink-bloom, greedy, "
+        "tension-feedback, or a trained run folder / .zip. Several --policy put them side by "
+        "side. A trained run is evaluated with the env overrides it was trained with, and the "
+        "baselines beside it with the same ones.",
     )
     parser.add_argument(
         "--policy",
@@ -161,7 +164,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="task override, e.g. -e num_drones=4",
+        help="task override on top of a trained policy's own (a change to its training "
+        "configuration is noted under the table), e.g. -e num_drones=4",
     )
     args = parser.parse_args(argv)
     if args.video:

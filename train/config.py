@@ -55,16 +55,36 @@ PPO_KEYS = {
 }
 """PPO constructor arguments that may be set from the config (``ppo:``)."""
 
+SAC_KEYS = {
+    "learning_rate",
+    "buffer_size",
+    "learning_starts",
+    "batch_size",
+    "tau",
+    "gamma",
+    "train_freq",
+    "gradient_steps",
+    "ent_coef",
+    "target_entropy",
+    "use_sde",
+    "policy_kwargs",
+}
+"""SAC constructor arguments that may be set from the config (``sac:``)."""
+
+ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS}
+"""stable-baselines3 algorithm of a run (``algo:``) and the keys of its section."""
+
 
 VEC_ENVS = ("subproc", "dummy", "batched")
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """A resolved training run: task and env overrides, PPO settings, logistics."""
+    """A resolved training run: task and env overrides, algorithm settings, logistics."""
 
     task: str = "balance"
     mode: str = "single"  # single policy (Gymnasium) or one policy shared by drones (PettingZoo)
+    algo: str = "ppo"  # ppo | sac (stable-baselines3); settings in the section of that name
     env: Mapping[str, Any] = field(default_factory=dict)  # overrides for the task
     total_timesteps: int = 100_000
     n_envs: int = 2
@@ -79,6 +99,7 @@ class TrainConfig:
     eval_baselines: tuple[str, ...] = ("fixed-frame",)
     device: str = "cpu"
     ppo: Mapping[str, Any] = field(default_factory=dict)
+    sac: Mapping[str, Any] = field(default_factory=dict)
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
 
     def __post_init__(self) -> None:
@@ -96,14 +117,21 @@ class TrainConfig:
             )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool):
             raise ConfigError("train.seed", f"must be an integer, got {self.seed!r}")
-        for name in ("env", "ppo", "pretrain"):
+        if self.algo not in ALGOS:
+            raise ConfigError("train.algo", f"must be one of {tuple(ALGOS)}, got {self.algo!r}")
+        for name in ("env", "ppo", "sac", "pretrain"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(
                     f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
                 )
-        for key in self.ppo:
-            if key not in PPO_KEYS:
-                raise ConfigError(f"train.ppo.{key}", f"unknown key; allowed: {sorted(PPO_KEYS)}")
+        for algo, keys in ALGOS.items():
+            for key in getattr(self, algo):
+                if key not in keys:
+                    raise ConfigError(
+                        f"train.{algo}.{key}", f"unknown key; allowed: {sorted(keys)}"
+                    )
+        if self.pretrain and self.algo != "ppo":
+            raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
         from agents.baselines import BASELINES
         from train.pretrain import check_pretrain
 
@@ -116,7 +144,7 @@ class TrainConfig:
         """Plain data for ``config.yaml``."""
         out = asdict(self)
         out["eval_baselines"] = list(self.eval_baselines)
-        out["env"], out["ppo"] = dict(self.env), dict(self.ppo)
+        out["env"], out["ppo"], out["sac"] = dict(self.env), dict(self.ppo), dict(self.sac)
         out["pretrain"] = dict(self.pretrain)
         return out
 

@@ -1,7 +1,10 @@
 """Seeded evaluation of policies (baselines or trained) and its tables (Markdown, JSON, CSV).
 
 Every policy is run on the same seeds ``seed, seed + 1, ...`` of the same task, so the
-numbers side by side are paired comparisons.
+numbers side by side are paired comparisons. A trained policy runs in its training
+configuration (the env overrides of its run's ``config.yaml``) with the caller's overrides
+on top, and the baselines beside it run in that same configuration; an override that
+changes a policy's training configuration is reported under the table.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import io
 import json
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +24,7 @@ from agents.base import EpisodeStats, Policy, run_episode
 from agents.baselines import BASELINES, make_baseline
 from agents.learned import LearnedPolicy, norm_from_vecnormalize
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.tasks import make_task_config
 from train.checkpoints import atomic_write_text
 
 METRICS = (
@@ -40,6 +45,77 @@ def resolve_policy(name: str, task: str) -> Policy:
     return LearnedPolicy.load(name)
 
 
+def _system_items(items: Any) -> dict[str, str]:
+    """``["key=value", ...]`` by key, the last one of a key winning (at its position)."""
+    out: dict[str, str] = {}
+    for item in [items] if isinstance(items, str) else list(items or ()):
+        key = str(item).split("=", 1)[0].strip()
+        out.pop(key, None)
+        out[key] = str(item)
+    return out
+
+
+def merge_overrides(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    """Env overrides ``top`` on top of ``base``: mappings merge key by key (as overrides
+    merge onto a task's defaults), ``system_overrides`` entries by their key (so
+    ``backend=python`` replaces ``backend=numba`` and keeps the others), the rest replaces."""
+    out = dict(base)
+    for key, value in top.items():
+        if key == "system_overrides" and key in out:
+            merged = _system_items(out[key])
+            for sub, item in _system_items(value).items():
+                merged.pop(sub, None)
+                merged[sub] = item
+            out[key] = list(merged.values())
+        elif isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_overrides(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Dotted keys for nested mappings; ``system_overrides`` as ``system_overrides.KEY``."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if name == "system_overrides":
+            for sub, item in _system_items(value).items():
+                out[f"{name}.{sub}"] = item.split("=", 1)[1].strip() if "=" in item else item
+        elif isinstance(value, Mapping):
+            out.update(_flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
+
+
+def config_differences(
+    task: str, trained: Mapping[str, Any], evaluated: Mapping[str, Any]
+) -> dict[str, dict[str, Any]]:
+    """Settings of ``task`` that differ between two sets of env overrides, by dotted key:
+    ``{"max_rate": {"evaluated": 0.5, "trained": 0.3}}`` (None: a system setting's default)."""
+    a = _flatten(asdict(make_task_config(task, evaluated)))
+    b = _flatten(asdict(make_task_config(task, trained)))
+    return {
+        key: {"evaluated": a.get(key), "trained": b.get(key)}
+        for key in sorted(a.keys() | b.keys())
+        if a.get(key) != b.get(key)
+    }
+
+
+def has_training_config(policy: Policy) -> bool:
+    """A trained policy whose run config is known (a run folder, not a bare ``.zip``)."""
+    return isinstance(policy, LearnedPolicy) and policy.task is not None
+
+
+def evaluation_overrides(policy: Policy, env_overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """The env overrides ``policy`` runs with: a trained policy's own (its training
+    configuration) with ``env_overrides`` on top; ``env_overrides`` for anything else."""
+    if isinstance(policy, LearnedPolicy):
+        return merge_overrides(policy.env_overrides, env_overrides)
+    return dict(env_overrides)
+
+
 def evaluate(
     policy: Policy,
     task: str,
@@ -49,8 +125,12 @@ def evaluate(
     record: bool = False,
     on_step: Callable[..., None] | None = None,
 ) -> list[EpisodeStats]:
-    """Run ``episodes`` seeded episodes of ``policy`` on a fresh core of ``task``."""
-    core = TransportCore(task, **dict(env_overrides))
+    """Run ``episodes`` seeded episodes of ``policy`` on a fresh core of ``task``.
+
+    A trained policy runs with its recorded ``env_overrides`` and ``env_overrides`` on top
+    (:func:`evaluation_overrides`), so that it sees the env it was trained on.
+    """
+    core = TransportCore(task, **evaluation_overrides(policy, env_overrides))
     try:
         return [
             run_episode(
@@ -89,10 +169,62 @@ def markdown_table(results: Mapping[str, Mapping[str, Any]]) -> str:
     return "\n".join([header, rule, *rows]) + "\n"
 
 
+def _value(value: Any) -> str:
+    """A setting as it reads in a note: strings bare, None as ``default``, else JSON."""
+    if value is None:
+        return "default"
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def overrides_note(
+    overrides: Mapping[str, Mapping[str, Any]],
+    differences: Mapping[str, Mapping[str, Mapping[str, Any]]],
+    unknown: Sequence[str] = (),
+) -> str:
+    """One line under the table: the env overrides every policy was evaluated with, and
+    for a trained policy the settings that differ from its training configuration.
+
+    ``overrides``: label -> effective overrides; ``differences``: label ->
+    :func:`config_differences` for the policies with a known training configuration;
+    ``unknown``: trained policies without one (bare ``.zip``). Empty when there is
+    nothing to say (no overrides, nothing unknown).
+    """
+    if not any(overrides.values()) and not any(differences.values()) and not unknown:
+        return ""
+    groups: dict[str, list[str]] = {}
+    for label, given in overrides.items():
+        flat = _flatten(given)
+        text = ", ".join(f"{k}={_value(v)}" for k, v in flat.items()) or "none"
+        changed = differences.get(label)
+        if changed:
+            text += (
+                " (differs from training: "
+                + "; ".join(
+                    f"evaluated at {k}={_value(d['evaluated'])}, trained at {_value(d['trained'])}"
+                    for k, d in changed.items()
+                )
+                + ")"
+            )
+        elif label in differences:
+            text += " (as trained)"
+        elif label in unknown:
+            text += " (training configuration unknown)"
+        groups.setdefault(text, []).append(label)
+    return (
+        "Env overrides per policy: "
+        + ". ".join(f"{', '.join(labels)}: {text}" for text, labels in groups.items())
+        + ".\n"
+    )
+
+
 def write_results(
-    results: Mapping[str, Mapping[str, Any]], out_dir: Path, meta: Mapping[str, Any]
+    results: Mapping[str, Mapping[str, Any]],
+    out_dir: Path,
+    meta: Mapping[str, Any],
+    note: str = "",
 ) -> None:
-    """``results.json``, ``results.csv`` and ``results.md`` in ``out_dir`` (atomically)."""
+    """``results.json``, ``results.csv`` and ``results.md`` in ``out_dir`` (atomically);
+    ``note`` goes under the Markdown table."""
     out_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(
         out_dir / "results.json",
@@ -106,7 +238,12 @@ def write_results(
         ends = ";".join(f"{k}={v}" for k, v in sorted(s["terminations"].items()))
         writer.writerow([name, s["episodes"], *(s[c] for c in columns), ends])
     atomic_write_text(out_dir / "results.csv", buf.getvalue())
-    atomic_write_text(out_dir / "results.md", markdown_table(results))
+    atomic_write_text(out_dir / "results.md", _with_note(markdown_table(results), note))
+
+
+def _with_note(table: str, note: str) -> str:
+    """The table, then a blank line and the note (so Markdown keeps it out of the table)."""
+    return f"{table}\n{note}" if note else table
 
 
 def episode_timeseries(
@@ -179,6 +316,44 @@ def _unique_labels(names: Sequence[str]) -> list[str]:
     return labels
 
 
+def evaluation_plan(
+    policies: Sequence[tuple[str, Policy]], task: str, env_overrides: Mapping[str, Any]
+) -> dict[str, dict[str, Any]]:
+    """Label -> the env overrides each policy is evaluated with.
+
+    A trained policy with a run config gets its training overrides with ``env_overrides``
+    on top; everything else (baselines, bare ``.zip``) the configuration those share, so
+    the comparison stays paired, or ``env_overrides`` when there is no trained policy.
+    Raises ValueError when trained policies would run in different configurations.
+    """
+    own = {
+        label: evaluation_overrides(p, env_overrides)
+        for label, p in policies
+        if has_training_config(p)
+    }
+    shared = dict(env_overrides)
+    if own:
+        flat = {label: _flatten(asdict(make_task_config(task, o))) for label, o in own.items()}
+        keys = sorted(set().union(*flat.values()))
+        differ = [
+            key
+            for key in keys
+            if len({json.dumps(f.get(key), sort_keys=True, default=str) for f in flat.values()}) > 1
+        ]
+        if differ:
+            details = "; ".join(
+                f"{key}: " + ", ".join(f"{label}={_value(f.get(key))}" for label, f in flat.items())
+                for key in differ
+            )
+            raise ValueError(
+                "the trained policies would be evaluated in different env configurations, "
+                f"as their training overrides differ ({details}): evaluate them in separate "
+                "calls, or set the differing keys explicitly (rcdpr-eval -e KEY=VALUE)"
+            )
+        shared = next(iter(own.values()))
+    return {label: dict(own.get(label, shared)) for label, _ in policies}
+
+
 def run_evaluation(
     policies: Sequence[str],
     task: str,
@@ -193,6 +368,10 @@ def run_evaluation(
     ``video``: True renders the first episode of every policy to MP4, a sequence of
     policy labels only those (rendering costs about 0.1 s a frame).
 
+    Trained policies run in their training configuration with ``env_overrides`` on top,
+    the baselines in the same one (:func:`evaluation_plan`); the returned table (and
+    ``results.md``) ends with a note of each policy's overrides and of every setting that
+    differs from a policy's training configuration, ``results.json``'s meta records them.
     Trained policies are checked against the task's spaces before any episode runs, and
     a policy trained on another task is refused.
     """
@@ -202,21 +381,41 @@ def run_evaluation(
         (label, resolve_policy(name, task))
         for label, name in zip(_unique_labels(policies), policies, strict=True)
     ]
-    probe = TransportCore(task, **dict(env_overrides))
     for label, policy in resolved:
+        if isinstance(policy, LearnedPolicy) and policy.task is not None and policy.task != task:
+            raise ValueError(f"policy {label} was trained on task {policy.task!r}, not {task!r}")
+    plan = evaluation_plan(resolved, task, env_overrides)
+    differences = {
+        label: config_differences(task, policy.env_overrides, plan[label])
+        for label, policy in resolved
+        if isinstance(policy, LearnedPolicy) and has_training_config(policy)
+    }
+    unknown = [
+        label
+        for label, policy in resolved
+        if isinstance(policy, LearnedPolicy) and not has_training_config(policy)
+    ]
+    bounds: dict[str, tuple[float, float]] = {}
+    probes: dict[str, tuple[int, int, float, float]] = {}  # one core per configuration
+    for label, policy in resolved:
+        key = json.dumps(plan[label], sort_keys=True, default=str)
+        if key not in probes:
+            probe = TransportCore(task, **plan[label])
+            tension = probe.system.tension
+            probes[key] = (probe.num_agents, probe.obs_dim, tension.t_min, tension.t_max)
+            probe.close()
+        num_agents, obs_dim, t_min, t_max = probes[key]
         if isinstance(policy, LearnedPolicy):
-            if policy.task is not None and policy.task != task:
-                raise ValueError(
-                    f"policy {label} was trained on task {policy.task!r}, not {task!r}"
-                )
-            policy.check_spaces(probe.num_agents, probe.obs_dim)
-    t_min, t_max = probe.system.tension.t_min, probe.system.tension.t_max
-    probe.close()
+            policy.check_spaces(num_agents, obs_dim)
+        bounds[label] = (t_min, t_max)
     results: dict[str, dict[str, Any]] = {}
     for label, policy in resolved:
         frames: list[np.ndarray] = []
         filmed = video is True or (not isinstance(video, bool) and label in video)
-        overrides = {**dict(env_overrides), **({"render_mode": "rgb_array"} if filmed else {})}
+        # evaluate() puts a trained policy's own overrides under these: give it the
+        # caller's, anything else the planned configuration (the same result, see plan).
+        given = dict(env_overrides) if has_training_config(policy) else plan[label]
+        overrides = {**given, **({"render_mode": "rgb_array"} if filmed else {})}
         stats = evaluate(
             policy,
             task,
@@ -228,7 +427,7 @@ def run_evaluation(
         )
         results[label] = summarize(stats)
         plot_episode(
-            episode_timeseries(stats[0], t_min, t_max),
+            episode_timeseries(stats[0], *bounds[label]),
             out_dir / f"episode_{label}.png",
             f"{task}: {label}, seed {seed}",
         )
@@ -236,9 +435,14 @@ def run_evaluation(
             from rcdpr_env.sim.render import write_video
 
             write_video(frames, out_dir / f"episode_{label}.mp4", fps=20.0)
-    write_results(
-        results,
-        out_dir,
-        {"task": task, "episodes": episodes, "seed": seed, "env_overrides": dict(env_overrides)},
-    )
-    return markdown_table(results)
+    note = overrides_note(plan, differences, unknown)
+    meta = {
+        "task": task,
+        "episodes": episodes,
+        "seed": seed,
+        "env_overrides": dict(env_overrides),
+        "policy_env_overrides": plan,
+        "env_differences": differences,
+    }
+    write_results(results, out_dir, meta, note)
+    return _with_note(markdown_table(results), note)

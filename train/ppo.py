@@ -1,8 +1,10 @@
-"""PPO (stable-baselines3) on the transport task: one policy, or one policy shared by drones.
+"""PPO or SAC (stable-baselines3) on the transport task: one policy, or one shared by drones.
 
-``train(cfg, run_dir)`` starts a run; ``resume(run_dir)`` continues one from its
-latest checkpoint with the same step count, optimiser and normalisation state.
-Ctrl-C (KeyboardInterrupt) saves a checkpoint before returning.
+``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``) the settings
+on top of the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
+``resume(run_dir)`` continues one from its latest checkpoint with the same step count,
+optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
+run refills it). Ctrl-C (KeyboardInterrupt) saves a checkpoint before returning.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from stable_baselines3 import PPO
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.logger import (
     CSVOutputFormat,
@@ -49,6 +52,27 @@ DEFAULT_PPO: dict[str, Any] = {
     "policy_kwargs": {"net_arch": [128, 128]},
 }
 
+DEFAULT_SAC: dict[str, Any] = {
+    "learning_rate": 3e-4,
+    "buffer_size": 300_000,
+    "learning_starts": 5_000,
+    "batch_size": 256,
+    "gamma": 0.99,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "policy_kwargs": {"net_arch": [128, 128]},
+}
+
+ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], dict[str, Any]]] = {
+    "ppo": (PPO, DEFAULT_PPO),
+    "sac": (SAC, DEFAULT_SAC),
+}
+"""Algorithm class and default settings per ``algo``."""
+
+
+def _settings(cfg: TrainConfig) -> dict[str, Any]:
+    return {**ALGORITHMS[cfg.algo][1], **dict(getattr(cfg, cfg.algo))}
+
 
 def _with_normalisation(cfg: TrainConfig, venv: VecEnv) -> VecEnv:
     if not (cfg.normalize_obs or cfg.normalize_reward):
@@ -58,7 +82,7 @@ def _with_normalisation(cfg: TrainConfig, venv: VecEnv) -> VecEnv:
         norm_obs=cfg.normalize_obs,
         norm_reward=cfg.normalize_reward,
         clip_obs=10.0,
-        gamma=float(cfg.ppo.get("gamma", DEFAULT_PPO["gamma"])),
+        gamma=float(_settings(cfg)["gamma"]),
     )
 
 
@@ -113,7 +137,12 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv) -> CallbackList:
 
 
 def _learn(
-    model: PPO, cfg: TrainConfig, run_dir: Path, venv: VecEnv, remaining: int, progress_bar: bool
+    model: BaseAlgorithm,
+    cfg: TrainConfig,
+    run_dir: Path,
+    venv: VecEnv,
+    remaining: int,
+    progress_bar: bool,
 ) -> bool:
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
     model.set_logger(_logger(run_dir))
@@ -124,10 +153,12 @@ def _learn(
             callback=_callbacks(cfg, run_dir, venv),
             reset_num_timesteps=False,
             progress_bar=progress_bar,
-            tb_log_name="ppo",
+            tb_log_name=cfg.algo,
         )
     except KeyboardInterrupt:
         completed = False
+    finally:
+        model.logger.close()
     # The deployable policy is refreshed on interruption too, so an interrupted run
     # can be evaluated; resuming continues from the checkpoint.
     save_checkpoint(run_dir, model, _vecnorm(venv))
@@ -146,11 +177,13 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     # no half-made run folder behind (one that --run-dir would then refuse).
     venv = _with_normalisation(cfg, make_vec_env(cfg))
     try:
-        params = {**DEFAULT_PPO, **dict(cfg.ppo)}
+        algorithm = ALGORITHMS[cfg.algo][0]
         try:
-            model = PPO("MlpPolicy", venv, seed=cfg.seed, device=cfg.device, verbose=0, **params)
+            model = algorithm(
+                "MlpPolicy", venv, seed=cfg.seed, device=cfg.device, verbose=0, **_settings(cfg)
+            )
         except (TypeError, ValueError, AssertionError) as err:
-            raise ConfigError("train.ppo", f"invalid PPO settings ({err})") from None
+            raise ConfigError(f"train.{cfg.algo}", f"invalid {cfg.algo} settings ({err})") from None
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
@@ -192,7 +225,7 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
                     f"{norm_path}: cannot load normalisation ({type(err).__name__}: {err})"
                 ) from None
         try:
-            model = PPO.load(model_path, env=venv, device=cfg.device)
+            model = ALGORITHMS[cfg.algo][0].load(model_path, env=venv, device=cfg.device)
         except Exception as err:
             raise CheckpointError(f"{model_path}: cannot load checkpoint ({err})") from None
         remaining = cfg.total_timesteps - step

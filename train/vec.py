@@ -72,7 +72,7 @@ class StackedAgentsEnv(gym.Env):
         first = self.agent_names[0]
         return (
             self._stack(obs),
-            float(rewards[first]),
+            float(np.mean([rewards[a] for a in self.agent_names])),  # the team reward
             bool(any(terms.values())),
             bool(any(truncs.values())),
             infos[first],
@@ -183,7 +183,9 @@ class BatchedVecEnv(VecEnv):
 class AgentsAsEnvs(VecEnvWrapper):
     """``(n_envs, m, ·)`` → ``(n_envs · m, ·)``: every drone is one slot of a shared policy.
 
-    Slot ``k = env · m + agent``. Rewards and dones are the team's, repeated per drone;
+    Slot ``k = env · m + agent``. Each slot's reward is its drone's entry of
+    ``info["agent_rewards"]`` (the team reward unless the task's ``agent_reward`` is
+    ``local``); dones are the team's, repeated per drone;
     each slot's info is a copy of its env's info with ``agent_index`` and, at episode
     end, that drone's row of ``terminal_observation``.
     """
@@ -219,9 +221,15 @@ class AgentsAsEnvs(VecEnvWrapper):
                 if "terminal_observation" in info:
                     slot["terminal_observation"] = info["terminal_observation"][j]
                 slot_infos.append(slot)
+        per_agent = [info.get("agent_rewards") for info in infos]
+        slot_rewards = (
+            np.concatenate(per_agent).astype(np.float32)
+            if all(r is not None for r in per_agent)
+            else np.repeat(rewards, self.m)
+        )
         return (
             np.asarray(obs).reshape(self.num_envs, -1),
-            np.repeat(rewards, self.m),
+            slot_rewards,
             np.repeat(dones, self.m),
             slot_infos,
         )

@@ -9,14 +9,18 @@ task:
   action_frame: world               # zero action = cables held still in the world frame
   action_time_constant: 0.15
   neighbours: 2
-  reference:
+  reference:                        # [low, high]: drawn per episode; a number: fixed
     x_start: 0.0                    # m, relative to the system's initial position
     x_end: 3.2
-    speed: 0.5                      # m/s peak (minimum-jerk move, 12 s)
+    speed: [0.4, 0.6]               # m/s peak along x (minimum-jerk move, 10-15 s)
     start_time: 1.0                 # s at rest before moving
+    height: [-0.2, 0.2]             # m, flight-height change on the approach (then held)
+    end_y: [-0.3, 0.3]              # m, lateral drift after the window (from its centre line)
+    straight: 1.0                   # m, straight along +x within this distance of the window
   goal:
-    window_x: 0.0                   # m
-    half_width: 0.85                # m
+    window_x: [-0.3, 0.3]           # m, world x of the window
+    window_y: [-0.3, 0.3]           # m, world y of its centre line (the path shifts to it)
+    half_width: [0.8, 0.95]         # m (resting half extent about 1.13 m)
     thickness: 0.1                  # m
   reward_weights:
     alive: 1.0

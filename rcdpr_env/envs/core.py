@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from rcdpr_env.config import ConfigError, SystemConfig, load_system_config
 from rcdpr_env.core.geometry import Array, cross, rotation_error, segment_distances, tangent_basis
 from rcdpr_env.envs.observations import ObservationInputs, build_observations, observation_size
-from rcdpr_env.envs.rewards import RewardInputs, reward_terms
+from rcdpr_env.envs.rewards import RewardInputs, agent_rewards, reward_terms
 from rcdpr_env.envs.scenes import Scene, formation_radius
 from rcdpr_env.envs.tasks import TaskConfig, make_task_config
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
@@ -134,6 +134,9 @@ class TransportCore:
             formation_radius(np.zeros(3), rest_anchor),
             sys_cfg.drone.radius,
         )
+        # Rest cable directions in the action frame (payload frame: the system's; world
+        # frame: the same, since every episode starts with the payload level).
+        self.rest_dirs = np.asarray(sys_cfg.cable_dirs, dtype=float)
         self.rates = FilteredRates(
             self.num_agents, self.task.action_frame, self.task.action_time_constant, self.control_dt
         )
@@ -178,6 +181,7 @@ class TransportCore:
         if any(self.task.randomize.values()):
             self.loop.sim = Simulator(self._randomized_system(rng), self.scene.add_obstacles)
             self._close_renderer()
+        self.scene.place_obstacles(self.model)  # this episode's walls (gap)
         self._reset_episode_state()
         self.loop.reset()
         self.rates.reset()
@@ -228,9 +232,38 @@ class TransportCore:
         n = self.loop.n_ref
         if self.task.action_frame == "payload":
             n = n @ self.loop.reference_now().rotation
+        if self.task.action_mode == "offset":
+            return self._offset_rates(n, actions)
         u, v = tangent_basis(n)
         tangent = actions[:, :1] * u + actions[:, 1:] * v
         return self.task.max_rate * cross(n, tangent)
+
+    def _offset_rates(self, n: Array, actions: Array) -> Array:
+        """Offset mode: ω turning each cable towards its target direction (action frame).
+
+        The target is the rest direction with its polar angle from the frame's z axis
+        moved by ``max_offset · a_i1`` and its azimuth by ``max_offset · a_i0`` of arc;
+        ``ω = offset_gain · n × n*`` (norm capped at ``max_rate``) is ⊥ n, an internal
+        motion, and zero once the cable is on target: the zero action holds the rest
+        direction, i.e. eq. (29) from the rest formation of every reset.
+        """
+        rest = self.rest_dirs
+        polar = np.arccos(np.clip(rest[:, 2], -1.0, 1.0))
+        azimuth = np.arctan2(rest[:, 1], rest[:, 0])
+        reach = self.task.max_offset
+        polar_t = np.clip(polar + reach * actions[:, 1], 0.0, np.pi)
+        azimuth_t = azimuth + reach * actions[:, 0] / np.maximum(np.sin(polar), 0.1)
+        target = np.stack(
+            [
+                np.sin(polar_t) * np.cos(azimuth_t),
+                np.sin(polar_t) * np.sin(azimuth_t),
+                np.cos(polar_t),
+            ],
+            axis=1,
+        )
+        omega = self.task.offset_gain * cross(n, target)
+        norm = np.linalg.norm(omega, axis=1, keepdims=True)
+        return omega * np.minimum(1.0, self.task.max_rate / np.maximum(norm, 1e-12))
 
     def step(self, actions: Any) -> StepOutcome:
         """Advance one env step with ``(m, 2)`` actions."""
@@ -265,11 +298,18 @@ class TransportCore:
         else:
             obs = self._observe(out, actions, measures)
             reason = reason or self._state_reason(out, measures)
-        terms = reward_terms(self._reward_inputs(out, actions, measures), self.weights)
+        inputs = self._reward_inputs(out, actions, measures)
+        terms = reward_terms(inputs, self.weights)
+        reward = float(sum(terms.values()))
+        if self.task.agent_reward == "local":
+            per_agent = agent_rewards(inputs, self.weights, terms)
+        else:
+            per_agent = np.full(self.num_agents, reward)
         self.previous_action = actions
         self.last, self.last_obs = out, obs
         info = self._info(out, terms, reason, measures)
-        return StepOutcome(obs, float(sum(terms.values())), reason is not None, info)
+        info["agent_rewards"] = per_agent
+        return StepOutcome(obs, reward, reason is not None, info)
 
     def _measures(self, out: TickOutput) -> StepMeasures:
         pos = out.drones.position
@@ -408,6 +448,7 @@ class TransportCore:
             "formation_err": measures.formation_error,
             "formation_radius": formation_radius(out.payload.position, out.drones.position),
             "reward_terms": dict(terms),
+            "agent_rewards": np.zeros(self.num_agents),
             "termination_reason": reason,
             "time": out.time,
         }

@@ -61,8 +61,12 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
 
     ## Rewards
 
-    A team reward: every agent receives the same value, the weighted sum of the terms in
-    ``infos[agent]["reward_terms"]`` (table in the Gymnasium env card).
+    With ``agent_reward: team`` (the default) every agent receives the team reward, the
+    weighted sum of the terms in ``infos[agent]["reward_terms"]`` (table in the Gymnasium
+    env card). With ``agent_reward: local`` drone i receives its own share
+    (``infos[agent]["agent_rewards"][i]``): its own summand of the terms that are means
+    over cables (tension balance, smoothness), its half of the pair penalties it is part
+    of, and the shared terms; the mean over agents is the team reward.
 
     ## Starting State
 
@@ -211,7 +215,7 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         self._steps += 1
         truncated = self._steps >= self.max_episode_steps
         agents = self.agents
-        rewards = dict.fromkeys(agents, out.reward)
+        rewards = {agent: float(out.info["agent_rewards"][i]) for i, agent in enumerate(agents)}
         terminations = dict.fromkeys(agents, out.terminated)
         truncations = dict.fromkeys(agents, truncated)
         observations, infos = self._observations(out.observations), self._infos(out.info)

@@ -16,6 +16,14 @@ cable_clearance  −Σ_pairs max(0, 1 − c_ij / 0.1 m)   (cable-cable segment d
 tracking         −(|p_d − p| / 0.05 m + |log(R_d Rᵀ)| / 0.05 rad)
 smoothness       −mean_i |a_i − a_i,prev|²   (actions in [−1, 1]²)
 ===============  ================================================================
+
+Per-agent rewards (:func:`agent_rewards`, the PettingZoo face's rewards with
+``agent_reward: local``) split the team reward so that drone i is credited with what
+its own cable does: the terms that are a mean over cables (tension balance,
+smoothness) give drone i its own summand, the pair penalties (separation, cable
+clearance) give each drone of a pair half the pair's penalty (times m, so that the
+mean is the sum), and the others (alive, margin, formation, tracking) are shared.
+The mean over agents of the per-agent rewards is the team reward exactly.
 """
 
 from __future__ import annotations
@@ -72,6 +80,40 @@ TERMS = {
     "tracking": lambda x: -(x.position_error / 0.05 + x.rotation_error / 0.05),
     "smoothness": lambda x: -float(np.mean(np.sum((x.action - x.previous_action) ** 2, axis=1))),
 }
+
+
+def _own_pair_penalty(distances: Array, scale: float) -> Array:
+    """Per agent: m/2 × its pairs' penalties (the mean over agents is the pair sum)."""
+    m = distances.shape[0]
+    penalty = np.maximum(0.0, 1.0 - distances / scale)  # the inf diagonal gives 0
+    return -0.5 * m * penalty.sum(axis=1)
+
+
+AGENT_TERMS = {
+    "tension_balance": lambda x: (
+        -(((x.tension_cmd - 0.5 * (x.t_min + x.t_max)) / (0.5 * (x.t_max - x.t_min))) ** 2)
+    ),
+    "separation": lambda x: _own_pair_penalty(x.drone_distances, 1.5 * x.safe_distance),
+    "cable_clearance": lambda x: _own_pair_penalty(x.cable_distances, 0.1),
+    "smoothness": lambda x: -np.sum((x.action - x.previous_action) ** 2, axis=1),
+}
+"""Unweighted per-agent values of the terms that split over agents (mean = team term)."""
+
+
+def agent_rewards(x: RewardInputs, weights: dict[str, float], terms: dict[str, float]) -> Array:
+    """Per-agent rewards ``(m,)``: own share of each splittable term, the rest shared.
+
+    ``terms`` are the team's weighted terms (:func:`reward_terms`); the mean of the
+    result is their sum.
+    """
+    m = x.tension_cmd.shape[0]
+    shared = sum(v for name, v in terms.items() if name not in AGENT_TERMS)
+    out = np.full(m, float(shared))
+    for name, term in AGENT_TERMS.items():
+        weight = float(weights.get(name, 0.0))
+        if weight:
+            out += weight * term(x)
+    return out
 
 
 def reward_terms(x: RewardInputs, weights: dict[str, float]) -> dict[str, float]:

@@ -4,14 +4,28 @@
   to keep the resting formation radius (and, through the rewards, balanced tensions).
 * ``formation`` — a gentle trajectory; a target formation radius that jumps to a new
   random value every ``change_every`` seconds, observed as the goal.
-* ``gap`` — the payload is carried along +x through a window (two walls) narrower
-  than the resting formation: the team must shrink to pass (paper, Remark 4).
+* ``gap`` — the payload is carried along +x through a window (two walls, normal to x)
+  narrower than the resting formation: the team must shrink to pass (paper, Remark 4).
+  Every episode draws the window (``goal``: position ``window_x``, lateral centre
+  ``window_y``, ``half_width``) and the path (``reference``: peak speed ``speed``,
+  flight-height change ``height`` and lateral end offset ``end_y``), each uniformly from
+  its ``[low, high]`` pair in ``configs/tasks/gap.yaml`` (a scalar is a fixed value).
+  The path (:class:`GapPath`) is one minimum-jerk move along x; before the window the
+  payload also shifts sideways to the window's centre line and up or down by
+  ``height``, it crosses straight (along +x at ``window_y``) within ``straight`` m
+  of the window, and then drifts sideways by ``end_y``. There is no top edge: the
+  walls are checked in the horizontal plane only (the drones rise when they shrink).
 
-The goal vector observed by every agent has 3 entries for every task.
+The goal vector observed by every agent has 3 entries for every task: ``(target
+radius, radius − target, 0)`` for ``balance`` and ``formation``; for ``gap``
+``(window_x − p_x, half_width, team half extent)`` in m, the half extent being the
+largest lateral distance of a drone from the window's centre line plus the drone
+radius: the team fits when the third entry is below the second.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -20,7 +34,33 @@ import numpy as np
 
 from rcdpr_env.config import ConfigError
 from rcdpr_env.core.geometry import Array
-from rcdpr_env.sim.references import MinimumJerkWaypoints, ReferenceSource, SmoothTrajectory6D
+from rcdpr_env.sim.references import (
+    PayloadReference,
+    ReferenceSource,
+    SmoothTrajectory6D,
+    quintic_smoothstep,
+)
+
+# Keys of the gap task and their defaults (ranges where a pair).
+_GAP_GOAL: dict[str, Any] = {
+    "window_x": 0.0,  # m, world x of the window's mid-plane
+    "window_y": 0.0,  # m, world y of its centre line
+    "half_width": 0.7,  # m
+    "thickness": 0.1,  # m (fixed)
+}
+_GAP_REFERENCE: dict[str, Any] = {
+    "x_start": 0.0,  # m, relative to the system's initial position (fixed)
+    "x_end": 4.0,  # m, same (fixed)
+    "speed": 0.5,  # m/s, peak speed along x
+    "start_time": 1.0,  # s at rest before moving (fixed)
+    "height": 0.0,  # m, flight-height change before the window
+    "end_y": 0.0,  # m, lateral offset of the path's end from the window's centre line
+    "straight": 1.0,  # m, the path is straight within this distance of the window (fixed)
+}
+_GAP_FIXED = ("thickness", "x_start", "x_end", "start_time", "straight")
+WALL_NAMES = ("wall_left", "wall_right")
+"""Names of the two wall geoms of the ``gap`` window (``+y`` side first)."""
+_WALL_LENGTH, _WALL_HEIGHT = 3.0, 3.0  # m, extent of each visual wall
 
 
 def _get(spec: Mapping[str, Any], key: str, default: Any, path: str) -> Any:
@@ -30,8 +70,105 @@ def _get(spec: Mapping[str, Any], key: str, default: Any, path: str) -> Any:
     return value
 
 
+def _range(spec: Mapping[str, Any], key: str, default: Any, path: str) -> tuple[float, float]:
+    """A ``[low, high]`` pair, or a scalar as the pair ``(value, value)``."""
+    value = _get(spec, key, default, path)
+    pair = value if isinstance(value, (list, tuple)) else (value, value)
+    try:
+        low, high = (float(v) for v in pair)
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"{path}.{key}", f"must be a number or a [low, high] pair, got {value!r}"
+        ) from None
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+        raise ConfigError(f"{path}.{key}", f"must be finite with low <= high, got {value!r}")
+    return low, high
+
+
+def _check_gap_keys(spec: Mapping[str, Any], allowed: Mapping[str, Any], path: str) -> None:
+    for key in spec:
+        if key not in allowed:
+            raise ConfigError(f"{path}.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
+
+
+def _smoothstep_inverse(s: float) -> float:
+    """The u in [0, 1] with ``quintic_smoothstep(u)[0] == s`` (bisection, deterministic)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if quintic_smoothstep(mid)[0] < s:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+class GapPath:
+    """Payload reference of one ``gap`` episode (identity attitude throughout).
+
+    x makes one rest-to-rest minimum-jerk move ``x0 → x0 + dx`` over
+    ``[t0, t0 + duration]``. y and z make minimum-jerk shifts of their own, by
+    ``approach`` (y, z) over ``[t0, t_straight]`` and by ``leave`` over
+    ``[t_leave, t0 + duration]``, where ``t_straight`` / ``t_leave`` are when x reaches
+    ``x_straight`` / ``x_leave``: in between the payload flies straight along +x.
+    """
+
+    def __init__(
+        self,
+        start: Array,
+        t0: float,
+        duration: float,
+        dx: float,
+        x_straight: float,
+        x_leave: float,
+        approach: Array,
+        leave: Array,
+    ) -> None:
+        self.start = np.asarray(start, dtype=float).copy()
+        self.t0, self.duration, self.dx = float(t0), float(duration), float(dx)
+        self.end_time = self.t0 + self.duration
+        self.t_straight = self.time_at_x(x_straight)
+        self.t_leave = self.time_at_x(x_leave)
+        if not self.t0 < self.t_straight <= self.t_leave < self.end_time:
+            raise ValueError("GapPath: need x0 < x_straight <= x_leave < x0 + dx")
+        self.approach = np.asarray(approach, dtype=float).copy()
+        self.leave = np.asarray(leave, dtype=float).copy()
+
+    def time_at_x(self, x: float) -> float:
+        """When the reference's x reaches ``x`` (within the move)."""
+        u = _smoothstep_inverse((x - self.start[0]) / self.dx)
+        return self.t0 + u * self.duration
+
+    def reset(self) -> None:
+        """Nothing to reset: the path is a pure function of time."""
+
+    def sample(self, t: float) -> PayloadReference:
+        """Position, velocity and acceleration at time ``t`` (zero rotation rates)."""
+        t = float(t)
+        pos, vel, acc = self.start.copy(), np.zeros(6), np.zeros(6)
+        s, ds, dds = quintic_smoothstep((t - self.t0) / self.duration)
+        pos[0] += self.dx * s
+        vel[0] = self.dx * ds / self.duration
+        acc[0] = self.dx * dds / self.duration**2
+        for delta, begin, end in (
+            (self.approach, self.t0, self.t_straight),
+            (self.leave, self.t_leave, self.end_time),
+        ):
+            T = end - begin
+            s, ds, dds = quintic_smoothstep((t - begin) / T)
+            pos[1:] += delta * s
+            vel[1:3] += delta * (ds / T)
+            acc[1:3] += delta * (dds / (T * T))
+        return PayloadReference(position=pos, rotation=np.eye(3), velocity=vel, acceleration=acc)
+
+
 class Scene:
-    """A task's reference, goal and obstacles for one episode (re-drawn at reset)."""
+    """A task's reference, goal and obstacles for one episode (re-drawn at reset).
+
+    For ``gap``, ``ranges`` holds each drawn parameter's ``(low, high)`` and ``draw``
+    the values of the current episode; ``window_x``, ``window_y`` and ``half_width``
+    are the current window (before the first episode: the middle of each range).
+    """
 
     def __init__(
         self,
@@ -50,30 +187,57 @@ class Scene:
         self.drone_radius = drone_radius
         self.targets = np.array([rest_radius])
         if task == "gap":
-            self.window_x = float(_get(goal, "window_x", 0.0, "task.goal"))
-            self.half_width = float(_get(goal, "half_width", 0.7, "task.goal"))
-            self.thickness = float(_get(goal, "thickness", 0.1, "task.goal"))
-            if self.half_width <= drone_radius:
-                raise ConfigError(
-                    "task.goal.half_width",
-                    f"must be > drone radius {drone_radius}, got {self.half_width}",
-                )
+            self._init_gap(reference, goal)
+
+    def _init_gap(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
+        """Parse and check the gap ranges; the nominal window is the middle of each."""
+        _check_gap_keys(goal, _GAP_GOAL, "task.goal")
+        _check_gap_keys(reference, _GAP_REFERENCE, "task.reference")
+        self.ranges: dict[str, tuple[float, float]] = {}
+        for spec, defaults, path in (
+            (goal, _GAP_GOAL, "task.goal"),
+            (reference, _GAP_REFERENCE, "task.reference"),
+        ):
+            for key, default in defaults.items():
+                low, high = _range(spec, key, default, path)
+                if key in _GAP_FIXED and low != high:
+                    raise ConfigError(f"{path}.{key}", f"must be a number, got {spec[key]!r}")
+                self.ranges[key] = (low, high)
+        r = self.ranges
+        self.thickness = r["thickness"][0]
+        if r["half_width"][0] <= self.drone_radius:
+            raise ConfigError(
+                "task.goal.half_width",
+                f"must be > drone radius {self.drone_radius}, got {r['half_width'][0]}",
+            )
+        for key, path in (("thickness", "task.goal"), ("speed", "task.reference")):
+            if r[key][0] <= 0:
+                raise ConfigError(f"{path}.{key}", f"must be > 0, got {r[key][0]}")
+        if r["straight"][0] < 0 or r["start_time"][0] < 0:
+            raise ConfigError("task.reference", "straight and start_time must be >= 0")
+        x0 = self.start[0] + r["x_start"][0]
+        x1 = self.start[0] + r["x_end"][0]
+        straight = r["straight"][0]
+        if not (x0 < r["window_x"][0] - straight and r["window_x"][1] + straight < x1):
+            raise ConfigError(
+                "task.goal.window_x",
+                f"window_x ± straight ({straight} m) must lie inside the path ({x0}, {x1}) m,"
+                f" got {list(r['window_x'])}",
+            )
+        self.draw = {key: 0.5 * (low + high) for key, (low, high) in r.items()}
+        self._set_window()
+
+    def _set_window(self) -> None:
+        self.window_x = self.draw["window_x"]
+        self.window_y = self.draw["window_y"]
+        self.half_width = self.draw["half_width"]
 
     # ------------------------------------------------------------------ per episode
     def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
-        """Draw this episode's reference and goal schedule."""
-        spec, path = self.reference_spec, "task.reference"
+        """Draw this episode's reference and goal schedule (and the ``gap`` window)."""
         if self.task == "gap":
-            speed = float(_get(spec, "speed", 0.5, path))  # peak speed
-            x0, x1 = float(_get(spec, "x_start", 0.0, path)), float(_get(spec, "x_end", 4.0, path))
-            t0 = float(_get(spec, "start_time", 1.0, path))
-            p0 = self.start + np.array([x0, 0.0, 0.0])
-            p1 = self.start + np.array([x1, 0.0, 0.0])
-            # A minimum-jerk move's peak speed is 1.875 × its mean speed.
-            duration = 1.875 * (x1 - x0) / speed
-            return MinimumJerkWaypoints(
-                [(0.0, p0, np.zeros(3)), (t0, p0, np.zeros(3)), (t0 + duration, p1, np.zeros(3))]
-            )
+            return self._new_gap_episode(rng)
+        spec, path = self.reference_spec, "task.reference"
         amp_pos = np.asarray(_get(spec, "amplitude_pos", [0.3, 0.3, 0.2], path), dtype=float)
         amp_rpy = np.radians(
             np.asarray(_get(spec, "amplitude_rpy_deg", [8, 8, 10], path), dtype=float)
@@ -93,6 +257,25 @@ class Scene:
             ramp_time=float(_get(spec, "ramp_time", 2.0, path)),
         )
 
+    def _new_gap_episode(self, rng: np.random.Generator) -> GapPath:
+        """Draw the window and the path (in a fixed order; fixed values draw nothing)."""
+        for key, (low, high) in self.ranges.items():
+            self.draw[key] = low if low == high else float(rng.uniform(low, high))
+        self._set_window()
+        d = self.draw
+        dx = d["x_end"] - d["x_start"]
+        start = self.start + np.array([d["x_start"], 0.0, 0.0])
+        return GapPath(
+            start=start,
+            t0=d["start_time"],
+            duration=1.875 * dx / d["speed"],  # minimum jerk: peak = 1.875 × mean speed
+            dx=dx,
+            x_straight=self.window_x - d["straight"],
+            x_leave=self.window_x + d["straight"],
+            approach=np.array([self.window_y - start[1], d["height"]]),
+            leave=np.array([d["end_y"], 0.0]),
+        )
+
     # ------------------------------------------------------------------ goal
     def target_radius(self, t: float) -> float:
         """Formation radius the team should have at time t."""
@@ -101,49 +284,81 @@ class Scene:
         every = float(_get(self.goal_spec, "change_every", 5.0, "task.goal"))
         return float(self.targets[min(int(t // every), len(self.targets) - 1)])
 
+    def half_extent(self, drone_pos: Array) -> float:
+        """``gap``: largest drone distance from the window's centre line + drone radius (m)."""
+        return float(np.abs(drone_pos[:, 1] - self.window_y).max() + self.drone_radius)
+
     def goal_vector(self, t: float, payload_pos: Array, drone_pos: Array) -> Array:
-        """The 3 goal entries every agent observes."""
+        """The 3 goal entries every agent observes (see the module docstring)."""
         if self.task == "gap":
-            half_extent = np.abs(drone_pos[:, 1] - payload_pos[1]).max() + self.drone_radius
-            return np.array([self.window_x - payload_pos[0], self.half_width, half_extent])
+            return np.array(
+                [self.window_x - payload_pos[0], self.half_width, self.half_extent(drone_pos)]
+            )
         radius = formation_radius(payload_pos, drone_pos)
         target = self.target_radius(t)
         return np.array([target, radius - target, 0.0])
 
     def formation_error(self, t: float, payload_pos: Array, drone_pos: Array) -> float:
-        """Distance from the goal shape (m): radius error, or for ``gap`` the excess width
-        over the window while the payload is within the resting radius + 0.5 m of it."""
+        """Distance from the goal shape (m): radius error, or for ``gap`` the excess of the
+        team's half extent over the window's half width while the payload is within the
+        resting radius + 0.5 m of the window."""
         if self.task == "gap":
             if abs(payload_pos[0] - self.window_x) > self.rest_radius + 0.5:
                 return 0.0
-            half_extent = np.abs(drone_pos[:, 1] - payload_pos[1]).max() + self.drone_radius
-            return float(max(0.0, half_extent - self.half_width))
+            return max(0.0, self.half_extent(drone_pos) - self.half_width)
         return abs(formation_radius(payload_pos, drone_pos) - self.target_radius(t))
 
     # ------------------------------------------------------------------ obstacles
+    def wall_hits(self, drone_pos: Array, margin: float = 0.0) -> Array:
+        """Which drones touch a wall of the window: bools over ``drone_pos[..., :]``'s
+        leading axes (all False but for ``gap``). ``margin`` (m) thickens the walls and
+        narrows the window by that much (for planning)."""
+        pos = np.asarray(drone_pos, dtype=float)
+        if self.task != "gap":
+            return np.zeros(pos.shape[:-1], dtype=bool)
+        reach = self.thickness / 2 + self.drone_radius + margin
+        near = np.abs(pos[..., 0] - self.window_x) < reach
+        outside = np.abs(pos[..., 1] - self.window_y) > (
+            self.half_width - self.drone_radius - margin
+        )
+        return near & outside
+
     def wall_collision(self, drone_pos: Array) -> bool:
         """True when a drone touches a wall of the window (``gap`` only)."""
-        if self.task != "gap":
-            return False
-        near = np.abs(drone_pos[:, 0] - self.window_x) < self.thickness / 2 + self.drone_radius
-        outside = np.abs(drone_pos[:, 1]) > self.half_width - self.drone_radius
-        return bool(np.any(near & outside))
+        return self.task == "gap" and bool(np.any(self.wall_hits(drone_pos)))
+
+    def _wall_positions(self) -> list[list[float]]:
+        """Centres of the two wall boxes of the current window (``+y`` side first)."""
+        offset = self.half_width + _WALL_LENGTH / 2
+        return [
+            [self.window_x, self.window_y + side * offset, _WALL_HEIGHT / 2] for side in (1, -1)
+        ]
 
     def add_obstacles(self, spec: mujoco.MjSpec) -> None:
         """Visual walls of the window (collisions are checked geometrically)."""
         if self.task != "gap":
             return
-        length, height = 3.0, 3.0
-        for side in (-1, 1):
+        for name, pos in zip(WALL_NAMES, self._wall_positions(), strict=True):
             spec.worldbody.add_geom(
-                name=f"wall_{'left' if side > 0 else 'right'}",
+                name=name,
                 type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=[self.window_x, side * (self.half_width + length / 2), height / 2],
-                size=[self.thickness / 2, length / 2, height / 2],
+                pos=pos,
+                size=[self.thickness / 2, _WALL_LENGTH / 2, _WALL_HEIGHT / 2],
                 contype=0,
                 conaffinity=0,
                 rgba=[0.6, 0.6, 0.65, 0.5],
             )
+
+    def place_obstacles(self, model: mujoco.MjModel) -> None:
+        """Move the walls of ``model`` (built by :meth:`add_obstacles`) to this episode's
+        window; the next ``mj_forward`` (the simulator's reset) updates what is rendered."""
+        if self.task != "gap":
+            return
+        for name, pos in zip(WALL_NAMES, self._wall_positions(), strict=True):
+            geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            if geom < 0:
+                raise ValueError(f"model has no geom {name!r}: build it with add_obstacles")
+            model.geom_pos[geom] = pos
 
 
 def formation_radius(payload_pos: Array, drone_pos: Array) -> float:

@@ -20,6 +20,14 @@ from rcdpr_env.envs.rewards import TERMS
 
 TASKS = ("balance", "formation", "gap")
 
+ACTION_MODES = ("rate", "offset")
+"""``action_mode``: the action is the cable's rotation rate, or its target deviation from
+the rest direction, turned into a rate by a proportional law (see the env card)."""
+
+AGENT_REWARDS = ("team", "local")
+"""``agent_reward``: every agent gets the team reward, or its own share of it
+(:func:`rcdpr_env.envs.rewards.agent_rewards`, whose mean is the team reward)."""
+
 REWARD_TERMS = tuple(TERMS)
 """Named reward terms; ``info["reward_terms"]`` holds each weighted term, summing to the reward."""
 
@@ -73,10 +81,14 @@ class TaskConfig:
     max_rate: float = 0.5  # rad/s at action magnitude 1
     action_frame: str = "payload"
     action_time_constant: float = 0.15  # s
+    action_mode: str = "rate"  # rate: a is a rotation rate; offset: a is a target offset
+    max_offset: float = 0.5  # rad, offset-mode cable deviation at |action| = 1
+    offset_gain: float = 2.0  # 1/s, offset mode: rate = gain × (angle to the target)
     neighbours: int = 2
     reference: Mapping[str, Any] = field(default_factory=dict)
     goal: Mapping[str, Any] = field(default_factory=dict)
     reward_weights: Mapping[str, float] = field(default_factory=dict)
+    agent_reward: str = "team"  # per-agent rewards: the team's, or each drone's own share
     termination: TerminationConfig = field(default_factory=TerminationConfig)
     randomize: Mapping[str, float] = field(default_factory=dict)
     wind_force_std: float = 0.0  # N, Ornstein-Uhlenbeck gusts on drones and payload
@@ -98,8 +110,19 @@ class TaskConfig:
                 f"must be one of ('payload', 'world'), got {self.action_frame!r}",
             )
         _positive(self.action_time_constant, "task.action_time_constant")
+        if self.action_mode not in ACTION_MODES:
+            raise ConfigError(
+                "task.action_mode", f"must be one of {ACTION_MODES}, got {self.action_mode!r}"
+            )
+        if not 0.0 < float(self.max_offset) <= 1.0:
+            raise ConfigError("task.max_offset", f"must be in (0, 1] rad, got {self.max_offset!r}")
+        _positive(self.offset_gain, "task.offset_gain")
         if not 0 <= int(self.neighbours) <= 15:
             raise ConfigError("task.neighbours", f"must be in 0..15, got {self.neighbours!r}")
+        if self.agent_reward not in AGENT_REWARDS:
+            raise ConfigError(
+                "task.agent_reward", f"must be one of {AGENT_REWARDS}, got {self.agent_reward!r}"
+            )
         _check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
         for key, value in self.reward_weights.items():
             _positive(value, f"task.reward_weights.{key}", allow_zero=True)

@@ -252,7 +252,9 @@ def test_eval_of_a_policy_whose_spaces_do_not_fit(single_run: Run, tmp_path: Pat
     """A team policy for 4 drones (4 x 36 observations) on the default 8-drone task."""
     out = tmp_path / "eval"
     before = _previous_results(out)
-    result = run_cli("eval", "--policy", single_run.run_dir, "--episodes", 1, "--out", out)
+    result = run_cli(
+        "eval", "--policy", single_run.run_dir, "--episodes", 1, "--out", out, "-e", "num_drones=8"
+    )
     line = assert_one_line_error(
         result, "rcdpr-eval", "shape (144,)", "needs (288,)", "8 drones x 36"
     )
