@@ -258,7 +258,8 @@ class ShrinkBloom(_LeadMixin):
 
         def hits(s: float) -> NDArray[np.bool_]:
             """Per sampled time: would a drone touch the (margined) window after shrink s."""
-            return scene.wall_hits(pos[:, None] + offsets(s), self.window_margin).any(axis=1)
+            touching = scene.wall_hits(pos[:, None] + offsets(s), self.window_margin)
+            return np.asarray(touching.any(axis=1), dtype=bool)
 
         def blocked(s: float) -> bool:
             """Would a drone touch the (margined) window at some time after shrink s."""

@@ -90,7 +90,7 @@ class TrainConfig:
     n_envs: int = 2
     vec_env: str = "subproc"  # subproc | dummy | batched (one process, batched vector env)
     seed: int = 0
-    normalize_obs: bool = True
+    normalize_obs: bool = False  # the observations are scaled to O(1) by design (see docs)
     normalize_reward: bool = True
     checkpoint_every: int = 20_000  # env steps (summed over envs)
     eval_every: int = 20_000
@@ -98,6 +98,7 @@ class TrainConfig:
     eval_seed: int = 10_000  # evaluation seeds are eval_seed, eval_seed + 1, ...
     eval_baselines: tuple[str, ...] = ("fixed-frame",)
     device: str = "cpu"
+    torch_threads: int = 1  # PyTorch's CPU threads (the envs use the other cores)
     ppo: Mapping[str, Any] = field(default_factory=dict)
     sac: Mapping[str, Any] = field(default_factory=dict)
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
@@ -107,7 +108,8 @@ class TrainConfig:
             raise ConfigError("train.mode", f"must be one of {MODES}, got {self.mode!r}")
         if self.vec_env not in VEC_ENVS:
             raise ConfigError("train.vec_env", f"must be one of {VEC_ENVS}, got {self.vec_env!r}")
-        for name in ("total_timesteps", "n_envs", "checkpoint_every", "eval_every"):
+        counts = ("total_timesteps", "n_envs", "checkpoint_every", "eval_every", "torch_threads")
+        for name in counts:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ConfigError(f"train.{name}", f"must be an integer >= 1, got {value!r}")

@@ -24,7 +24,7 @@ from agents.base import EpisodeStats, Policy, run_episode
 from agents.baselines import BASELINES, make_baseline
 from agents.learned import LearnedPolicy, norm_from_vecnormalize
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.tasks import make_task_config
+from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from train.checkpoints import atomic_write_text
 
 METRICS = (
@@ -324,6 +324,9 @@ def evaluation_plan(
     A trained policy with a run config gets its training overrides with ``env_overrides``
     on top; everything else (baselines, bare ``.zip``) the configuration those share, so
     the comparison stays paired, or ``env_overrides`` when there is no trained policy.
+    The action-interface keys (:data:`~rcdpr_env.envs.tasks.ACTION_INTERFACE_KEYS`, e.g.
+    ``action_mode``) change how a policy's output is read, not the task: trained policies
+    may differ in them, and the baselines keep the default rate interface.
     Raises ValueError when trained policies would run in different configurations.
     """
     own = {
@@ -335,11 +338,11 @@ def evaluation_plan(
     if own:
         flat = {label: _flatten(asdict(make_task_config(task, o))) for label, o in own.items()}
         keys = sorted(set().union(*flat.values()))
-        differ = [
-            key
-            for key in keys
-            if len({json.dumps(f.get(key), sort_keys=True, default=str) for f in flat.values()}) > 1
-        ]
+
+        def values(key: str) -> set[str]:
+            return {json.dumps(f.get(key), sort_keys=True, default=str) for f in flat.values()}
+
+        differ = [k for k in keys if k not in ACTION_INTERFACE_KEYS and len(values(k)) > 1]
         if differ:
             details = "; ".join(
                 f"{key}: " + ", ".join(f"{label}={_value(f.get(key))}" for label, f in flat.items())
@@ -350,7 +353,11 @@ def evaluation_plan(
                 f"as their training overrides differ ({details}): evaluate them in separate "
                 "calls, or set the differing keys explicitly (rcdpr-eval -e KEY=VALUE)"
             )
-        shared = next(iter(own.values()))
+        # Baselines act through the default action interface (rotation rates): the
+        # policy interface keys are not part of the task they are compared on.
+        shared = {
+            k: v for k, v in next(iter(own.values())).items() if k not in ACTION_INTERFACE_KEYS
+        }
     return {label: dict(own.get(label, shared)) for label, _ in policies}
 
 

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import torch
 import yaml
 from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -122,13 +123,18 @@ def _logger(run_dir: Path) -> Logger:
     )
 
 
-def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv) -> CallbackList:
+def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bool) -> CallbackList:
     from train.evaluate import evaluation_during_training
 
     callbacks = [
         EpisodeInfoLogger(),
         PeriodicCheckpoint(run_dir, cfg.checkpoint_every, _vecnorm(venv)),
     ]
+    critic_rollouts = int(cfg.pretrain.get("critic_rollouts", 0))
+    if critic_rollouts > 0 and model_is_fresh:
+        from train.pretrain import FrozenActor
+
+        callbacks.append(FrozenActor(critic_rollouts))
     if cfg.eval_episodes > 0:
         callbacks.append(
             PeriodicEvaluation(cfg.eval_every, evaluation_during_training(cfg, run_dir, venv))
@@ -150,7 +156,7 @@ def _learn(
     try:
         model.learn(
             total_timesteps=remaining,
-            callback=_callbacks(cfg, run_dir, venv),
+            callback=_callbacks(cfg, run_dir, venv, model.num_timesteps == 0),
             reset_num_timesteps=False,
             progress_bar=progress_bar,
             tb_log_name=cfg.algo,
@@ -175,6 +181,7 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
         )
     # The env and the model are built before anything is written, so bad settings leave
     # no half-made run folder behind (one that --run-dir would then refuse).
+    torch.set_num_threads(cfg.torch_threads)
     venv = _with_normalisation(cfg, make_vec_env(cfg))
     try:
         algorithm = ALGORITHMS[cfg.algo][0]
@@ -214,6 +221,7 @@ def load_run_config(run_dir: Path) -> TrainConfig:
 def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``."""
     cfg = load_run_config(run_dir)
+    torch.set_num_threads(cfg.torch_threads)
     model_path, norm_path, step = latest_checkpoint(run_dir)
     venv: VecEnv = make_vec_env(cfg)
     try:

@@ -16,6 +16,10 @@ start copies a baseline first:
    baseline's state distribution within seconds here (drones collide); DAgger teaches
    the recovery.
 3. The action log-std is set to ``log_std``; PPO then improves on the copy.
+4. For the first ``critic_rollouts`` rollouts of PPO only the critic learns
+   (:class:`FrozenActor`): a fresh critic's advantages are noise, and PPO steps on
+   them would walk the cloned policy away from the baseline before the critic can
+   tell better from worse.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.base import Policy, run_episode
 from rcdpr_env.config import ConfigError
@@ -39,6 +44,7 @@ PRETRAIN_KEYS = {
     "log_std",
     "seed",
     "dagger_rounds",
+    "critic_rollouts",
 }
 DEFAULTS: dict[str, Any] = {
     "episodes": 8,
@@ -48,6 +54,7 @@ DEFAULTS: dict[str, Any] = {
     "log_std": -2.0,
     "seed": 20_000,
     "dagger_rounds": 0,
+    "critic_rollouts": 0,
 }
 
 
@@ -60,6 +67,13 @@ def check_pretrain(spec: Mapping[str, Any]) -> None:
             )
     if spec and "baseline" not in spec:
         raise ConfigError("train.pretrain.baseline", "missing (e.g. greedy)")
+    for key in ("episodes", "epochs", "batch_size", "dagger_rounds", "critic_rollouts"):
+        value = spec.get(key, DEFAULTS.get(key, 1))
+        smallest = 0 if key in ("dagger_rounds", "critic_rollouts") else 1
+        if not isinstance(value, int) or isinstance(value, bool) or value < smallest:
+            raise ConfigError(
+                f"train.pretrain.{key}", f"must be an integer >= {smallest}, got {value!r}"
+            )
 
 
 class _Recorder:
@@ -208,3 +222,37 @@ def warm_start(
         "mse_per_round": history,
         "action_var": float(np.var(y)),
     }
+
+
+class FrozenActor(BaseCallback):
+    """Freezes the actor (mean network and log-std) for the first ``rollouts`` PPO updates.
+
+    Frozen parameters get no gradient, so the optimiser leaves them alone while the
+    value loss trains the critic on returns of the cloned policy.
+    """
+
+    def __init__(self, rollouts: int) -> None:
+        super().__init__()
+        self.rollouts = int(rollouts)
+        self._seen = 0
+
+    def _actor_parameters(self) -> list[torch.nn.Parameter]:
+        policy = self.model.policy
+        return [
+            *policy.mlp_extractor.policy_net.parameters(),
+            *policy.action_net.parameters(),
+            policy.log_std,
+        ]
+
+    def _on_rollout_end(self) -> None:
+        frozen = self._seen < self.rollouts
+        for parameter in self._actor_parameters():
+            parameter.requires_grad_(not frozen)
+        self._seen += 1
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        for parameter in self._actor_parameters():
+            parameter.requires_grad_(True)

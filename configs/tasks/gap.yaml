@@ -1,9 +1,11 @@
 # Gap: carry the payload along +x through a window narrower than the resting formation
-# (half width 0.85 m against a resting half extent of about 1.16 m): the team must shrink to
-# pass and may bloom afterwards (paper, Remark 4). Touching a wall ends the episode.
+# (half width 0.8-0.95 m against a resting half extent of about 1.13 m): the team must shrink
+# to pass and may bloom afterwards (paper, Remark 4). Touching a wall ends the episode.
+# Every episode draws the window and the path from the [low, high] ranges below (see
+# rcdpr_env/envs/scenes.py); a number instead of a pair is a fixed value.
 task:
   system: default
-  system_overrides: ["initial_position=[-1.6, 0.0, 1.0]"]   # start 1.6 m before the window
+  system_overrides: ["initial_position=[-1.6, 0.0, 1.0]"]   # start 1.3-1.9 m before the window
   control_ticks_per_step: 5
   max_rate: 0.5
   action_frame: world               # zero action = cables held still in the world frame

@@ -1,28 +1,30 @@
-# PPO, one policy shared by every drone (PettingZoo API, parameter sharing), balance task.
+# The shipped balance policy: PPO with one policy shared by the 8 drones (PettingZoo API,
+# parameter sharing), team reward, offset action interface (docs/learning.md says why).
+# Reproduce: rcdpr-train --config balance_shared --run-dir runs/balance_shared
 train:
   task: balance
   mode: shared
+  algo: ppo
   env:
-    max_rate: 0.3                      # rad/s; slower cable rates are easier to explore
-    system_overrides: ["backend=numba"]  # compiled control tick (same physics to 1e-6)
-  total_timesteps: 1200000            # drone steps (8 per env step): 150k env steps
-  n_envs: 2
-  vec_env: subproc
+    action_mode: offset               # a = target deviation of the cable from rest (±max_offset)
+  total_timesteps: 1600000            # drone steps (8 per env step): 200k env steps
+  n_envs: 4
+  vec_env: batched                    # one process; same trajectories as dummy / subproc
   seed: 0
-  normalize_obs: true
+  normalize_obs: false                # the observations are O(1) by design
   normalize_reward: true
-  checkpoint_every: 100000
-  eval_every: 400000
-  eval_episodes: 2
-  eval_seed: 10000
-  eval_baselines: [fixed-frame]
+  checkpoint_every: 200000
+  eval_every: 200000
+  eval_episodes: 3
+  eval_seed: 10000                    # tuning seeds; the README's table uses 1000..1004
+  eval_baselines: [fixed-frame, tension-feedback]
   ppo:
     learning_rate: 3.0e-4
-    n_steps: 256          # per drone slot: 2 envs x 8 drones x 256 = 4096 per update
-    batch_size: 512
-    n_epochs: 10
-    gamma: 0.98
+    n_steps: 128                      # per drone slot: 4 envs x 8 drones x 128 = 4096 per update
+    batch_size: 1024
+    n_epochs: 5
+    gamma: 0.99
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.6}

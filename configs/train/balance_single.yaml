@@ -2,12 +2,13 @@
 train:
   task: balance
   mode: single
-  env: {}
+  env:
+    action_mode: offset
   total_timesteps: 200000
   n_envs: 2
   vec_env: subproc
   seed: 0
-  normalize_obs: true
+  normalize_obs: false
   normalize_reward: true
   checkpoint_every: 10000
   eval_every: 20000

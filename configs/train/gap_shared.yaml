@@ -7,7 +7,7 @@ train:
   n_envs: 2
   vec_env: subproc
   seed: 0
-  normalize_obs: true
+  normalize_obs: false
   normalize_reward: true
   checkpoint_every: 10000
   eval_every: 20000

@@ -54,7 +54,9 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
       (mean horizontal drone distance from the payload) that jumps every 5 s.
     * ``gap``: carry the payload along +x through a window narrower than the resting
       formation; the team must shrink to pass (paper, Remark 4). Touching a wall ends
-      the episode.
+      the episode. Every episode draws the window (position, lateral centre, half
+      width) and the path (peak speed, flight-height change, sideways shift to the
+      window's centre line before it and a drift after it).
 
     This class is a thin face over :class:`rcdpr_env.envs.core.TransportCore`; the
     PettingZoo face :class:`rcdpr_env.envs.parallel_env.CableTransportParallelEnv`
@@ -117,7 +119,9 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     |            |      | frame, / 1 m, nearest first                                      |
 
     Goal entries: ``balance`` and ``formation``: ``(target radius, radius − target,
-    0)`` in m; ``gap``: ``(window_x − p_x, window half width, team half extent)`` in m.
+    0)`` in m; ``gap``: ``(window_x − p_x, window half width, team half extent)`` in m,
+    the half extent being the largest lateral drone distance from the window's centre
+    line plus the drone radius (the team fits when it is below the half width).
     With ``observation_noise_std > 0`` Gaussian noise is added to the scaled entries.
 
     ## Rewards
@@ -138,8 +142,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | smoothness      | −mean_i \|a_i − a_i,prev\|² (clipped actions)                    |
 
     The formation error is the radius error (``balance``, ``formation``) or, for
-    ``gap``, the excess of the team's half width over the window's while the payload is
-    near the window.
+    ``gap``, the excess of the team's half extent over the window's half width while the
+    payload is near the window.
 
     ## Starting State
 
@@ -150,8 +154,9 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     the ``balance`` / ``formation`` reference trajectory (amplitudes 30–100 % of the
     configured maxima, periods, phases), the ``formation`` radius schedule, the
     physics perturbations of ``randomize`` and the wind and observation noise, when
-    enabled. The ``gap`` task is deterministic by default. The same seed gives the same
-    trajectory bit for bit.
+    enabled. ``gap`` draws its window and path uniformly from the ``[low, high]`` ranges
+    of ``configs/tasks/gap.yaml`` (a number there is a fixed value). The same seed gives
+    the same trajectory bit for bit.
 
     ## Episode End
 

@@ -31,6 +31,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
 from rcdpr_env.config import ConfigError
 from rcdpr_env.core.geometry import Array
@@ -61,6 +62,8 @@ _GAP_FIXED = ("thickness", "x_start", "x_end", "start_time", "straight")
 WALL_NAMES = ("wall_left", "wall_right")
 """Names of the two wall geoms of the ``gap`` window (``+y`` side first)."""
 _WALL_LENGTH, _WALL_HEIGHT = 3.0, 3.0  # m, extent of each visual wall
+MIN_SHIFT_TIME = 1.0
+"""s: the shortest sideways / vertical shift of a :class:`GapPath`."""
 
 
 def _get(spec: Mapping[str, Any], key: str, default: Any, path: str) -> Any:
@@ -107,10 +110,13 @@ class GapPath:
     """Payload reference of one ``gap`` episode (identity attitude throughout).
 
     x makes one rest-to-rest minimum-jerk move ``x0 → x0 + dx`` over
-    ``[t0, t0 + duration]``. y and z make minimum-jerk shifts of their own, by
-    ``approach`` (y, z) over ``[t0, t_straight]`` and by ``leave`` over
-    ``[t_leave, t0 + duration]``, where ``t_straight`` / ``t_leave`` are when x reaches
-    ``x_straight`` / ``x_leave``: in between the payload flies straight along +x.
+    ``[t0, end_time]``, ``end_time = t0 + duration``. y and z make minimum-jerk shifts
+    of their own, by ``approach`` (y, z) over ``[t0, t_straight]`` and by ``leave`` over
+    ``[t_leave, leave_end]``, where ``t_straight`` / ``t_leave`` are when x reaches
+    ``x_straight`` / ``x_leave`` and ``leave_end = end_time``: in between the payload
+    flies straight along +x. A shift lasts at least :data:`MIN_SHIFT_TIME` (a window
+    too close to an end of the path shortens the straight part, or the drift goes on
+    after x has stopped).
     """
 
     def __init__(
@@ -124,13 +130,14 @@ class GapPath:
         approach: Array,
         leave: Array,
     ) -> None:
+        if not (duration > 0 and dx > 0 and t0 >= 0):
+            raise ValueError(f"GapPath: need duration, dx > 0, t0 >= 0, got {duration, dx, t0}")
         self.start = np.asarray(start, dtype=float).copy()
         self.t0, self.duration, self.dx = float(t0), float(duration), float(dx)
         self.end_time = self.t0 + self.duration
-        self.t_straight = self.time_at_x(x_straight)
-        self.t_leave = self.time_at_x(x_leave)
-        if not self.t0 < self.t_straight <= self.t_leave < self.end_time:
-            raise ValueError("GapPath: need x0 < x_straight <= x_leave < x0 + dx")
+        self.t_straight = max(self.time_at_x(x_straight), self.t0 + MIN_SHIFT_TIME)
+        self.t_leave = max(self.time_at_x(x_leave), self.t_straight)
+        self.leave_end = max(self.end_time, self.t_leave + MIN_SHIFT_TIME)
         self.approach = np.asarray(approach, dtype=float).copy()
         self.leave = np.asarray(leave, dtype=float).copy()
 
@@ -152,7 +159,7 @@ class GapPath:
         acc[0] = self.dx * dds / self.duration**2
         for delta, begin, end in (
             (self.approach, self.t0, self.t_straight),
-            (self.leave, self.t_leave, self.end_time),
+            (self.leave, self.t_leave, self.leave_end),
         ):
             T = end - begin
             s, ds, dds = quintic_smoothstep((t - begin) / T)
@@ -213,17 +220,11 @@ class Scene:
         for key, path in (("thickness", "task.goal"), ("speed", "task.reference")):
             if r[key][0] <= 0:
                 raise ConfigError(f"{path}.{key}", f"must be > 0, got {r[key][0]}")
-        if r["straight"][0] < 0 or r["start_time"][0] < 0:
-            raise ConfigError("task.reference", "straight and start_time must be >= 0")
-        x0 = self.start[0] + r["x_start"][0]
-        x1 = self.start[0] + r["x_end"][0]
-        straight = r["straight"][0]
-        if not (x0 < r["window_x"][0] - straight and r["window_x"][1] + straight < x1):
-            raise ConfigError(
-                "task.goal.window_x",
-                f"window_x ± straight ({straight} m) must lie inside the path ({x0}, {x1}) m,"
-                f" got {list(r['window_x'])}",
-            )
+        for key in ("straight", "start_time"):
+            if r[key][0] < 0:
+                raise ConfigError(f"task.reference.{key}", f"must be >= 0, got {r[key][0]}")
+        if r["x_end"][0] <= r["x_start"][0]:
+            raise ConfigError("task.reference.x_end", "must be > x_start")
         self.draw = {key: 0.5 * (low + high) for key, (low, high) in r.items()}
         self._set_window()
 
@@ -309,7 +310,7 @@ class Scene:
         return abs(formation_radius(payload_pos, drone_pos) - self.target_radius(t))
 
     # ------------------------------------------------------------------ obstacles
-    def wall_hits(self, drone_pos: Array, margin: float = 0.0) -> Array:
+    def wall_hits(self, drone_pos: Array, margin: float = 0.0) -> NDArray[np.bool_]:
         """Which drones touch a wall of the window: bools over ``drone_pos[..., :]``'s
         leading axes (all False but for ``gap``). ``margin`` (m) thickens the walls and
         narrows the window by that much (for planning)."""

@@ -24,6 +24,9 @@ ACTION_MODES = ("rate", "offset")
 """``action_mode``: the action is the cable's rotation rate, or its target deviation from
 the rest direction, turned into a rate by a proportional law (see the env card)."""
 
+ACTION_INTERFACE_KEYS = ("action_mode", "max_offset", "offset_gain")
+"""Task keys that change only how an action is read, not the task (physics, reward, limits)."""
+
 AGENT_REWARDS = ("team", "local")
 """``agent_reward``: every agent gets the team reward, or its own share of it
 (:func:`rcdpr_env.envs.rewards.agent_rewards`, whose mean is the team reward)."""

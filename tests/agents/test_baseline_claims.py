@@ -68,27 +68,31 @@ def test_zero_world_keeps_cables_fixed_in_the_world_frame() -> None:
 
 
 def test_shrink_bloom_passes_the_gap() -> None:
-    """Eq. (30) on ``gap``: shrink before the window (reached at t ≈ 7 s), bloom after it,
-    no wall contact. Observed radius 1.04 m → 0.67 m at the window → 1.16 m at the end."""
+    """Eq. (30) on ``gap``: the schedule planned for the episode's window shrinks before
+    the window, blooms after it, no wall contact. Seed 0 (half width 0.81 m): observed
+    radius 1.04 m → 0.57 m at the window → 1.00 m at the end."""
     xs: list[float] = []
     core = TransportCore("gap")
 
     def track(c: TransportCore, actions: np.ndarray, out) -> None:
         xs.append(float(c.last.payload.position[0]))
 
-    stats = run_episode(core, ShrinkBloom.for_task("gap"), 0, record=True, on_step=track)
-    assert stats.termination_reason != "wall_collision"
-    assert stats.steps == 400 or max(xs) > 0.5
-    assert max(xs) > 0.5
+    policy = ShrinkBloom.for_task("gap")
+    stats = run_episode(core, policy, 0, record=True, on_step=track)
+    assert stats.termination_reason is None and stats.steps == 400
+    assert max(xs) > core.scene.window_x + 1.0
     t, r = stats.time, stats.formation_radius
     assert t is not None and r is not None
+    (a0, a1, alpha), (b0, b1, beta) = policy.schedule
+    assert alpha > 0 > beta
     r0 = r[0]
     crossing = t[np.argmax(np.array(xs) > core.scene.window_x)]
+    assert a1 < crossing < b0
     before = r[(t > crossing - 1.0) & (t < crossing)]
     assert before.max() < r0 - 0.25  # shrunk before reaching the window
-    assert np.all(np.diff(r[t < 4.0]) < 1e-4)  # shrinking while α > 0 (t < 4 s)
+    assert np.all(np.diff(r[(t > a0) & (t < a1)]) < 1e-4)  # shrinking while α > 0
     assert r[-1] > r.min() + 0.3  # bloomed after it
-    after = r[t > 10.5]
+    after = r[(t > b0 + 0.5) & (t < b1)]
     assert np.all(np.diff(after) > -1e-4)  # growing while α < 0
 
 
