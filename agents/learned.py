@@ -40,6 +40,16 @@ uses nothing else):
     (computed in float64, the formula of ``VecNormalize``), and its deterministic action,
     clipped to [-1, 1], is ``(2,)`` per drone (shared) or ``(2 * num_drones,)`` (single,
     drone i's pair at ``2i, 2i + 1``).
+
+``algo: mappo`` (PPO with a centralised critic, shared mode; :mod:`train.mappo`)
+    The model observes, per drone, ``[obs_i | state]`` with ``state`` all drones'
+    observations flattened (drone 0 first, the PettingZoo ``state()``), so ``d =
+    obs_dim + num_drones * obs_dim``; loading it needs ``train.mappo`` importable (its
+    policy class). Only the critic reads the state part, and the critic is not used to
+    act: a drone's action depends on its own observation alone (the first ``obs_dim``
+    entries, normalised with the first ``obs_dim`` entries of ``mean`` / ``var``), so at
+    deployment each drone needs only its own observation (the state part may hold
+    anything, e.g. zeros). :class:`LearnedPolicy` fills it in from the observations it gets.
 """
 
 from __future__ import annotations
@@ -52,7 +62,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC"}
+ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "mappo": "PPO"}
 """``train.algo`` of a run config -> the stable-baselines3 class (imported when loading)."""
 
 
@@ -123,6 +133,8 @@ class LearnedPolicy:
         """Raise :class:`PolicyLoadError` unless the policy fits m agents of ``obs_dim``."""
         shape = tuple(self.model.observation_space.shape)
         expected = (obs_dim,) if self.shared else (num_agents * obs_dim,)
+        if self.centralised:
+            expected = (obs_dim + num_agents * obs_dim,)  # [own | state]
         if shape != expected:
             raise PolicyLoadError(
                 f"{self.name}: policy observes shape {shape}, the environment needs {expected} "
@@ -135,6 +147,11 @@ class LearnedPolicy:
         """True for a policy shared by the drones (one action pair per drone)."""
         return tuple(self.model.action_space.shape) == (2,)
 
+    @property
+    def centralised(self) -> bool:
+        """True for a mappo policy (centralised critic): it observes ``[obs_i | state]``."""
+        return getattr(self.model.policy, "own_obs_dim", None) is not None
+
     def reset(self, core: Any, seed: int | None) -> None:
         """Check the spaces against the core; the policy itself is stateless."""
         self.check_spaces(core.num_agents, core.obs_dim)
@@ -143,6 +160,10 @@ class LearnedPolicy:
         """``(m, 2)`` actions for ``(m, obs_dim)`` observations."""
         m = observations.shape[0]
         x = observations if self.shared else observations.reshape(1, -1)
+        if self.centralised:
+            from train.mappo import own_and_state  # a mappo model needs train.mappo anyway
+
+            x = own_and_state(observations)
         if self.norm is not None:
             mean, std, clip = self.norm
             x = np.clip((x - mean) / std, -clip, clip)

@@ -59,6 +59,12 @@ def load_run(run_dir: str | Path) -> TrainedRun:
     run_dir = Path(run_dir)
     train = yaml.safe_load((run_dir / "config.yaml").read_text())["train"]
     algo = train.get("algo", "ppo")
+    if algo == "mappo":
+        raise ValueError(
+            f"{run_dir}: train.algo 'mappo' (centralised critic) is not supported by this "
+            "example: its policy class lives in this repository's train/mappo.py; load it "
+            "with agents.learned.LearnedPolicy"
+        )
     if algo not in ALGORITHMS:
         raise ValueError(f"unknown train.algo {algo!r}; known: {sorted(ALGORITHMS)}")
     sb3_class = getattr(importlib.import_module("stable_baselines3"), ALGORITHMS[algo])

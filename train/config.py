@@ -71,8 +71,12 @@ SAC_KEYS = {
 }
 """SAC constructor arguments that may be set from the config (``sac:``)."""
 
-ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS}
+ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS}
 """stable-baselines3 algorithm of a run (``algo:``) and the keys of its section."""
+
+SECTIONS = {"ppo": "ppo", "sac": "sac", "mappo": "ppo"}
+"""The config section holding each algorithm's settings: mappo (PPO with a centralised
+critic, :mod:`train.mappo`) is PPO and reads ``ppo:``."""
 
 
 VEC_ENVS = ("subproc", "dummy", "batched")
@@ -84,7 +88,7 @@ class TrainConfig:
 
     task: str = "balance"
     mode: str = "single"  # single policy (Gymnasium) or one policy shared by drones (PettingZoo)
-    algo: str = "ppo"  # ppo | sac (stable-baselines3); settings in the section of that name
+    algo: str = "ppo"  # ppo | sac | mappo (stable-baselines3); settings in SECTIONS[algo]
     env: Mapping[str, Any] = field(default_factory=dict)  # overrides for the task
     total_timesteps: int = 100_000
     n_envs: int = 2
@@ -126,12 +130,17 @@ class TrainConfig:
                 raise ConfigError(
                     f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
                 )
-        for algo, keys in ALGOS.items():
-            for key in getattr(self, algo):
+        for section in sorted(set(SECTIONS.values())):
+            keys = ALGOS[section]
+            for key in getattr(self, section):
                 if key not in keys:
                     raise ConfigError(
-                        f"train.{algo}.{key}", f"unknown key; allowed: {sorted(keys)}"
+                        f"train.{section}.{key}", f"unknown key; allowed: {sorted(keys)}"
                     )
+        if self.algo == "mappo" and self.mode != "shared":
+            raise ConfigError(
+                "train.algo", "mappo (centralised critic over the drones) needs mode: shared"
+            )
         if self.pretrain and self.algo != "ppo":
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
         from agents.baselines import BASELINES

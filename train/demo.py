@@ -7,12 +7,15 @@
    trained policy's first episode;
 3. reproduces the paper's three scenarios: ``OUT/NAME/{timeseries.npz, metrics.json,
    *.png}`` and ``OUT/paper_sim1/paper_sim1.mp4``;
-4. writes both tables into ``OUT/results.md``.
+4. writes both tables into ``OUT/results.md``, with the verdict: does the policy
+   trained in these few minutes beat eq. (29) (the ``fixed-frame`` baseline) on both
+   the episode reward and the tension-balance cost?
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from collections.abc import Sequence
@@ -46,6 +49,21 @@ def metrics_table(results: dict[str, dict[str, float]]) -> str:
     return "\n".join([header, rule, *rows]) + "\n"
 
 
+def verdict(results_json: Path, learned: str, reference: str = "fixed-frame") -> str:
+    """One sentence: whether ``learned`` beats ``reference`` on reward and tension cost."""
+    policies = json.loads(results_json.read_text())["policies"]
+    mine, ref = policies[learned], policies[reference]
+    reward = (mine["episode_reward_mean"], ref["episode_reward_mean"])
+    cost = (mine["tension_balance_cost_mean"], ref["tension_balance_cost_mean"])
+    ends = mine["terminations"]
+    beats = reward[0] > reward[1] and cost[0] < cost[1] and set(ends) == {"time_limit"}
+    return (
+        f"the demo policy {'beats' if beats else 'does NOT beat'} eq. (29) ({reference}): "
+        f"episode reward {reward[0]:.1f} vs {reward[1]:.1f}, tension-balance cost "
+        f"{cost[0]:.3f} vs {cost[1]:.3f}, episode ends {ends}"
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo into ``--out`` (default ``results``)."""
     parser = argparse.ArgumentParser(prog="python -m train.demo", description=__doc__)
@@ -73,6 +91,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.out / "eval",
         video=[run_dir.name],
     )
+    outcome = verdict(args.out / "eval" / "results.json", run_dir.name)
+    print(f"[demo] {outcome}", flush=True)
     results = {}
     for name in SCENARIOS:
         print(f"[demo] reproducing {name} ...", flush=True)
@@ -81,6 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     (args.out / "results.md").write_text(
         f"# rcdpr-env demo\n\n## Balance task: trained policy vs baselines "
         f"({EVAL_EPISODES} episodes, seeds {EVAL_SEED}+)\n\n{eval_table}\n"
+        f"Verdict: {outcome}.\n\n"
         f"## Paper reproduction (rcdpr-reproduce)\n\n{paper_table}"
     )
     print(eval_table)

@@ -116,6 +116,12 @@ def evaluation_overrides(policy: Policy, env_overrides: Mapping[str, Any]) -> di
     return dict(env_overrides)
 
 
+def baseline_overrides(env_overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A trained policy's env overrides without the action-interface keys: the task the
+    baselines (which act through the default rate interface) are compared on."""
+    return {k: v for k, v in env_overrides.items() if k not in ACTION_INTERFACE_KEYS}
+
+
 def evaluate(
     policy: Policy,
     task: str,
@@ -280,10 +286,11 @@ def evaluation_during_training(
             "ppo": summarize(evaluate(policy, cfg.task, cfg.env, cfg.eval_episodes, cfg.eval_seed))
         }
         if not baseline_results:
+            task_only = baseline_overrides(cfg.env)
             for name in cfg.eval_baselines:
                 baseline = resolve_policy(name, cfg.task)
                 baseline_results[name] = summarize(
-                    evaluate(baseline, cfg.task, cfg.env, cfg.eval_episodes, cfg.eval_seed)
+                    evaluate(baseline, cfg.task, task_only, cfg.eval_episodes, cfg.eval_seed)
                 )
         results.update(baseline_results)
         history.append({"num_timesteps": int(model.num_timesteps), "policies": results})
@@ -355,9 +362,7 @@ def evaluation_plan(
             )
         # Baselines act through the default action interface (rotation rates): the
         # policy interface keys are not part of the task they are compared on.
-        shared = {
-            k: v for k, v in next(iter(own.values())).items() if k not in ACTION_INTERFACE_KEYS
-        }
+        shared = baseline_overrides(next(iter(own.values())))
     return {label: dict(own.get(label, shared)) for label, _ in policies}
 
 

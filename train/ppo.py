@@ -1,7 +1,8 @@
 """PPO or SAC (stable-baselines3) on the transport task: one policy, or one shared by drones.
 
-``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``) the settings
-on top of the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
+``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``; ``mappo``,
+PPO with a centralised critic (:mod:`train.mappo`), reads ``ppo:``) the settings on top of
+the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
 ``resume(run_dir)`` continues one from its latest checkpoint with the same step count,
 optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
 run refills it). Ctrl-C (KeyboardInterrupt) saves a checkpoint before returning.
@@ -38,7 +39,7 @@ from train.checkpoints import (
     save_checkpoint,
     save_obs_norm,
 )
-from train.config import TrainConfig, train_config_from_dict
+from train.config import SECTIONS, TrainConfig, train_config_from_dict
 from train.vec import make_vec_env
 
 DEFAULT_PPO: dict[str, Any] = {
@@ -67,12 +68,13 @@ DEFAULT_SAC: dict[str, Any] = {
 ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], dict[str, Any]]] = {
     "ppo": (PPO, DEFAULT_PPO),
     "sac": (SAC, DEFAULT_SAC),
+    "mappo": (PPO, DEFAULT_PPO),  # with train.mappo.CentralisedCriticPolicy
 }
 """Algorithm class and default settings per ``algo``."""
 
 
 def _settings(cfg: TrainConfig) -> dict[str, Any]:
-    return {**ALGORITHMS[cfg.algo][1], **dict(getattr(cfg, cfg.algo))}
+    return {**ALGORITHMS[cfg.algo][1], **dict(getattr(cfg, SECTIONS[cfg.algo]))}
 
 
 def _with_normalisation(cfg: TrainConfig, venv: VecEnv) -> VecEnv:
@@ -185,12 +187,17 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     venv = _with_normalisation(cfg, make_vec_env(cfg))
     try:
         algorithm = ALGORITHMS[cfg.algo][0]
+        policy: Any = "MlpPolicy"
+        settings = _settings(cfg)
+        if cfg.algo == "mappo":
+            from train.mappo import centralised_critic
+
+            policy, settings = centralised_critic(venv, settings)
         try:
-            model = algorithm(
-                "MlpPolicy", venv, seed=cfg.seed, device=cfg.device, verbose=0, **_settings(cfg)
-            )
+            model = algorithm(policy, venv, seed=cfg.seed, device=cfg.device, verbose=0, **settings)
         except (TypeError, ValueError, AssertionError) as err:
-            raise ConfigError(f"train.{cfg.algo}", f"invalid {cfg.algo} settings ({err})") from None
+            section = SECTIONS[cfg.algo]
+            raise ConfigError(f"train.{section}", f"invalid {cfg.algo} settings ({err})") from None
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)

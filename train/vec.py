@@ -29,6 +29,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from train.config import TrainConfig
+from train.mappo import own_and_state
 
 
 class StackedAgentsEnv(gym.Env):
@@ -188,23 +189,37 @@ class AgentsAsEnvs(VecEnvWrapper):
     ``local``); dones are the team's, repeated per drone;
     each slot's info is a copy of its env's info with ``agent_index`` and, at episode
     end, that drone's row of ``terminal_observation``.
+
+    ``with_state=True`` (``algo: mappo``, a centralised critic): each slot observes
+    ``[own obs | state]``, the state being all m rows of its env flattened (drone 0
+    first, the PettingZoo ``state()``), in ``terminal_observation`` too; see
+    :func:`train.mappo.own_and_state`. ``own_obs_dim`` is the per-drone size either way.
     """
 
-    def __init__(self, venv: VecEnv) -> None:
+    def __init__(self, venv: VecEnv, with_state: bool = False) -> None:
         obs, act = venv.observation_space, venv.action_space
         assert isinstance(obs, gym.spaces.Box) and isinstance(act, gym.spaces.Box)
         self.m = obs.shape[0]
+        self.own_obs_dim = int(np.prod(obs.shape[1:]))
+        self.with_state = with_state
+        low, high = self._slots(obs.low)[0], self._slots(obs.high)[0]
         super().__init__(
             venv,
-            observation_space=gym.spaces.Box(obs.low[0], obs.high[0], dtype=np.float32),
+            observation_space=gym.spaces.Box(low, high, dtype=np.float32),
             action_space=gym.spaces.Box(act.low[0], act.high[0], dtype=np.float32),
         )
         self.num_envs = venv.num_envs * self.m
 
+    def _slots(self, obs: Any) -> np.ndarray:
+        """``(..., m, ·)`` per env → one row per slot (``[own | state]`` with_state)."""
+        rows = np.asarray(obs).reshape(*np.shape(obs)[:-2], self.m, -1)
+        if self.with_state:
+            rows = own_and_state(rows)
+        return rows.reshape(-1, rows.shape[-1])
+
     def reset(self) -> np.ndarray:
         """Reset every env; one observation row per drone slot."""
-        obs = self.venv.reset()
-        return np.asarray(obs).reshape(self.num_envs, -1)
+        return self._slots(self.venv.reset())
 
     def step_async(self, actions: np.ndarray) -> None:
         """Group the slots' actions back per env."""
@@ -215,11 +230,13 @@ class AgentsAsEnvs(VecEnvWrapper):
         obs, rewards, dones, infos = self.venv.step_wait()
         slot_infos: list[dict[str, Any]] = []
         for info in infos:
+            end = info.get("terminal_observation")
+            last = None if end is None else self._slots(end)
             for j in range(self.m):
                 slot = dict(info)
                 slot["agent_index"] = j
-                if "terminal_observation" in info:
-                    slot["terminal_observation"] = info["terminal_observation"][j]
+                if last is not None:
+                    slot["terminal_observation"] = last[j]
                 slot_infos.append(slot)
         per_agent = [info.get("agent_rewards") for info in infos]
         slot_rewards = (
@@ -228,7 +245,7 @@ class AgentsAsEnvs(VecEnvWrapper):
             else np.repeat(rewards, self.m)
         )
         return (
-            np.asarray(obs).reshape(self.num_envs, -1),
+            self._slots(obs),
             slot_rewards,
             np.repeat(dones, self.m),
             slot_infos,
@@ -256,6 +273,13 @@ def _stacked_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.En
     return make
 
 
+def _per_agent(venv: VecEnv, cfg: TrainConfig) -> VecEnv:
+    """Shared mode: drone slots (with the global state for mappo's critic)."""
+    if cfg.mode != "shared":
+        return venv
+    return AgentsAsEnvs(venv, with_state=cfg.algo == "mappo")
+
+
 def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
     """The training VecEnv of a config (monitored; normalisation is added by the caller)."""
     n = cfg.n_envs if n_envs is None else n_envs
@@ -267,7 +291,7 @@ def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
         venv: VecEnv = BatchedVecEnv(batched, stacked=cfg.mode == "shared")
         venv.seed(cfg.seed)
         venv = VecMonitor(venv)
-        return AgentsAsEnvs(venv) if cfg.mode == "shared" else venv
+        return _per_agent(venv, cfg)
     factory = _single_env if cfg.mode == "single" else _stacked_env
     fns = [factory(cfg.task, cfg.env) for _ in range(n)]
     if cfg.vec_env == "subproc" and n > 1:
@@ -279,4 +303,4 @@ def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
         venv = DummyVecEnv(fns)
     venv.seed(cfg.seed)
     venv = VecMonitor(venv)
-    return AgentsAsEnvs(venv) if cfg.mode == "shared" else venv
+    return _per_agent(venv, cfg)

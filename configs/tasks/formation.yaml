@@ -18,7 +18,8 @@ task:
     changes: 8
   reward_weights:
     alive: 1.0
-    formation: 1.0
+    formation: 0.25                 # eq. 29 (radius error ~0.2 m) still earns > 0 per step: with
+                                    # 1.0 its per-step reward was < 0 and ending early paid
     tension_balance: 0.5
     tension_margin: 1.0
     separation: 0.5

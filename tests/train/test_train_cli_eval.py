@@ -279,9 +279,11 @@ def test_the_algorithm_is_read_from_the_run_config(
     is a one-line PolicyLoadError."""
     import stable_baselines3
 
-    assert ALGORITHMS == {"ppo": "PPO", "sac": "SAC"}
+    assert ALGORITHMS == {"mappo": "PPO", "ppo": "PPO", "sac": "SAC"}
     unknown = _run_with(shared_run, tmp_path / "unknown", algo="trpo")
-    with pytest.raises(PolicyLoadError, match=r"unknown algorithm 'trpo'; known: \['ppo', 'sac'\]"):
+    with pytest.raises(
+        PolicyLoadError, match=r"unknown algorithm 'trpo'; known: \['mappo', 'ppo', 'sac'\]"
+    ):
         LearnedPolicy.load(unknown)
     loaded: list[Path] = []
 
