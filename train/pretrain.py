@@ -237,7 +237,7 @@ class FrozenActor(BaseCallback):
         self._seen = 0
 
     def _actor_parameters(self) -> list[torch.nn.Parameter]:
-        policy = self.model.policy
+        policy: Any = self.model.policy
         return [
             *policy.mlp_extractor.policy_net.parameters(),
             *policy.action_net.parameters(),

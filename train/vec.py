@@ -240,7 +240,7 @@ class AgentsAsEnvs(VecEnvWrapper):
                 slot_infos.append(slot)
         per_agent = [info.get("agent_rewards") for info in infos]
         slot_rewards = (
-            np.concatenate(per_agent).astype(np.float32)
+            np.concatenate([np.asarray(r) for r in per_agent]).astype(np.float32)
             if all(r is not None for r in per_agent)
             else np.repeat(rewards, self.m)
         )

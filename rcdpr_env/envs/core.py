@@ -298,7 +298,7 @@ class TransportCore:
         else:
             obs = self._observe(out, actions, measures)
             reason = reason or self._state_reason(out, measures)
-        inputs = self._reward_inputs(out, actions, measures)
+        inputs = self._reward_inputs(out, actions, measures, reason is not None)
         terms = reward_terms(inputs, self.weights)
         reward = float(sum(terms.values()))
         if self.task.agent_reward == "local":
@@ -402,7 +402,7 @@ class TransportCore:
         return obs
 
     def _reward_inputs(
-        self, out: TickOutput, action: Array, measures: StepMeasures
+        self, out: TickOutput, action: Array, measures: StepMeasures, terminated: bool
     ) -> RewardInputs:
         needs_cables = self.weights.get("cable_clearance", 0.0) > 0
         cables = (
@@ -422,6 +422,7 @@ class TransportCore:
             rotation_error=measures.rotation_error,
             action=action,
             previous_action=self.previous_action,
+            terminated=terminated,
         )
 
     def _info(

@@ -98,11 +98,28 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     * ``action_frame: world`` (``gap``): ``ω_n = ω``; the zero action holds the cables
       still in the world frame.
 
+    **Action interface** (``action_mode``). ``rate`` (the default, above): the action
+    is the cable's rotation rate. ``offset``: the action is the cable's target
+    deviation from its rest direction in the action frame, ``max_offset · a_i1`` rad
+    of polar angle away from the frame's z axis and ``max_offset · a_i0`` rad of
+    azimuth arc, and the env commands the internal-motion rate
+    ``ω_i = offset_gain · n_i × n_i*`` towards it (its norm capped at ``max_rate``,
+    then the same filter). Each drone still moves its cable only through a rotation
+    rate in K(N), and the zero action is still eq. (29) from the rest formation of
+    every reset; but a constant bias in a policy's output now gives a bounded
+    deviation instead of a drift that grows without bound, which is what makes the
+    task learnable from scratch (``docs/learning.md``). The baselines act through the
+    rate interface; evaluations compare them with offset-mode policies on the same
+    task (``rcdpr_env.envs.tasks.ACTION_INTERFACE_KEYS``).
+
     ## Observation Space
 
     ``Box(-10, 10, (m · obs_dim,), float32)``: the concatenation of the per-agent
-    observation rows, drone 0 first (``obs_dim = 28 + 3k`` with ``k = neighbours``,
-    2 by default: 34). Row ``i`` (every entry clipped to ``[-10, 10]``):
+    observation rows, drone 0 first (``obs_dim = 30 + 3k`` with ``k = neighbours``,
+    2 by default: 36). Row ``i`` (every entry clipped to ``[-10, 10]``). The entries
+    are scaled to O(1) by design; sub-millimetre ones (tracking errors) stay small, so
+    running-statistics normalisation (SB3's ``VecNormalize``) would blow their noise up
+    and is off in the shipped training configs:
 
     | slice      | size | content                                                          |
     |------------|------|------------------------------------------------------------------|
@@ -115,7 +132,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     |            |      | and upper margins ``/h``; ``t_m``, ``h`` = middle, half range    |
     | 22:25      | 3    | task goal (below)                                                |
     | 25:28      | 3    | own smoothed internal-motion rate (action frame) / max_rate      |
-    | 28:28+3k   | 3k   | positions of the k nearest drones relative to this one, payload  |
+    | 28:30      | 2    | own last action (the command the rate filter follows)            |
+    | 30:30+3k   | 3k   | positions of the k nearest drones relative to this one, payload  |
     |            |      | frame, / 1 m, nearest first                                      |
 
     Goal entries: ``balance`` and ``formation``: ``(target radius, radius − target,
@@ -140,6 +158,15 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | cable_clearance | −Σ_pairs max(0, 1 − c_ij / 0.1 m) (cable-cable segment distance) |
     | tracking        | −(\|p_d − p\| / 0.05 m + \|log(R_d Rᵀ)\| / 0.05 rad)             |
     | smoothness      | −mean_i \|a_i − a_i,prev\|² (clipped actions)                    |
+    | termination     | −1 on the step that ends the episode early (any reason), else 0  |
+
+    Every task's per-step reward is positive for eq. (29) (the ``formation`` weight is
+    0.25 for that reason: at 1.0 the radius error made eq. (29)'s per-step reward
+    negative, and ending the episode early paid more than any behaviour a learner
+    finds first). ``info["agent_rewards"]`` (m,) is each drone's reward: the team
+    reward by default; with ``agent_reward: local`` drone i's own share
+    (:func:`rcdpr_env.envs.rewards.agent_rewards`: its summand of the per-cable means,
+    half its pair penalties, the shared terms), whose mean is the team reward.
 
     The formation error is the radius error (``balance``, ``formation``) or, for
     ``gap``, the excess of the team's half extent over the window's half width while the
@@ -184,7 +211,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     ``tension_cmd`` (m,), ``tension_meas`` (m,), ``tension_no_td`` (m,) (the λ = 0
     solution), ``td_feasible`` (bool), ``cable_dirs`` (m, 3) (measured, world),
     ``payload_pos_err`` (m), ``payload_rot_err`` (rad), ``formation_err`` (m),
-    ``formation_radius`` (m), ``reward_terms`` (dict), ``termination_reason``
+    ``formation_radius`` (m), ``reward_terms`` (dict), ``agent_rewards`` (m,),
+    ``termination_reason``
     (``None`` or str), ``time`` (s). The arrays are fresh every step.
 
     ## Arguments
@@ -211,6 +239,10 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | max_rate              | 0.5      | rad/s of cable rotation at \|action\| = 1                |
     | action_frame          | payload  | ``payload`` or ``world`` (``gap``: world)                |
     | action_time_constant  | 0.15     | s, smoothing of the commanded rates                      |
+    | action_mode           | rate     | ``rate`` or ``offset`` (action interface, see above)     |
+    | max_offset            | 0.5      | rad, offset-mode deviation at \|action\| = 1 (0..1]       |
+    | offset_gain           | 2.0      | 1/s, offset mode: rate per rad of angle to the target    |
+    | agent_reward          | team     | ``team`` or ``local`` (``info["agent_rewards"]``)        |
     | neighbours            | 2        | k nearest drones observed (0..15, ≤ m − 1)               |
     | reference             | per task | payload reference spec (amplitudes, periods, speed, ...) |
     | goal                  | per task | formation radius schedule or window geometry             |

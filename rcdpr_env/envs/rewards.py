@@ -15,14 +15,20 @@ separation       −Σ_pairs max(0, 1 − d_ij / (1.5 · safe distance))
 cable_clearance  −Σ_pairs max(0, 1 − c_ij / 0.1 m)   (cable-cable segment distance)
 tracking         −(|p_d − p| / 0.05 m + |log(R_d Rᵀ)| / 0.05 rad)
 smoothness       −mean_i |a_i − a_i,prev|²   (actions in [−1, 1]²)
+termination      −1 on the step that ends the episode early (any reason), else 0
 ===============  ================================================================
+
+``termination`` prices ending the episode: where a task's penalties can outweigh the
+``alive`` bonus near a hard situation (``gap`` at the window), an agent that is not yet
+good would otherwise learn that an early end pays.
 
 Per-agent rewards (:func:`agent_rewards`, the PettingZoo face's rewards with
 ``agent_reward: local``) split the team reward so that drone i is credited with what
 its own cable does: the terms that are a mean over cables (tension balance,
 smoothness) give drone i its own summand, the pair penalties (separation, cable
 clearance) give each drone of a pair half the pair's penalty (times m, so that the
-mean is the sum), and the others (alive, margin, formation, tracking) are shared.
+mean is the sum), and the others (alive, margin, formation, tracking, termination)
+are shared.
 The mean over agents of the per-agent rewards is the team reward exactly.
 """
 
@@ -50,6 +56,7 @@ class RewardInputs:
     rotation_error: float
     action: Array  # (m, 2)
     previous_action: Array  # (m, 2)
+    terminated: bool = False  # the step ends the episode early
 
 
 def tension_balance(x: RewardInputs) -> float:
@@ -79,6 +86,7 @@ TERMS = {
     "cable_clearance": lambda x: _pair_penalty(x.cable_distances, 0.1),
     "tracking": lambda x: -(x.position_error / 0.05 + x.rotation_error / 0.05),
     "smoothness": lambda x: -float(np.mean(np.sum((x.action - x.previous_action) ** 2, axis=1))),
+    "termination": lambda x: -1.0 if x.terminated else 0.0,
 }
 
 

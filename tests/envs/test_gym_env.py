@@ -192,6 +192,7 @@ def test_reward_terms_sum_to_reward(task: str) -> None:
             "cable_clearance",
             "tracking",
             "smoothness",
+            "termination",
         }
         check_info(info, M, reward)
         assert not terminated and truncated is False
