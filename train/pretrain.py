@@ -16,6 +16,14 @@ start copies a baseline first:
    baseline's state distribution within seconds here (drones collide); DAgger teaches
    the recovery.
 3. The action log-std is set to ``log_std``; PPO then improves on the copy.
+With ``action_mode: offset`` the baseline (which commands rates) flies the same task
+through the rate interface, and each step is labelled with the offset action of the
+cable direction the baseline reaches ``lead`` later (the offset law's and the filter's
+lag, :func:`offset_lead_steps`): the clone then steers where the baseline goes. Entries
+28:30 of the observations (the last action) are the previous label. DAgger needs a
+baseline that can label the learner's states in its own interface, so it is refused
+there.
+
 4. For the first ``critic_rollouts`` rollouts of PPO only the critic learns
    (:class:`FrozenActor`): a fresh critic's advantages are noise, and PPO steps on
    them would walk the cloned policy away from the baseline before the critic can
@@ -119,6 +127,85 @@ class _Labeller:
         return actions
 
 
+def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
+    """The offset action ``(m, 2)`` that targets each cable's current reference direction.
+
+    The inverse of the offset interface's target (see ``TransportCore._offset_rates``):
+    polar angle and azimuth arc from the rest direction, in the action frame, divided by
+    ``max_offset`` and clipped to [−1, 1]. ``core`` may run either interface.
+    """
+    n = core.loop.n_ref
+    if core.task.action_frame == "payload":
+        n = n @ core.loop.reference_now().rotation
+    rest = core.rest_dirs
+    polar0 = np.arccos(np.clip(rest[:, 2], -1.0, 1.0))
+    azimuth0 = np.arctan2(rest[:, 1], rest[:, 0])
+    polar = np.arccos(np.clip(n[:, 2], -1.0, 1.0))
+    turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) - azimuth0)))
+    arc = turn * np.maximum(np.sin(polar0), 0.1)
+    return np.clip(np.stack([arc, polar - polar0], axis=1) / max_offset, -1.0, 1.0)
+
+
+def offset_lead_steps(core: TransportCore) -> int:
+    """Env steps by which an offset target leads the direction it produces: the offset
+    law's time constant ``1 / offset_gain`` plus the rate filter's ``2τ``."""
+    lag = 1.0 / core.task.offset_gain + 2.0 * core.task.action_time_constant
+    return max(0, round(lag / core.step_dt))
+
+
+def _collect_offset_labels(
+    task: str, env_overrides: Mapping[str, Any], baseline: str, episodes: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The baseline flies through the rate interface; labels are offset actions (above)."""
+    from agents.baselines import make_baseline
+    from train.evaluate import baseline_overrides
+
+    expert = make_baseline(baseline, task)
+    probe = TransportCore(task, **dict(env_overrides))  # the offset interface's parameters
+    core = TransportCore(task, **baseline_overrides(env_overrides))
+    lead, reach = offset_lead_steps(probe), probe.task.max_offset
+    observations, labels = [], []
+    try:
+        for k in range(episodes):
+            obs_episode: list[np.ndarray] = []
+            reached: list[np.ndarray] = []
+            run_episode(
+                core,
+                _ObservationTap(expert, obs_episode),
+                seed + k,
+                on_step=lambda c, a, o, store=reached: store.append(offset_coordinates(c, reach)),
+            )
+            targets = np.stack(reached)
+            index = np.minimum(np.arange(len(targets)) + lead, len(targets) - 1)
+            episode_labels = targets[index]
+            obs = np.stack(obs_episode)
+            previous = np.concatenate([np.zeros_like(episode_labels[:1]), episode_labels[:-1]])
+            obs[:, :, 28:30] = previous
+            observations.append(obs)
+            labels.append(episode_labels)
+    finally:
+        core.close()
+        probe.close()
+    return (
+        np.concatenate(observations).astype(np.float32),
+        np.concatenate(labels).astype(np.float32),
+    )
+
+
+class _ObservationTap:
+    """Wraps a policy and keeps the observations it is given."""
+
+    def __init__(self, policy: Policy, store: list[np.ndarray]) -> None:
+        self.policy, self.store = policy, store
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        self.policy.reset(core, seed)
+
+    def act(self, observations: np.ndarray, core: TransportCore) -> np.ndarray:
+        self.store.append(np.array(observations, dtype=np.float32))
+        return self.policy.act(observations, core)
+
+
 def collect(
     task: str,
     env_overrides: Mapping[str, Any],
@@ -130,9 +217,15 @@ def collect(
     """Per-step observations ``(N, m, obs_dim)`` and the baseline's actions ``(N, m, 2)``.
 
     Without ``learner`` the baseline flies; with one, the learner flies and the
-    baseline labels the visited states (DAgger).
+    baseline labels the visited states (DAgger). With ``action_mode: offset`` the labels
+    are offset actions (module docstring).
     """
     from agents.baselines import make_baseline
+
+    if env_overrides.get("action_mode") == "offset":
+        if learner is not None:
+            raise ConfigError("train.pretrain.dagger_rounds", "must be 0 with action_mode: offset")
+        return _collect_offset_labels(task, env_overrides, baseline, episodes, seed)
 
     expert = make_baseline(baseline, task)
     recorder: _Recorder | _Labeller = (

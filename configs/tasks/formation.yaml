@@ -17,10 +17,10 @@ task:
     change_every: 5.0               # s
     changes: 8
   reward_weights:
-    alive: 1.0
-    formation: 0.25                 # eq. 29 (radius error ~0.2 m) still earns > 0 per step: with
-                                    # 1.0 its per-step reward was < 0 and ending early paid
-    tension_balance: 0.5
+    alive: 3.0                      # eq. 29 (radius error ~0.2 m) still earns > 0 per step
+    formation: 1.0                  # the task: −(radius error / 0.1 m)
+    termination: 50.0               # an early end never pays more than trying
+    tension_balance: 0.2
     tension_margin: 1.0
     separation: 0.5
     cable_clearance: 0.5

@@ -26,8 +26,7 @@ task:
     thickness: 0.1                  # m
   reward_weights:
     alive: 1.0
-    formation: 0.2                  # excess width over the window (at 0.5 a team that had
-                                    # not shrunk yet earned < 0 per step near the window)
+    formation: 0.5                  # mean excess reach of the drones over the window
     termination: 50.0               # an early end (a wall, a collision) costs 50: ending
                                     # the episode never pays more than trying to pass
     tension_balance: 0.5

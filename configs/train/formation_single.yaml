@@ -4,6 +4,7 @@ train:
   mode: single
   env:
     action_mode: offset
+    max_offset: 0.8
   total_timesteps: 200000
   n_envs: 2
   vec_env: subproc

@@ -169,8 +169,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     half its pair penalties, the shared terms), whose mean is the team reward.
 
     The formation error is the radius error (``balance``, ``formation``) or, for
-    ``gap``, the excess of the team's half extent over the window's half width while the
-    payload is near the window.
+    ``gap``, the mean over drones of each drone's excess lateral reach over the window's
+    half width while the payload is within the resting radius + 1 m of the window.
 
     ## Starting State
 

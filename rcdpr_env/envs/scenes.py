@@ -169,6 +169,10 @@ class GapPath:
         return PayloadReference(position=pos, rotation=np.eye(3), velocity=vel, acceleration=acc)
 
 
+GAP_LOOKAHEAD = 1.0
+"""m beyond the resting radius, either side of the window, where ``gap`` scores the width."""
+
+
 class Scene:
     """A task's reference, goal and obstacles for one episode (re-drawn at reset).
 
@@ -300,13 +304,18 @@ class Scene:
         return np.array([target, radius - target, 0.0])
 
     def formation_error(self, t: float, payload_pos: Array, drone_pos: Array) -> float:
-        """Distance from the goal shape (m): radius error, or for ``gap`` the excess of the
-        team's half extent over the window's half width while the payload is within the
-        resting radius + 0.5 m of the window."""
+        """Distance from the goal shape (m): radius error, or for ``gap`` the mean over
+        drones of each drone's excess lateral reach over the window's half width
+        (``|y_i − y_w| + r − half_width``, when positive) while the payload is within
+        ``GAP_LOOKAHEAD`` + the resting radius of the window.
+
+        Each drone's own excess (not only the widest drone's) gives every drone a share
+        of the signal, and the lookahead leaves the team the seconds a shrink takes."""
         if self.task == "gap":
-            if abs(payload_pos[0] - self.window_x) > self.rest_radius + 0.5:
+            if abs(payload_pos[0] - self.window_x) > self.rest_radius + GAP_LOOKAHEAD:
                 return 0.0
-            return max(0.0, self.half_extent(drone_pos) - self.half_width)
+            reach = np.abs(drone_pos[:, 1] - self.window_y) + self.drone_radius
+            return float(np.mean(np.maximum(0.0, reach - self.half_width)))
         return abs(formation_radius(payload_pos, drone_pos) - self.target_radius(t))
 
     # ------------------------------------------------------------------ obstacles

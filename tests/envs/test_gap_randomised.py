@@ -17,7 +17,7 @@ from agents import FixedFrame, ShrinkBloom, ZeroWorld, run_episode
 from agents.base import Policy
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.scenes import WALL_NAMES, GapPath
+from rcdpr_env.envs.scenes import GAP_LOOKAHEAD, WALL_NAMES, GapPath
 from rcdpr_env.envs.tasks import default_task_dict
 
 M = 8
@@ -231,8 +231,9 @@ def test_wall_test_goal_vector_and_formation_error_use_the_episode_window() -> N
     drones = np.array([[wx, wy + 0.5, 1.6], [wx - 0.5, wy - 0.7, 1.6]])
     goal = s.goal_vector(0.0, payload, drones)
     np.testing.assert_allclose(goal, [0.3, hw, 0.7 + r])
-    assert s.formation_error(0.0, payload, drones) == pytest.approx(max(0.0, 0.7 + r - hw))
-    far = payload - np.array([s.rest_radius + 0.6, 0.0, 0.0])
+    own_excess = np.maximum(0.0, np.array([0.5, 0.7]) + r - hw)  # each drone's excess
+    assert s.formation_error(0.0, payload, drones) == pytest.approx(own_excess.mean())
+    far = payload - np.array([s.rest_radius + GAP_LOOKAHEAD + 0.31, 0.0, 0.0])
     assert s.formation_error(0.0, far, drones) == 0.0
     # The observed goal (entries 22:25 of every row) is that vector.
     obs, _ = core.reset(np.random.default_rng(2))
