@@ -169,12 +169,11 @@ def _collect_offset_labels(
         for k in range(episodes):
             obs_episode: list[np.ndarray] = []
             reached: list[np.ndarray] = []
-            run_episode(
-                core,
-                _ObservationTap(expert, obs_episode),
-                seed + k,
-                on_step=lambda c, a, o, store=reached: store.append(offset_coordinates(c, reach)),
-            )
+
+            def record(c: TransportCore, a: Any, o: Any, store: list[np.ndarray] = reached) -> None:
+                store.append(offset_coordinates(c, reach))
+
+            run_episode(core, _ObservationTap(expert, obs_episode), seed + k, on_step=record)
             targets = np.stack(reached)
             index = np.minimum(np.arange(len(targets)) + lead, len(targets) - 1)
             episode_labels = targets[index]
