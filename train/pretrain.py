@@ -19,8 +19,8 @@ start copies a baseline first:
 With ``action_mode: offset`` the baseline (which commands rates) flies the same task
 through the rate interface, and each step is labelled with the offset action of the
 cable direction the baseline reaches ``lead`` later (the offset law's and the filter's
-lag, :func:`offset_lead_steps`): the clone then steers where the baseline goes. Entries
-28:30 of the observations (the last action) are the previous label. DAgger needs a
+lag, :func:`offset_lead_steps`), and the labels replayed in the offset interface give
+the observations: the clone then steers where the baseline goes. DAgger needs a
 baseline that can label the learner's states in its own interface, so it is refused
 there.
 
@@ -156,53 +156,45 @@ def offset_lead_steps(core: TransportCore) -> int:
 def _collect_offset_labels(
     task: str, env_overrides: Mapping[str, Any], baseline: str, episodes: int, seed: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The baseline flies through the rate interface; labels are offset actions (above)."""
+    """Offset-interface demonstrations of a rate-commanding baseline (module docstring).
+
+    Per episode: the baseline flies through the rate interface and every step is
+    labelled with the offset of the direction its cables reach ``lead`` steps later;
+    then the labels are replayed, open loop, in the offset interface on the same seed,
+    and the observations recorded there are the ones paired with them. The learner is
+    thus fitted on observations of its own interface (own rates, own last action), not
+    on the baseline's.
+    """
     from agents.baselines import make_baseline
     from train.evaluate import baseline_overrides
 
     expert = make_baseline(baseline, task)
-    probe = TransportCore(task, **dict(env_overrides))  # the offset interface's parameters
-    core = TransportCore(task, **baseline_overrides(env_overrides))
-    lead, reach = offset_lead_steps(probe), probe.task.max_offset
+    learner_core = TransportCore(task, **dict(env_overrides))
+    expert_core = TransportCore(task, **baseline_overrides(env_overrides))
+    lead, reach = offset_lead_steps(learner_core), learner_core.task.max_offset
     observations, labels = [], []
     try:
         for k in range(episodes):
-            obs_episode: list[np.ndarray] = []
             reached: list[np.ndarray] = []
 
             def record(c: TransportCore, a: Any, o: Any, store: list[np.ndarray] = reached) -> None:
                 store.append(offset_coordinates(c, reach))
 
-            run_episode(core, _ObservationTap(expert, obs_episode), seed + k, on_step=record)
+            run_episode(expert_core, expert, seed + k, on_step=record)
             targets = np.stack(reached)
-            index = np.minimum(np.arange(len(targets)) + lead, len(targets) - 1)
-            episode_labels = targets[index]
-            obs = np.stack(obs_episode)
-            previous = np.concatenate([np.zeros_like(episode_labels[:1]), episode_labels[:-1]])
-            obs[:, :, 28:30] = previous
-            observations.append(obs)
-            labels.append(episode_labels)
+            episode_labels = targets[np.minimum(np.arange(len(targets)) + lead, len(targets) - 1)]
+            obs, _ = learner_core.reset(np.random.default_rng(seed + k))
+            for action in episode_labels:
+                observations.append(obs)
+                labels.append(action)
+                outcome = learner_core.step(action)
+                if outcome.terminated:
+                    break
+                obs = outcome.observations
     finally:
-        core.close()
-        probe.close()
-    return (
-        np.concatenate(observations).astype(np.float32),
-        np.concatenate(labels).astype(np.float32),
-    )
-
-
-class _ObservationTap:
-    """Wraps a policy and keeps the observations it is given."""
-
-    def __init__(self, policy: Policy, store: list[np.ndarray]) -> None:
-        self.policy, self.store = policy, store
-
-    def reset(self, core: TransportCore, seed: int | None) -> None:
-        self.policy.reset(core, seed)
-
-    def act(self, observations: np.ndarray, core: TransportCore) -> np.ndarray:
-        self.store.append(np.array(observations, dtype=np.float32))
-        return self.policy.act(observations, core)
+        expert_core.close()
+        learner_core.close()
+    return np.stack(observations).astype(np.float32), np.stack(labels).astype(np.float32)
 
 
 def collect(

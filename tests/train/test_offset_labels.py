@@ -36,7 +36,7 @@ def test_replayed_labels_pass_the_window_as_the_baseline_does() -> None:
     overrides = {"action_mode": "offset", "max_offset": 0.8}
     obs, labels = collect("gap", overrides, "shrink-bloom", 1, 1000)
     assert obs.shape == (400, 8, 36) and labels.shape == (400, 8, 2)
-    np.testing.assert_array_equal(obs[1:, :, 28:30], labels[:-1])  # last action = label
+    np.testing.assert_allclose(obs[1:, :, 28:30], labels[:-1], atol=1e-6)  # last action
     assert labels[:, :, 1].min() < -0.4  # the shrink is in the labels
     core = TransportCore("gap", **overrides)
     core.reset(np.random.default_rng(1000))
