@@ -346,9 +346,22 @@ def _smoothstep(x: float) -> float:
 BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback")
 
 
-def make_baseline(name: str, task: str | TaskConfig) -> Policy:
-    """Baseline ``name`` (one of :data:`BASELINES`) with its defaults for ``task``."""
+def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
+    """Baseline ``name`` (one of :data:`BASELINES`) with its defaults for ``task``.
+
+    ``options`` override the defaults (keyword arguments of the baseline's class, e.g.
+    ``window_margin`` of shrink-bloom); a wrong one raises ``ValueError`` naming it.
+    """
     task_name = task.name if isinstance(task, TaskConfig) else str(task)
+    if options:
+        if name not in ("shrink-bloom", "tension-feedback"):
+            raise ValueError(f"baseline {name!r} takes no options, got {sorted(options)}")
+        try:
+            if name == "shrink-bloom":
+                return ShrinkBloom(**{**SHRINK_BLOOM_DEFAULTS[task_name], **options})
+            return TensionFeedback(**options)
+        except TypeError as err:
+            raise ValueError(f"bad options for baseline {name!r}: {err}") from None
     if name == "zero":
         return ZeroWorld()
     if name == "fixed-frame":

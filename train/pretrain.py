@@ -53,6 +53,7 @@ PRETRAIN_KEYS = {
     "seed",
     "dagger_rounds",
     "critic_rollouts",
+    "baseline_options",
 }
 DEFAULTS: dict[str, Any] = {
     "episodes": 8,
@@ -63,6 +64,7 @@ DEFAULTS: dict[str, Any] = {
     "seed": 20_000,
     "dagger_rounds": 0,
     "critic_rollouts": 0,
+    "baseline_options": {},
 }
 
 
@@ -75,6 +77,8 @@ def check_pretrain(spec: Mapping[str, Any]) -> None:
             )
     if spec and "baseline" not in spec:
         raise ConfigError("train.pretrain.baseline", "missing (e.g. greedy)")
+    if not isinstance(spec.get("baseline_options", {}), Mapping):
+        raise ConfigError("train.pretrain.baseline_options", "must be a mapping")
     for key in ("episodes", "epochs", "batch_size", "dagger_rounds", "critic_rollouts"):
         value = spec.get(key, DEFAULTS.get(key, 1))
         smallest = 0 if key in ("dagger_rounds", "critic_rollouts") else 1
@@ -154,7 +158,12 @@ def offset_lead_steps(core: TransportCore) -> int:
 
 
 def _collect_offset_labels(
-    task: str, env_overrides: Mapping[str, Any], baseline: str, episodes: int, seed: int
+    task: str,
+    env_overrides: Mapping[str, Any],
+    baseline: str,
+    episodes: int,
+    seed: int,
+    options: Mapping[str, Any],
 ) -> tuple[np.ndarray, np.ndarray]:
     """Offset-interface demonstrations of a rate-commanding baseline (module docstring).
 
@@ -168,7 +177,7 @@ def _collect_offset_labels(
     from agents.baselines import make_baseline
     from train.evaluate import baseline_overrides
 
-    expert = make_baseline(baseline, task)
+    expert = make_baseline(baseline, task, **options)
     learner_core = TransportCore(task, **dict(env_overrides))
     expert_core = TransportCore(task, **baseline_overrides(env_overrides))
     lead, reach = offset_lead_steps(learner_core), learner_core.task.max_offset
@@ -204,6 +213,7 @@ def collect(
     episodes: int,
     seed: int,
     learner: Policy | None = None,
+    options: Mapping[str, Any] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per-step observations ``(N, m, obs_dim)`` and the baseline's actions ``(N, m, 2)``.
 
@@ -216,9 +226,9 @@ def collect(
     if env_overrides.get("action_mode") == "offset":
         if learner is not None:
             raise ConfigError("train.pretrain.dagger_rounds", "must be 0 with action_mode: offset")
-        return _collect_offset_labels(task, env_overrides, baseline, episodes, seed)
+        return _collect_offset_labels(task, env_overrides, baseline, episodes, seed, options or {})
 
-    expert = make_baseline(baseline, task)
+    expert = make_baseline(baseline, task, **dict(options or {}))
     recorder: _Recorder | _Labeller = (
         _Recorder(expert) if learner is None else _Labeller(learner, expert)
     )
@@ -276,7 +286,8 @@ def warm_start(
             return obs.reshape(-1, obs.shape[-1]), act.reshape(-1, 2)
         return obs.reshape(obs.shape[0], -1), act.reshape(act.shape[0], -1)
 
-    x, y = flatten(*collect(task, env_overrides, baseline, episodes, seed))
+    options = dict(p["baseline_options"])
+    x, y = flatten(*collect(task, env_overrides, baseline, episodes, seed, options=options))
     if vecnorm is not None and vecnorm.norm_obs:
         vecnorm.obs_rms.mean = x.mean(axis=0).astype(np.float64)
         vecnorm.obs_rms.var = x.var(axis=0).astype(np.float64)
@@ -294,7 +305,7 @@ def warm_start(
         learner = LearnedPolicy(model, norm, "dagger", task)
         round_seed = seed + (r + 1) * 1000
         xr, yr = flatten(
-            *collect(task, env_overrides, baseline, episodes, round_seed, learner=learner)
+            *collect(task, env_overrides, baseline, episodes, round_seed, learner, options=options)
         )
         x, y = np.concatenate([x, xr]), np.concatenate([y, yr])
         history.append(_fit(model, normalised(x), y, p, round_seed))

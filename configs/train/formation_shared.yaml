@@ -1,31 +1,40 @@
-# The shipped formation policy: PPO with one policy shared by the 8 drones (PettingZoo API,
-# parameter sharing), team reward, offset action interface (docs/learning.md says why).
+# The shipped formation policy: PPO shared by the 8 drones, team reward, offset action
+# interface, warm-started by cloning the closed-loop shrink/bloom baseline (its rates
+# relabelled as offsets and replayed in the offset interface), then improved by PPO on the
+# task reward. It does not beat shrink/bloom's formation error (README).
 # Reproduce: rcdpr-train --config formation_shared --run-dir runs/formation_shared
 train:
   task: formation
   mode: shared
   algo: ppo
   env:
-    action_mode: offset               # a = target deviation of the cable from rest (±max_offset)
-    max_offset: 0.8                   # rad: the formation task needs shrinks of up to 0.6 rad
-  total_timesteps: 1600000            # drone steps (8 per env step)
+    action_mode: offset
+    max_offset: 0.8                   # rad: radii down to 0.65 m need 0.55 rad of shrink
+  total_timesteps: 1200000            # drone steps (8 per env step): 150k env steps
   n_envs: 4
-  vec_env: batched                    # one process; same trajectories as dummy / subproc
+  vec_env: batched
   seed: 0
-  normalize_obs: false                # the observations are O(1) by design
+  normalize_obs: false
   normalize_reward: true
-  checkpoint_every: 200000
-  eval_every: 200000
+  checkpoint_every: 400000
+  eval_every: 100000
   eval_episodes: 3
-  eval_seed: 10000                    # tuning seeds; the README's table uses 1000..1004
+  eval_seed: 10000
   eval_baselines: [fixed-frame, shrink-bloom]
+  pretrain:
+    baseline: shrink-bloom
+    episodes: 32                      # seeds 20000..20031, disjoint from training and eval
+    epochs: 40
+    log_std: -2.3
+    seed: 20000
+    critic_rollouts: 5                # the critic learns alone for 5 rollouts first
   ppo:
-    learning_rate: 3.0e-4
-    n_steps: 128                      # per drone slot: 4 envs x 8 drones x 128 = 4096 per update
+    learning_rate: 1.0e-4
+    n_steps: 128
     batch_size: 1024
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.6}
+    policy_kwargs: {net_arch: [64, 64]}

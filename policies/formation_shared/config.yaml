@@ -5,14 +5,14 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
-  total_timesteps: 1600000
+  total_timesteps: 1200000
   n_envs: 4
   vec_env: batched
   seed: 0
   normalize_obs: false
   normalize_reward: true
   checkpoint_every: 400000
-  eval_every: 200000
+  eval_every: 100000
   eval_episodes: 3
   eval_seed: 10000
   eval_baselines:
@@ -21,7 +21,7 @@ train:
   device: cpu
   torch_threads: 1
   ppo:
-    learning_rate: 0.0003
+    learning_rate: 0.0001
     n_steps: 128
     batch_size: 1024
     n_epochs: 5
@@ -33,6 +33,11 @@ train:
       net_arch:
       - 64
       - 64
-      log_std_init: -1.6
   sac: {}
-  pretrain: {}
+  pretrain:
+    baseline: shrink-bloom
+    episodes: 32
+    epochs: 40
+    log_std: -2.3
+    seed: 20000
+    critic_rollouts: 5
