@@ -4,13 +4,12 @@ rcdpr_env alone acts exactly as :class:`agents.learned.LearnedPolicy` does."""
 from __future__ import annotations
 
 import importlib.util
-import subprocess
 import sys
 from types import ModuleType
 
 import numpy as np
 import pytest
-from train_cli_testlib import REPO, TIMEOUT_S, Run, cli_env
+from train_cli_testlib import REPO, Run, run_in_repo
 
 from agents.learned import LearnedPolicy
 from train.evaluate import evaluate
@@ -61,15 +60,7 @@ def test_the_example_script_needs_neither_agents_nor_train(shared_run: Run) -> N
         "    assert not exit.code, exit.code\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('agents', 'train')))\n"
     )
-    result = subprocess.run(
-        [sys.executable, "-c", code],
-        cwd=REPO,
-        env=cli_env(),
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
-        check=False,
-    )
+    result = run_in_repo([sys.executable, "-c", code])
     assert result.returncode == 0, result.stderr[-3000:]
     lines = result.stdout.strip().splitlines()
     assert "episode reward" in lines[-2] and "(seed 5)" in lines[-2]

@@ -1,26 +1,33 @@
-"""The trained balance policy shipped in ``policies/balance_shared`` loads and fits the env."""
+"""The trained policies shipped in ``policies/`` load, fit their task and do what the README
+says on a seed never used in training (the claims are checked, not only the loading)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
+from agents import FixedFrame, run_episode
 from agents.learned import LearnedPolicy
 from rcdpr_env.envs.core import TransportCore
 
-SHIPPED = Path(__file__).resolve().parents[2] / "policies" / "balance_shared"
+POLICIES = Path(__file__).resolve().parents[2] / "policies"
 
 
-def test_shipped_policy_loads_and_acts_on_its_task() -> None:
-    """Its config names the balance task; it is a shared policy with normalisation whose
-    spaces fit the task's env, and it returns bounded, deterministic actions."""
-    config = yaml.safe_load((SHIPPED / "config.yaml").read_text())["train"]
-    assert config["task"] == "balance" and config["mode"] == "shared"
-    policy = LearnedPolicy.load(SHIPPED)
-    assert policy.shared and policy.norm is not None and policy.task == "balance"
-    core = TransportCore("balance", **policy.env_overrides)
+@pytest.mark.parametrize("name", ["balance_shared", "formation_shared"])
+def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
+    """Its config names its task; it is a shared policy whose spaces fit the task's env
+    in its training configuration, and it returns bounded, deterministic actions."""
+    folder = POLICIES / name
+    config = yaml.safe_load((folder / "config.yaml").read_text())["train"]
+    task = name.split("_")[0]
+    assert config["task"] == task and config["mode"] == "shared"
+    policy = LearnedPolicy.load(folder)
+    assert policy.shared and policy.task == task
+    assert policy.env_overrides.get("action_mode") == "offset"
+    core = TransportCore(task, **policy.env_overrides)
     obs, _ = core.reset(np.random.default_rng(0))
     policy.reset(core, 0)
     actions = policy.act(obs, core)
@@ -28,3 +35,16 @@ def test_shipped_policy_loads_and_acts_on_its_task() -> None:
     assert np.all(np.abs(actions) <= 1.0)
     np.testing.assert_array_equal(actions, policy.act(obs, core))
     core.close()
+
+
+@pytest.mark.slow
+def test_shipped_balance_policy_beats_eq29_on_a_held_out_seed() -> None:
+    """Seed 1004 (an evaluation seed of the README's table): the whole episode, a lower
+    tension-balance cost and a higher reward than eq. (29), payload error within 1.5×."""
+    policy = LearnedPolicy.load(POLICIES / "balance_shared")
+    learned = run_episode(TransportCore("balance", **policy.env_overrides), policy, 1004)
+    fixed = run_episode(TransportCore("balance"), FixedFrame(), 1004)
+    assert learned.steps == fixed.steps == 400 and learned.termination_reason is None
+    assert learned.tension_balance_cost < 0.5 * fixed.tension_balance_cost
+    assert learned.total_reward > fixed.total_reward + 100
+    assert learned.mean_position_error < 1.5 * fixed.mean_position_error

@@ -64,8 +64,13 @@ def cli_command(command: str, *args: Any) -> list[str]:
 
 def run_cli(command: str, *args: Any, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
     """Run ``train.cli COMMAND`` to completion, capturing its output."""
+    return run_in_repo(cli_command(command, *args), timeout)
+
+
+def run_in_repo(argv: list[str], timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
+    """Run ``argv`` from the repository root with :func:`cli_env`, capturing its output."""
     return subprocess.run(
-        cli_command(command, *args),
+        argv,
         cwd=REPO,
         env=cli_env(),
         capture_output=True,
