@@ -150,7 +150,7 @@ class LearnedPolicy:
     @property
     def centralised(self) -> bool:
         """True for a mappo policy (centralised critic): it observes ``[obs_i | state]``."""
-        return getattr(self.model.policy, "own_obs_dim", None) is not None
+        return getattr(getattr(self.model, "policy", None), "own_obs_dim", None) is not None
 
     def reset(self, core: Any, seed: int | None) -> None:
         """Check the spaces against the core; the policy itself is stateless."""

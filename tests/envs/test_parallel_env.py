@@ -107,10 +107,11 @@ def test_rewards_and_infos_per_agent() -> None:
         assert not np.shares_memory(infos[x]["tension_cmd"], infos[y]["tension_cmd"])
         assert infos[x]["reward_terms"] is not infos[y]["reward_terms"]
     before = infos["drone_1"]["tension_cmd"].copy()
+    alive = infos["drone_1"]["reward_terms"]["alive"]
     infos["drone_0"]["tension_cmd"][:] = -1.0
     infos["drone_0"]["reward_terms"]["alive"] = 99.0
     np.testing.assert_array_equal(infos["drone_1"]["tension_cmd"], before)
-    assert infos["drone_1"]["reward_terms"]["alive"] == 1.0
+    assert infos["drone_1"]["reward_terms"]["alive"] == alive != 99.0
 
 
 def test_observations_do_not_share_memory_between_steps() -> None:

@@ -91,6 +91,8 @@ def single_run(tmp_path_factory: pytest.TempPathFactory) -> Run:
         f"eval_every={SINGLE_STEPS}",
         "-o",
         "eval_baselines=[fixed-frame]",
+        "-o",
+        "normalize_obs=true",  # off in the shipped configs; on here, so that its files are tested
     )
     assert_ok(result)
     return Run(run_dir, result)

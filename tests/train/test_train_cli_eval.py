@@ -75,7 +75,11 @@ def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_p
         "episodes": 1,
         "seed": 7,
         "env_overrides": {},
-        "policy_env_overrides": {label: {} for label in labels},  # demo: the defaults
+        # demo: the task's defaults but the offset interface; the baselines keep the rates
+        "policy_env_overrides": {
+            **{label: {} for label in BASELINES},
+            shared_run.run_dir.name: {"action_mode": "offset"},
+        },
         "env_differences": {shared_run.run_dir.name: {}},
     }
     assert list(data["policies"]) == labels
@@ -111,8 +115,11 @@ def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_p
     # results.md: a Markdown table, one row per policy (also printed)
     md = (out / "results.md").read_text().splitlines()
     assert md[0].startswith("| policy | episode_reward |") and md[1].startswith("|---")
-    assert [line.split("|")[1].strip() for line in md[2:]] == labels
+    rows_md = [line for line in md[2:] if line.startswith("|")]
+    assert [line.split("|")[1].strip() for line in rows_md] == labels
     assert md[0] in result.stdout
+    # the note under the table: the learned policy ran in its training configuration
+    assert f"{shared_run.run_dir.name}: action_mode=offset (as trained)" in md[-1]
 
     # one episode plot per policy
     for label in labels:

@@ -58,13 +58,16 @@ def _assert_logged(run_dir: Path, steps: list[int]) -> None:
     header, rows = read_progress(run_dir)
     assert any(k.startswith("reward_terms/") for k in header), header
     assert "reward_terms/tension_balance" in header
-    assert any(k.startswith(("termination/", "rollout/")) for k in header), header
+    # No episode ends within this tiny run (the demo's policy keeps the team whole), so
+    # no termination/ or rollout/ keys: test_episode_info_logger_counts_each_env_once
+    # checks those records.
     assert progress_steps(run_dir) == steps
     reward_terms = [float(r["reward_terms/tension_balance"]) for r in rows]
     assert all(np.isfinite(reward_terms))
     tags = tensorboard_scalar_tags(run_dir)
     assert "reward_terms/tension_balance" in tags, sorted(tags)
-    assert any(t.startswith(("termination/", "rollout/")) for t in tags), sorted(tags)
+    reward_keys = {k for k in header if k.startswith("reward_terms/")}
+    assert reward_keys <= tags, sorted(reward_keys - tags)  # every term in TensorBoard too
 
 
 def test_shared_mode_run_folder(shared_run: Run) -> None:
@@ -79,20 +82,25 @@ def test_shared_mode_run_folder(shared_run: Run) -> None:
     assert saved["total_timesteps"] == SHARED_STEPS and saved["checkpoint_every"] == 256
     assert saved["n_envs"] == 1 and saved["vec_env"] == "dummy" and saved["eval_episodes"] == 0
     assert saved["ppo"] == {
+        "learning_rate": 3e-4,  # from demo.yaml
         "n_steps": 32,
         "batch_size": 64,
         "n_epochs": 2,
-        "gamma": 0.98,  # from demo.yaml
-        "policy_kwargs": {"net_arch": [64, 64]},
+        "gamma": 0.99,  # from demo.yaml
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [64, 64], "log_std_init": -1.6},
     }
-    assert saved["eval_every"] == 1_000_000  # from demo.yaml
+    assert saved["env"] == {"action_mode": "offset"}  # from demo.yaml
+    assert saved["eval_every"] == 10_000_000  # from demo.yaml
 
     # model.zip: one shared policy, per-drone spaces, the whole step count
     model = PPO.load(run_dir / "model.zip", device="cpu")
     assert model.num_timesteps == SHARED_STEPS
     assert model.observation_space.shape == (OBS_DIM,)
     assert model.action_space.shape == (2,)
-    assert model.n_steps == 32 and model.batch_size == 64 and model.gamma == pytest.approx(0.98)
+    assert model.n_steps == 32 and model.batch_size == 64 and model.gamma == pytest.approx(0.99)
 
     norm = _obs_norm(run_dir)
     assert bool(norm["enabled"])
@@ -115,7 +123,7 @@ def test_single_mode_run_folder(single_run: Run) -> None:
 
     saved = _saved_config(run_dir)
     assert saved["mode"] == "single" and saved["task"] == "balance"
-    assert saved["env"] == {"num_drones": 4}
+    assert saved["env"] == {"action_mode": "offset", "num_drones": 4}
     assert saved["n_envs"] == 2 and saved["total_timesteps"] == SINGLE_STEPS
     lr = saved["ppo"]["learning_rate"]
     assert isinstance(lr, float) and lr == pytest.approx(1e-4)  # "1e-4" parsed as a float

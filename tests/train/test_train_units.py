@@ -48,8 +48,8 @@ def test_overrides_are_yaml_typed_and_nested() -> None:
     cfg = load_train_config(
         "demo",
         [
-            "ppo.learning_rate=1e-4",
-            "n_envs=4",
+            "ppo.target_kl=1e-2",
+            "n_envs=3",
             "normalize_obs=false",
             "env.num_drones=4",
             "env.reward_weights.tracking=2",
@@ -59,19 +59,19 @@ def test_overrides_are_yaml_typed_and_nested() -> None:
             "seed=7",
         ],
     )
-    assert cfg.ppo["learning_rate"] == 1e-4 and isinstance(cfg.ppo["learning_rate"], float)
-    assert cfg.n_envs == 4 and isinstance(cfg.n_envs, int)
+    assert cfg.ppo["target_kl"] == 1e-2 and isinstance(cfg.ppo["target_kl"], float)
+    assert cfg.n_envs == 3 and isinstance(cfg.n_envs, int)
     assert cfg.normalize_obs is False
-    assert cfg.env == {"num_drones": 4, "reward_weights": {"tracking": 2}}
+    assert cfg.env == {"action_mode": "offset", "num_drones": 4, "reward_weights": {"tracking": 2}}
     assert cfg.eval_baselines == ("zero", "greedy")
-    assert cfg.ppo["policy_kwargs"] == {"net_arch": [32, 32]}
+    assert cfg.ppo["policy_kwargs"] == {"net_arch": [32, 32], "log_std_init": -1.6}  # merged
     assert cfg.vec_env == "dummy" and cfg.seed == 7
     # everything not overridden is demo.yaml's
     assert cfg.ppo["n_steps"] == base.ppo["n_steps"] == 128
-    assert cfg.ppo["gamma"] == base.ppo["gamma"] == 0.98
-    assert cfg.total_timesteps == base.total_timesteps == 16384
+    assert cfg.ppo["gamma"] == base.ppo["gamma"] == 0.99
+    assert cfg.total_timesteps == base.total_timesteps == 400_000
     assert cfg.mode == "shared" and cfg.normalize_reward is True
-    assert "learning_rate" not in base.ppo and base.n_envs == 2  # the file is untouched
+    assert "target_kl" not in base.ppo and base.n_envs == 4  # the file is untouched
 
 
 def test_override_order_prefix_and_sources(tmp_path: Path) -> None:

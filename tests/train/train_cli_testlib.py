@@ -47,6 +47,8 @@ TINY = (
     "ppo.n_epochs=2",
     "-o",
     "eval_episodes=0",
+    "-o",
+    "normalize_obs=true",  # off in the shipped configs; on here, so that its files are tested
 )
 """Overrides that make any training config a run of seconds (add total_timesteps)."""
 
