@@ -50,10 +50,10 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
 
     ## Observation Space
 
-    Per agent ``Box(-10, 10, (obs_dim,), float32)`` with ``obs_dim = 28 + 3k``
-    (``k = neighbours``, 2 by default: 34): the agent's own row of the observation
+    Per agent ``Box(-10, 10, (obs_dim,), float32)`` with ``obs_dim = 30 + 3k``
+    (``k = neighbours``, 2 by default: 36): the agent's own row of the observation
     table of the Gymnasium env card (shared payload error and twist, own cable, own
-    tension, goal, own rate, k nearest neighbours). Every agent gets its own array.
+    tension, goal, own rate, own last action, k nearest neighbours). Every agent gets its own array.
 
     ``state()`` is the global observation, the concatenation of every agent's row,
     drone 0 first: ``state_space = Box(-10, 10, (m · obs_dim,), float32)``, equal to
