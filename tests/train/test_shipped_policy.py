@@ -16,7 +16,7 @@ from rcdpr_env.envs.core import TransportCore
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 
 
-@pytest.mark.parametrize("name", ["balance_shared", "formation_shared"])
+@pytest.mark.parametrize("name", ["balance_shared", "balance_mappo", "formation_shared"])
 def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
     """Its config names its task; it is a shared policy whose spaces fit the task's env
     in its training configuration, and it returns bounded, deterministic actions."""
@@ -38,10 +38,11 @@ def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
 
 
 @pytest.mark.slow
-def test_shipped_balance_policy_beats_eq29_on_a_held_out_seed() -> None:
+@pytest.mark.parametrize("name", ["balance_shared", "balance_mappo"])
+def test_shipped_balance_policy_beats_eq29_on_a_held_out_seed(name: str) -> None:
     """Seed 1004 (an evaluation seed of the README's table): the whole episode, a lower
     tension-balance cost and a higher reward than eq. (29), payload error within 1.5×."""
-    policy = LearnedPolicy.load(POLICIES / "balance_shared")
+    policy = LearnedPolicy.load(POLICIES / name)
     learned = run_episode(TransportCore("balance", **policy.env_overrides), policy, 1004)
     fixed = run_episode(TransportCore("balance"), FixedFrame(), 1004)
     assert learned.steps == fixed.steps == 400 and learned.termination_reason is None
