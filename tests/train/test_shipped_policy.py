@@ -16,7 +16,9 @@ from rcdpr_env.envs.core import TransportCore
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 
 
-@pytest.mark.parametrize("name", ["balance_shared", "balance_mappo", "formation_shared"])
+@pytest.mark.parametrize(
+    "name", ["balance_shared", "balance_mappo", "formation_shared", "formation_mappo", "gap_mappo"]
+)
 def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
     """Its config names its task; it is a shared policy whose spaces fit the task's env
     in its training configuration, and it returns bounded, deterministic actions."""
@@ -49,3 +51,15 @@ def test_shipped_balance_policy_beats_eq29_on_a_held_out_seed(name: str) -> None
     assert learned.tension_balance_cost < 0.5 * fixed.tension_balance_cost
     assert learned.total_reward > fixed.total_reward + 100
     assert learned.mean_position_error < 1.5 * fixed.mean_position_error
+
+
+@pytest.mark.slow
+def test_shipped_gap_policy_passes_the_window_where_eq29_hits_it() -> None:
+    """Seed 1004 (an evaluation seed; its window is 0.82 m half wide, the resting team
+    1.13 m): the learned team passes and runs to the time limit, eq. (29) hits the wall."""
+    policy = LearnedPolicy.load(POLICIES / "gap_mappo")
+    learned = run_episode(TransportCore("gap", **policy.env_overrides), policy, 1004)
+    fixed = run_episode(TransportCore("gap"), FixedFrame(), 1004)
+    assert fixed.termination_reason == "wall_collision"
+    assert learned.steps == 400 and learned.termination_reason is None
+    assert learned.total_reward > fixed.total_reward + 100
