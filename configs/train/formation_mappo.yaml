@@ -1,7 +1,8 @@
 # The shipped formation policy (policies/formation_mappo): MAPPO-style PPO (centralised
-# critic), offset action interface, team reward, from scratch. Highest episode reward on
-# the evaluation seeds, but a larger formation error than shrink/bloom's (README).
+# critic), offset action interface, team reward, from scratch. Highest episode reward and
+# lowest formation error on the evaluation seeds; its payload error is 2x shrink/bloom's.
 # Reproduce: rcdpr-train --config formation_mappo --run-dir runs/formation_mappo
+# (the shipped run went to 1.6 M drone steps, then on to 2.4 M with --resume).
 train:
   task: formation
   mode: shared
@@ -9,7 +10,7 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
-  total_timesteps: 1600000
+  total_timesteps: 2400000
   n_envs: 4
   vec_env: batched
   seed: 0
