@@ -141,9 +141,7 @@ def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
     n = core.loop.n_ref
     if core.task.action_frame == "payload":
         n = n @ core.loop.reference_now().rotation
-    rest = core.rest_dirs
-    polar0 = np.arccos(np.clip(rest[:, 2], -1.0, 1.0))
-    azimuth0 = np.arctan2(rest[:, 1], rest[:, 0])
+    polar0, azimuth0 = core.rest_polar, core.rest_azimuth
     polar = np.arccos(np.clip(n[:, 2], -1.0, 1.0))
     turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) - azimuth0)))
     arc = turn * np.maximum(np.sin(polar0), 0.1)

@@ -69,11 +69,11 @@ class StackedAgentsEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One parallel step with row i of ``action`` for drone i."""
         actions = {a: action[i] for i, a in enumerate(self.agent_names)}
-        obs, rewards, terms, truncs, infos = self.penv.step(actions)
+        obs, _, terms, truncs, infos = self.penv.step(actions)
         first = self.agent_names[0]
         return (
             self._stack(obs),
-            float(np.mean([rewards[a] for a in self.agent_names])),  # the team reward
+            float(sum(infos[first]["reward_terms"].values())),  # the team reward, exactly
             bool(any(terms.values())),
             bool(any(truncs.values())),
             infos[first],

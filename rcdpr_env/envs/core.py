@@ -137,6 +137,8 @@ class TransportCore:
         # Rest cable directions in the action frame (payload frame: the system's; world
         # frame: the same, since every episode starts with the payload level).
         self.rest_dirs = np.asarray(sys_cfg.cable_dirs, dtype=float)
+        self.rest_polar = np.arccos(np.clip(self.rest_dirs[:, 2], -1.0, 1.0))  # from the z axis
+        self.rest_azimuth = np.arctan2(self.rest_dirs[:, 1], self.rest_dirs[:, 0])
         self.rates = FilteredRates(
             self.num_agents, self.task.action_frame, self.task.action_time_constant, self.control_dt
         )
@@ -247,9 +249,7 @@ class TransportCore:
         motion, and zero once the cable is on target: the zero action holds the rest
         direction, i.e. eq. (29) from the rest formation of every reset.
         """
-        rest = self.rest_dirs
-        polar = np.arccos(np.clip(rest[:, 2], -1.0, 1.0))
-        azimuth = np.arctan2(rest[:, 1], rest[:, 0])
+        polar, azimuth = self.rest_polar, self.rest_azimuth
         reach = self.task.max_offset
         polar_t = np.clip(polar + reach * actions[:, 1], 0.0, np.pi)
         azimuth_t = azimuth + reach * actions[:, 0] / np.maximum(np.sin(polar), 0.1)

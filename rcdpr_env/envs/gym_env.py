@@ -160,10 +160,11 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | smoothness      | −mean_i \|a_i − a_i,prev\|² (clipped actions)                    |
     | termination     | −1 on the step that ends the episode early (any reason), else 0  |
 
-    Every task's per-step reward is positive for eq. (29) (the ``formation`` weight is
-    0.25 for that reason: at 1.0 the radius error made eq. (29)'s per-step reward
-    negative, and ending the episode early paid more than any behaviour a learner
-    finds first). ``info["agent_rewards"]`` (m,) is each drone's reward: the team
+    Every task's per-step reward is positive for eq. (29) (``formation``: alive 3.0
+    against its radius error of about 0.2 m; with alive 1.0 the per-step reward was
+    negative, and ending the episode early paid more than any behaviour a learner finds
+    first), and ``termination`` (weight 50 on ``formation`` and ``gap``) prices an early
+    end. ``info["agent_rewards"]`` (m,) is each drone's reward: the team
     reward by default; with ``agent_reward: local`` drone i's own share
     (:func:`rcdpr_env.envs.rewards.agent_rewards`: its summand of the per-cable means,
     half its pair penalties, the shared terms), whose mean is the team reward.
