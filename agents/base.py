@@ -154,7 +154,7 @@ def run_episode(
             on_step(core, actions, out)
         obs = out.observations
         if out.terminated:
-            reason = info["termination_reason"]
+            reason = info["termination_reason"] or None
             break
     return EpisodeStats(
         total_reward=total,

@@ -9,6 +9,11 @@ environment classes are imported only when an env is made)::
     env = gymnasium.make("rcdpr_env/CableTransport-v0", task="balance")
     vec = gymnasium.make_vec("rcdpr_env/CableTransport-v0", num_envs=16)  # batched
     par = rcdpr_env.parallel_env(task="gap")
+    aec = rcdpr_env.env(task="gap")  # PettingZoo AEC
+
+In a process that has not imported ``rcdpr_env`` (a remote worker, a CLI given an env
+id), the module-qualified id ``"rcdpr_env:rcdpr_env/CableTransport-v0"`` imports it
+first: Gymnasium 1.x has no plugin entry points that would register it unasked.
 """
 
 from __future__ import annotations
@@ -18,6 +23,8 @@ from typing import TYPE_CHECKING, Any
 import gymnasium
 
 if TYPE_CHECKING:
+    from pettingzoo import AECEnv
+
     from rcdpr_env.envs.parallel_env import CableTransportParallelEnv
 
 __version__ = "0.1.0"
@@ -42,4 +49,12 @@ def parallel_env(task: str = "balance", **overrides: Any) -> CableTransportParal
     return CableTransportParallelEnv(task, **overrides)
 
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "parallel_env"]
+def env(task: str = "balance", **overrides: Any) -> AECEnv:
+    """The PettingZoo AEC env of ``task``: :func:`parallel_env` through PettingZoo's
+    ``parallel_to_aec`` (drones act in turn; the physics step runs after the last)."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(task, **overrides))
+
+
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__", "env", "parallel_env"]

@@ -71,6 +71,27 @@ class ConfigError(ValueError):
         return f"{self.path}: {self.message}"
 
 
+class UnknownKeyError(ConfigError, TypeError):
+    """An unknown config key. Also a ``TypeError``, what Python raises for an unexpected
+    keyword argument: clients that probe an env constructor with optional keywords
+    (TorchRL's ``GymEnv`` with ``frameskip``) catch that and retry without them.
+
+    Like any ``TypeError`` it can be rebuilt from its message alone, as
+    ``gymnasium.make`` does to add the env id: ``path`` is then read back from the
+    ``"path: message"`` text.
+    """
+
+    def __init__(self, path: str, message: str | None = None) -> None:
+        if message is None:
+            head, sep, tail = path.partition(": ")
+            dotted = head.replace(".", "_").isidentifier()
+            path, message = (head, tail) if sep and dotted else ("", path)
+        super().__init__(path, message)
+
+    def __str__(self) -> str:
+        return super().__str__() if self.path else self.message
+
+
 # ----------------------------------------------------------------------------- value helpers
 
 
@@ -524,7 +545,7 @@ def _check_keys(
         raise ConfigError(path, f"must be a mapping, got {type(section).__name__}")
     for key in section:
         if key not in allowed:
-            raise ConfigError(
+            raise UnknownKeyError(
                 f"{path}.{key}", f"unknown key {key!r}; allowed keys: {', '.join(sorted(allowed))}"
             )
     for key in required:
@@ -716,7 +737,7 @@ def _apply_override(raw: dict[str, Any], key: str, value: object) -> None:
         where = ".".join(["system", *parts[:depth]])
         allowed = _SCHEMA[section]
         if part not in allowed:
-            raise ConfigError(
+            raise UnknownKeyError(
                 f"{where}.{part}",
                 f"override {key!r}: unknown key; allowed keys: {', '.join(sorted(allowed))}",
             )

@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
+from rcdpr_env.envs.rewards import info_key
 from train.checkpoints import save_checkpoint
 
 
@@ -29,8 +31,9 @@ class EpisodeInfoLogger(BaseCallback):
         for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
             if info.get("agent_index", 0) != 0:
                 continue
-            for name, value in info.get("reward_terms", {}).items():
-                self.terms[name].append(value)
+            for name in REWARD_TERMS:
+                if info_key(name) in info:
+                    self.terms[name].append(float(info[info_key(name)]))
             if done:
                 self.reasons[info.get("termination_reason") or "time_limit"] += 1
         return True

@@ -27,6 +27,7 @@ from stable_baselines3.common.vec_env import (
 )
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from train.config import TrainConfig
 from train.mappo import own_and_state
@@ -73,7 +74,7 @@ class StackedAgentsEnv(gym.Env):
         first = self.agent_names[0]
         return (
             self._stack(obs),
-            float(sum(infos[first]["reward_terms"].values())),  # the team reward, exactly
+            float(sum(terms_from_info(infos[first]).values())),  # the team reward, exactly
             bool(any(terms.values())),
             bool(any(truncs.values())),
             infos[first],

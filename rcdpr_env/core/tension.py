@@ -207,6 +207,11 @@ class OsqpTensionSolver(_BoundedProblem):
         relax_weight: float = 1e4,
     ) -> None:
         super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+        # Last (x, y) of each workspace: what a rebuilt copy warm-starts from.
+        self._last: dict[str, tuple[Array, Array]] = {}
+        self._setup_workspaces()
+
+    def _setup_workspaces(self) -> None:
         m, n = self.m, self.n
         # Exact: columns j hold rows [0..n-1] (A[:, j]) and row n + j (identity).
         rows = np.concatenate([np.r_[np.arange(n), n + j] for j in range(m)])
@@ -236,6 +241,22 @@ class OsqpTensionSolver(_BoundedProblem):
             u=np.r_[np.zeros(n), self.t_hi],
             **self._SETTINGS,
         )
+        for name, (x, y) in self._last.items():
+            getattr(self, name).warm_start(x=x, y=y)
+
+    def __getstate__(self) -> dict[str, object]:
+        """Everything but the OSQP workspaces (C objects that cannot be pickled)."""
+        return {k: v for k, v in self.__dict__.items() if k not in ("_exact", "_relaxed")}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Rebuild the workspaces and warm-start them where the original left off.
+
+        OSQP's adapted step size and its other iterates are not restored, so a copy's
+        later solves agree with the original's to about 1e-12 N, not bit for bit (the
+        compiled backend does not use OSQP on the hot path and copies exactly).
+        """
+        self.__dict__.update(state)
+        self._setup_workspaces()
 
     @staticmethod
     def _residual_tol(f: Array) -> float:
@@ -253,6 +274,7 @@ class OsqpTensionSolver(_BoundedProblem):
         if not rank_deficient:
             self._exact.update(Ax=ax, l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi])
             res = self._exact.solve(raise_error=False)
+            self._last["_exact"] = (res.x, res.y)
             status = res.info.status_val
             if status == osqp.SolverStatus.OSQP_SOLVED:
                 t, iters = np.clip(res.x, self.t_lo, self.t_hi), res.info.iter
@@ -271,6 +293,7 @@ class OsqpTensionSolver(_BoundedProblem):
             Ax=np.r_[ax, -np.ones(self.n)], l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi]
         )
         res = self._relaxed.solve(raise_error=False)
+        self._last["_relaxed"] = (res.x, res.y)
         if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
             return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
         t, iters = self._relaxed_box_qp(A, f, self.t_mid)

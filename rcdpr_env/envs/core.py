@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from rcdpr_env.config import ConfigError, SystemConfig, load_system_config
 from rcdpr_env.core.geometry import Array, cross, rotation_error, segment_distances, tangent_basis
 from rcdpr_env.envs.observations import ObservationInputs, build_observations, observation_size
-from rcdpr_env.envs.rewards import RewardInputs, agent_rewards, reward_terms
+from rcdpr_env.envs.rewards import TERMS, RewardInputs, agent_rewards, info_key, reward_terms
 from rcdpr_env.envs.scenes import Scene, formation_radius
 from rcdpr_env.envs.tasks import TaskConfig, make_task_config
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
@@ -37,6 +37,22 @@ from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FilteredRates
 
 ACTION_DIM = 2
+
+TERMINATION_REASONS = (
+    "unstable",
+    "cable_slack",
+    "td_infeasible",
+    "drone_collision",
+    "wall_collision",
+    "ground_contact",
+    "payload_error",
+)
+"""Why an episode ends early; ``info["termination_code"]`` is the 1-based index (0: none)."""
+
+
+def termination_code(reason: str | None) -> int:
+    """Integer code of a termination reason: 0 for none, else its place in the tuple + 1."""
+    return 0 if reason is None else TERMINATION_REASONS.index(reason) + 1
 
 
 def agent_name(i: int) -> str:
@@ -152,6 +168,12 @@ class TransportCore:
         self._viewer: Any = None
         self._reset_episode_state()
 
+    # ------------------------------------------------------------------ copies
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle / deep-copy state: everything but the open renderer and viewer
+        (a copy opens its own on its first ``render``)."""
+        return {**self.__dict__, "_renderer": None, "_viewer": None}
+
     # ------------------------------------------------------------------ handles
     @property
     def model(self) -> Any:
@@ -191,7 +213,7 @@ class TransportCore:
         measures = self._measures(self.last)
         obs = self._observe(self.last, self.previous_action, measures)
         self.last_obs = obs
-        return obs, self._info(self.last, {}, None, measures)
+        return obs, self._info(self.last, dict.fromkeys(TERMS, 0.0), None, measures)
 
     def _randomized_system(self, rng: np.random.Generator) -> SystemConfig:
         """Physics-only perturbation of the nominal system (the controller keeps the nominal)."""
@@ -438,7 +460,7 @@ class TransportCore:
         if not math.isfinite(pos_err):  # a blown-up state: report its finite part
             pos_err = float(np.linalg.norm(finite(out.reference.position - out.payload.position)))
 
-        return {
+        info: dict[str, Any] = {
             "tension_cmd": finite(out.tension.tensions),
             "tension_meas": finite(out.tension_meas),
             "tension_no_td": finite(out.tension_no_td),
@@ -448,11 +470,14 @@ class TransportCore:
             "payload_rot_err": measures.rotation_error,
             "formation_err": measures.formation_error,
             "formation_radius": formation_radius(out.payload.position, out.drones.position),
-            "reward_terms": dict(terms),
             "agent_rewards": np.zeros(self.num_agents),
-            "termination_reason": reason,
+            "termination_reason": reason or "",
+            "termination_code": termination_code(reason),
             "time": out.time,
         }
+        for name in TERMS:
+            info[info_key(name)] = float(terms[name])
+        return info
 
     # ------------------------------------------------------------------ render
     def render(self) -> NDArray[np.uint8] | None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any
 
 import gymnasium
@@ -15,10 +17,26 @@ from rcdpr_env.envs.observations import OBS_LIMIT
 RENDER_MODES = ("human", "rgb_array")
 
 
+def has_display() -> bool:
+    """Whether a window can open: always off Linux; on Linux an X11 or Wayland display."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def check_render_mode(render_mode: str | None) -> None:
-    """``render_mode`` must be ``None`` or one of :data:`RENDER_MODES`."""
+    """``render_mode`` must be ``None`` or one of :data:`RENDER_MODES`; ``human`` a display.
+
+    Without a display MuJoCo's viewer (GLFW) would end the process when it first
+    renders (e.g. under Gymnasium's ``check_env``), so the env refuses at construction.
+    """
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
+    if render_mode == "human" and not has_display():
+        raise RuntimeError(
+            "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
+            "headless, use render_mode='rgb_array' with MUJOCO_GL=egl"
+        )
 
 
 def team_spaces(core: TransportCore) -> tuple[spaces.Box, spaces.Box]:
@@ -144,9 +162,10 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Rewards
 
-    A weighted sum of named terms (Gymnasium MuJoCo v5 style). ``info["reward_terms"]``
-    holds every *weighted* term (0.0 for terms the task leaves out); they sum to the
-    reward. Weights are in ``reward_weights`` (``configs/tasks/*.yaml``).
+    A weighted sum of named terms (Gymnasium MuJoCo v5 style). ``info["reward_<term>"]``
+    is every *weighted* term (0.0 for terms the task leaves out); they sum to the
+    reward (:func:`rcdpr_env.envs.rewards.terms_from_info` collects them). Weights are
+    in ``reward_weights`` (``configs/tasks/*.yaml``).
 
     | term            | unweighted value (per env step)                                  |
     |-----------------|------------------------------------------------------------------|
@@ -189,7 +208,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     ## Episode End
 
     ``terminated`` is True when one of these happens; ``info["termination_reason"]``
-    names it (``None`` otherwise):
+    names it (``""`` otherwise) and ``info["termination_code"]`` is its row below
+    (1–7; 0 otherwise):
 
     | reason          | condition                                                            |
     |-----------------|----------------------------------------------------------------------|
@@ -209,12 +229,14 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Info
 
+    The same keys at reset and at every step, each a number, a bool, a fixed-shape
+    float array or a string (so that tensor-based clients can stack it):
     ``tension_cmd`` (m,), ``tension_meas`` (m,), ``tension_no_td`` (m,) (the λ = 0
     solution), ``td_feasible`` (bool), ``cable_dirs`` (m, 3) (measured, world),
     ``payload_pos_err`` (m), ``payload_rot_err`` (rad), ``formation_err`` (m),
-    ``formation_radius`` (m), ``reward_terms`` (dict), ``agent_rewards`` (m,),
-    ``termination_reason``
-    (``None`` or str), ``time`` (s). The arrays are fresh every step.
+    ``formation_radius`` (m), ``reward_<term>`` (one float per term above, 0.0 at
+    reset), ``agent_rewards`` (m,), ``termination_reason`` (str, ``""`` while running),
+    ``termination_code`` (int), ``time`` (s). The arrays are fresh every step.
 
     ## Arguments
 

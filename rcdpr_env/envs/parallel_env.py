@@ -9,6 +9,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
+from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import ACTION_DIM, TransportCore, agent_name
 from rcdpr_env.envs.gym_env import RENDER_MODES, check_render_mode
@@ -62,7 +63,7 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
     ## Rewards
 
     With ``agent_reward: team`` (the default) every agent receives the team reward, the
-    weighted sum of the terms in ``infos[agent]["reward_terms"]`` (table in the Gymnasium
+    weighted sum of the terms ``infos[agent]["reward_<term>"]`` (table in the Gymnasium
     env card). With ``agent_reward: local`` drone i receives its own share
     (``infos[agent]["agent_rewards"][i]``): its own summand of the terms that are means
     over cables (tension balance, smoothness), its half of the pair penalties it is part
@@ -91,11 +92,14 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
 
     ```python
     rcdpr_env.parallel_env(task="balance", render_mode=None, max_episode_steps=400, **overrides)
+    rcdpr_env.env(task="balance", **same)  # the AEC face: agents act in turn
     ```
 
     ``task``, ``render_mode`` and ``overrides`` as in the Gymnasium env card
     (every :class:`rcdpr_env.envs.tasks.TaskConfig` field); ``max_episode_steps``: the
-    episode length before truncation.
+    episode length before truncation (400), also accepted as ``max_cycles``, PettingZoo's
+    name for it. ``rcdpr_env.env`` is this env through PettingZoo's ``parallel_to_aec``:
+    the drones act one after another and the physics step runs once the last has acted.
 
     ## Version History
 
@@ -114,10 +118,21 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         self,
         task: str = "balance",
         render_mode: str | None = None,
-        max_episode_steps: int = 400,
+        max_episode_steps: int | None = None,
+        max_cycles: int | None = None,
         **overrides: Any,
     ) -> None:
         check_render_mode(render_mode)
+        if max_cycles is not None:  # PettingZoo's usual name for the episode limit
+            if max_episode_steps is not None and max_episode_steps != max_cycles:
+                raise ConfigError(
+                    "max_cycles",
+                    f"is an alias of max_episode_steps; got both ({max_cycles!r} and "
+                    f"{max_episode_steps!r})",
+                )
+            max_episode_steps = max_cycles
+        if max_episode_steps is None:
+            max_episode_steps = MAX_EPISODE_STEPS
         if (
             isinstance(max_episode_steps, bool)
             or not isinstance(max_episode_steps, (int, np.integer))
@@ -238,14 +253,12 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         return {agent: obs[i].copy() for i, agent in enumerate(self.possible_agents)}
 
     def _infos(self, info: dict[str, Any]) -> dict[AgentID, dict[str, Any]]:
-        """One independent copy of the team's info per agent. The info holds arrays,
-        scalars and flat dicts (``reward_terms``): copying those is a deep copy, at a
-        fraction of ``copy.deepcopy``'s cost."""
+        """One independent copy of the team's info per agent. The info holds only arrays,
+        numbers and strings: copying the arrays is a deep copy, at a fraction of
+        ``copy.deepcopy``'s cost."""
 
         def own(value: Any) -> Any:
-            if isinstance(value, np.ndarray):
-                return value.copy()
-            return dict(value) if isinstance(value, dict) else value
+            return value.copy() if isinstance(value, np.ndarray) else value
 
         return {
             agent: {**{key: own(value) for key, value in info.items()}, "agent_index": i}

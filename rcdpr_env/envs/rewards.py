@@ -34,7 +34,9 @@ The mean over agents of the per-agent rewards is the team reward exactly.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -122,6 +124,20 @@ def agent_rewards(x: RewardInputs, weights: dict[str, float], terms: dict[str, f
         if weight:
             out += weight * term(x)
     return out
+
+
+INFO_PREFIX = "reward_"
+"""``info[INFO_PREFIX + term]`` is each weighted term (Gymnasium MuJoCo v5's flat keys)."""
+
+
+def info_key(term: str) -> str:
+    """The info key of a reward term: ``reward_<term>``."""
+    return INFO_PREFIX + term
+
+
+def terms_from_info(info: Mapping[str, Any]) -> dict[str, float]:
+    """Every weighted reward term of a step's info, by name (they sum to the reward)."""
+    return {name: float(info[info_key(name)]) for name in TERMS}
 
 
 def reward_terms(x: RewardInputs, weights: dict[str, float]) -> dict[str, float]:

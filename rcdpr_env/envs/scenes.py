@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rcdpr_env.config import ConfigError
+from rcdpr_env.config import ConfigError, UnknownKeyError
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.sim.references import (
     PayloadReference,
@@ -91,7 +91,7 @@ def _range(spec: Mapping[str, Any], key: str, default: Any, path: str) -> tuple[
 def _check_gap_keys(spec: Mapping[str, Any], allowed: Mapping[str, Any], path: str) -> None:
     for key in spec:
         if key not in allowed:
-            raise ConfigError(f"{path}.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
+            raise UnknownKeyError(f"{path}.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
 
 
 def _smoothstep_inverse(s: float) -> float:

@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from rcdpr_env.config import ConfigError, config_dir
+from rcdpr_env.config import ConfigError, UnknownKeyError, config_dir
 from rcdpr_env.envs.rewards import TERMS
 
 TASKS = ("balance", "formation", "gap")
@@ -32,7 +32,7 @@ AGENT_REWARDS = ("team", "local")
 (:func:`rcdpr_env.envs.rewards.agent_rewards`, whose mean is the team reward)."""
 
 REWARD_TERMS = tuple(TERMS)
-"""Named reward terms; ``info["reward_terms"]`` holds each weighted term, summing to the reward."""
+"""Named reward terms; ``info["reward_<term>"]`` is each weighted term, summing to the reward."""
 
 
 def _positive(value: Any, path: str, allow_zero: bool = False) -> float:
@@ -48,7 +48,9 @@ def _positive(value: Any, path: str, allow_zero: bool = False) -> float:
 def _check_keys(data: Mapping[str, Any], allowed: set[str], path: str) -> None:
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"{path}.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
+            what = "unexpected keyword argument" if path == "task" else "unknown key"
+            allowed_keys = sorted(allowed)
+            raise UnknownKeyError(f"{path}.{key}", f"{what} {key!r}; allowed keys: {allowed_keys}")
 
 
 @dataclass(frozen=True)

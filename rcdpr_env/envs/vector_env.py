@@ -243,6 +243,8 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the physics threads and release the renderers."""
-        self.pool.close()
-        for core in self.cores:
+        pool = getattr(self, "pool", None)  # absent when __init__ failed before making it
+        if pool is not None:
+            pool.close()
+        for core in getattr(self, "cores", ()):
             core.close()

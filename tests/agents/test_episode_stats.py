@@ -31,7 +31,7 @@ def test_statistics_of_a_short_episode() -> None:
     assert stats.tension_balance_cost == pytest.approx(direct, rel=1e-12)
     # The weighted reward term is −weight × the same cost, step by step.
     weight = core.task.weight("tension_balance")
-    terms = np.array([i["reward_terms"]["tension_balance"] for i in infos])
+    terms = np.array([i["reward_tension_balance"] for i in infos])
     per_step = np.array([tension_balance_cost(t, t_min, t_max) for t in tensions])
     np.testing.assert_allclose(terms, -weight * per_step, rtol=1e-12)
     margin = min(float((tensions - t_min).min()), float((t_max - tensions).min()))

@@ -7,23 +7,38 @@ from typing import Any
 
 import numpy as np
 
+from rcdpr_env.envs.core import TERMINATION_REASONS as REASONS
+from rcdpr_env.envs.rewards import TERMS, info_key, terms_from_info
+
 TASKS = ("balance", "formation", "gap")
 
-TERMINATION_REASONS = {
-    "unstable",
-    "cable_slack",
-    "td_infeasible",
-    "drone_collision",
-    "wall_collision",
-    "ground_contact",
-    "payload_error",
-}
+TERMINATION_REASONS = set(REASONS)  # the env card lists the same (test_gym_env)
 
-SCALAR_INFO = ("payload_pos_err", "payload_rot_err", "formation_err")
+SCALAR_INFO = ("payload_pos_err", "payload_rot_err", "formation_err", "formation_radius", "time")
+
+INFO_KEYS = {
+    "tension_cmd",
+    "tension_meas",
+    "tension_no_td",
+    "td_feasible",
+    "cable_dirs",
+    *SCALAR_INFO,
+    "agent_rewards",
+    "termination_reason",
+    "termination_code",
+    *(info_key(name) for name in TERMS),
+}
+"""The same keys at reset and at every step (tensor-based clients need a fixed layout)."""
 
 
 def check_info(info: dict[str, Any], m: int, reward: float | None = None) -> None:
-    """The documented info keys, shapes and types; reward terms sum to ``reward``."""
+    """The documented info keys, shapes and types; reward terms sum to ``reward``.
+
+    Every entry is a number, a bool, a fixed-shape float array or (the termination
+    reason) a string, never ``None`` and never a nested container.
+    """
+    assert set(info) - {"agent_index"} == INFO_KEYS, set(info) ^ INFO_KEYS
+    assert info["tension_no_td"].shape == (m,) and info["agent_rewards"].shape == (m,)
     assert info["tension_cmd"].shape == (m,)
     assert info["tension_meas"].shape == (m,)
     assert info["cable_dirs"].shape == (m, 3)
@@ -33,12 +48,13 @@ def check_info(info: dict[str, Any], m: int, reward: float | None = None) -> Non
     for key in SCALAR_INFO:
         assert isinstance(info[key], float), key
         assert math.isfinite(info[key]), key
-    assert isinstance(info["reward_terms"], dict)
-    reason = info["termination_reason"]
-    assert reason is None or (isinstance(reason, str) and reason in TERMINATION_REASONS)
+    for name in TERMS:
+        assert isinstance(info[info_key(name)], float), name
+    reason, code = info["termination_reason"], info["termination_code"]
+    assert isinstance(reason, str) and (reason == "" or reason in TERMINATION_REASONS)
+    assert isinstance(code, int) and code == (REASONS.index(reason) + 1 if reason else 0)
     if reward is not None:
-        assert all(isinstance(v, float) for v in info["reward_terms"].values())
-        assert math.isclose(math.fsum(info["reward_terms"].values()), reward, rel_tol=1e-12)
+        assert math.isclose(math.fsum(terms_from_info(info).values()), reward, rel_tol=1e-12)
 
 
 def assert_same(a: Any, b: Any, path: str = "") -> None:

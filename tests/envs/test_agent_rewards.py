@@ -12,7 +12,7 @@ import pytest
 
 import rcdpr_env
 from rcdpr_env.config import ConfigError
-from rcdpr_env.envs.rewards import RewardInputs, agent_rewards, reward_terms
+from rcdpr_env.envs.rewards import RewardInputs, agent_rewards, reward_terms, terms_from_info
 
 M = 8
 WEIGHTS = {
@@ -130,7 +130,7 @@ def test_parallel_env_hands_out_the_split(mode: str) -> None:
         actions = {a: rng.uniform(-0.3, 0.3, 2).astype(np.float32) for a in env.agents}
         _, rewards, _, _, infos = env.step(actions)
         values = np.array([rewards[a] for a in env.possible_agents])
-        team = sum(infos["drone_0"]["reward_terms"].values())
+        team = sum(terms_from_info(infos["drone_0"]).values())
         np.testing.assert_array_equal(values, infos["drone_0"]["agent_rewards"])
         assert values.mean() == pytest.approx(team, rel=1e-12)
         if mode == "team":

@@ -26,7 +26,9 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 import rcdpr_env
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv
+from rcdpr_env.envs.core import TERMINATION_REASONS as CORE_REASONS
 from rcdpr_env.envs.observations import OBS_LIMIT
+from rcdpr_env.envs.rewards import TERMS, terms_from_info
 from rcdpr_env.sim.loop import ClosedLoop
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
@@ -174,6 +176,20 @@ def test_determinism_with_every_random_source(task: str) -> None:
     assert not np.array_equal(first[2][0], other[2][0])
 
 
+# ---------------------------------------------------------------------- env card
+def test_env_card_tables_list_every_reason_and_term_in_code_order() -> None:
+    """The card's termination table rows are the code's reasons, in the order of their
+    ``termination_code`` (row k has code k); its reward table rows are the code's terms."""
+    card = CableTransportEnv.__doc__ or ""
+    end = card.split("## Episode End", 1)[1].split("## Info", 1)[0]
+    rows = [line.split("|")[1].strip() for line in end.splitlines() if line.strip().startswith("|")]
+    reasons = [r for r in rows[2:] if r]  # past the header and separator; not wrapped lines
+    assert tuple(reasons) == CORE_REASONS
+    rewards = card.split("## Rewards", 1)[1].split("## Starting State", 1)[0]
+    rows = [line.split("|")[1].strip() for line in rewards.splitlines() if line.startswith("    |")]
+    assert rows[2:] == list(TERMS)
+
+
 # ---------------------------------------------------------------------- rewards
 @pytest.mark.parametrize("task", TASKS)
 def test_reward_terms_sum_to_reward(task: str) -> None:
@@ -183,7 +199,7 @@ def test_reward_terms_sum_to_reward(task: str) -> None:
     for a in action_sequence(M, 40, seed=1):
         _, reward, terminated, truncated, info = env.step(a.reshape(-1))
         assert isinstance(reward, float)
-        assert set(info["reward_terms"]) == {
+        assert set(terms_from_info(info)) == {
             "alive",
             "tension_balance",
             "tension_margin",
@@ -276,14 +292,14 @@ def test_random_actions_1000_steps(task: str) -> None:
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert math.isfinite(reward)
         check_info(info, M, reward)
-        assert (info["termination_reason"] is not None) == terminated
+        assert (info["termination_reason"] != "") == terminated
         if terminated or truncated:
             reasons.add(info["termination_reason"])
             obs, info = env.reset()
             check_info(info, M)
             episodes += 1
     assert episodes > 1  # random flailing ends episodes; they restart cleanly
-    assert reasons <= TERMINATION_REASONS | {None}
+    assert reasons <= TERMINATION_REASONS | {""}
 
 
 # ---------------------------------------------------------------------- bad actions

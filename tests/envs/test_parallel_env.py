@@ -105,13 +105,12 @@ def test_rewards_and_infos_per_agent() -> None:
         assert not np.shares_memory(obs[x], obs[y])
         assert infos[x] is not infos[y]
         assert not np.shares_memory(infos[x]["tension_cmd"], infos[y]["tension_cmd"])
-        assert infos[x]["reward_terms"] is not infos[y]["reward_terms"]
     before = infos["drone_1"]["tension_cmd"].copy()
-    alive = infos["drone_1"]["reward_terms"]["alive"]
+    alive = infos["drone_1"]["reward_alive"]
     infos["drone_0"]["tension_cmd"][:] = -1.0
-    infos["drone_0"]["reward_terms"]["alive"] = 99.0
+    infos["drone_0"]["reward_alive"] = 99.0
     np.testing.assert_array_equal(infos["drone_1"]["tension_cmd"], before)
-    assert infos["drone_1"]["reward_terms"]["alive"] == alive != 99.0
+    assert infos["drone_1"]["reward_alive"] == alive != 99.0
 
 
 def test_observations_do_not_share_memory_between_steps() -> None:
@@ -297,7 +296,7 @@ def test_random_actions_1000_steps(task: str) -> None:
         assert (reason is not None) == terms["drone_0"]
         assert env.state_space.contains(env.state())
         if not env.agents:
-            assert reason is None or reason in TERMINATION_REASONS
+            assert reason == "" or reason in TERMINATION_REASONS
             obs, infos = env.reset()
             episodes += 1
     assert episodes > 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.tasks import make_task_config
 
 
@@ -18,13 +19,13 @@ def test_termination_term_prices_only_the_terminating_step() -> None:
     values = []
     for _ in range(400):
         out = core.step(np.zeros((8, 2)))
-        values.append(out.info["reward_terms"]["termination"])
+        values.append(out.info["reward_termination"])
         if out.terminated:
             break
     assert out.terminated and out.info["termination_reason"] == "wall_collision"
     assert values[-1] == -weight
     assert all(v == 0.0 for v in values[:-1])
-    assert out.reward == sum(out.info["reward_terms"].values())
+    assert out.reward == sum(terms_from_info(out.info).values())
 
 
 def test_time_limit_is_not_a_termination() -> None:
@@ -32,5 +33,5 @@ def test_time_limit_is_not_a_termination() -> None:
     core.reset(np.random.default_rng(3))
     for _ in range(60):
         out = core.step(np.zeros((8, 2)))
-        assert out.info["reward_terms"]["termination"] == 0.0
+        assert out.info["reward_termination"] == 0.0
     assert not out.terminated

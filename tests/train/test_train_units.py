@@ -16,6 +16,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
 from rcdpr_env.config import ConfigError
+from rcdpr_env.envs.rewards import terms_from_info
 from train.callbacks import EpisodeInfoLogger
 from train.checkpoints import (
     KEEP_CHECKPOINTS,
@@ -321,7 +322,7 @@ def test_agents_as_envs_maps_slots_and_replicates_team_data() -> None:
             for k, info in enumerate(infos):
                 env = k // m
                 assert info["time"] == ref_infos[env]["time"]
-                assert info["reward_terms"] == ref_infos[env]["reward_terms"]
+                assert terms_from_info(info) == terms_from_info(ref_infos[env])
             assert len({id(info) for info in infos}) == n_envs * m  # one dict per slot
             assert bool(dones.all()) is (step == 3)
         # at the episode end each slot gets its own drone's row of the terminal observation
@@ -376,11 +377,11 @@ def test_episode_info_logger_counts_each_env_once() -> None:
         return [{**info, "agent_index": j} for info in env_infos for j in range(m)]
 
     steps = [
-        ([{"reward_terms": {"alive": 1.0, "tracking": -0.5}}] * 2, [False, False]),
+        ([{"reward_alive": 1.0, "reward_tracking": -0.5}] * 2, [False, False]),
         (
             [
-                {"reward_terms": {"alive": 1.0, "tracking": -1.5}, "termination_reason": "slack"},
-                {"reward_terms": {"alive": 0.0, "tracking": -0.5}, "termination_reason": None},
+                {"reward_alive": 1.0, "reward_tracking": -1.5, "termination_reason": "slack"},
+                {"reward_alive": 0.0, "reward_tracking": -0.5, "termination_reason": ""},
             ],
             [True, True],
         ),
