@@ -18,7 +18,7 @@ $(PY):
 
 # Re-installs only when pyproject.toml or constraints.txt change.
 $(STAMP): pyproject.toml constraints.txt | $(PY)
-	$(PY) -m pip install -c constraints.txt -e ".[train,dev]"
+	$(PY) -m pip install -c constraints.txt -e ".[train,interop,dev]"
 	touch $@
 
 # Full suite, slow physics runs included: CI runs exactly this.

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_env.envs.core import ACTION_DIM, StepOutcome, TransportCore
+from rcdpr_env.envs.terminations import termination_reason
 
 __all__ = [
     "EpisodeStats",
@@ -154,7 +155,7 @@ def run_episode(
             on_step(core, actions, out)
         obs = out.observations
         if out.terminated:
-            reason = info["termination_reason"] or None
+            reason = termination_reason(info) or None
             break
     return EpisodeStats(
         total_reward=total,

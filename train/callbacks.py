@@ -12,6 +12,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
+from rcdpr_env.envs.terminations import termination_reason
 from train.checkpoints import save_checkpoint
 
 
@@ -35,7 +36,7 @@ class EpisodeInfoLogger(BaseCallback):
                 if info_key(name) in info:
                     self.terms[name].append(float(info[info_key(name)]))
             if done:
-                self.reasons[info.get("termination_reason") or "time_limit"] += 1
+                self.reasons[termination_reason(info) or "time_limit"] += 1
         return True
 
     def _on_rollout_end(self) -> None:

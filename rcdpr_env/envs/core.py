@@ -30,6 +30,7 @@ from rcdpr_env.envs.observations import ObservationInputs, build_observations, o
 from rcdpr_env.envs.rewards import TERMS, RewardInputs, agent_rewards, info_key, reward_terms
 from rcdpr_env.envs.scenes import Scene, formation_radius
 from rcdpr_env.envs.tasks import TaskConfig, make_task_config
+from rcdpr_env.envs.terminations import termination_code
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.model import GeometryError, check_geometry
 from rcdpr_env.sim.references import HoldReference
@@ -37,22 +38,6 @@ from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FilteredRates
 
 ACTION_DIM = 2
-
-TERMINATION_REASONS = (
-    "unstable",
-    "cable_slack",
-    "td_infeasible",
-    "drone_collision",
-    "wall_collision",
-    "ground_contact",
-    "payload_error",
-)
-"""Why an episode ends early; ``info["termination_code"]`` is the 1-based index (0: none)."""
-
-
-def termination_code(reason: str | None) -> int:
-    """Integer code of a termination reason: 0 for none, else its place in the tuple + 1."""
-    return 0 if reason is None else TERMINATION_REASONS.index(reason) + 1
 
 
 def agent_name(i: int) -> str:
@@ -471,7 +456,6 @@ class TransportCore:
             "formation_err": measures.formation_error,
             "formation_radius": formation_radius(out.payload.position, out.drones.position),
             "agent_rewards": np.zeros(self.num_agents),
-            "termination_reason": reason or "",
             "termination_code": termination_code(reason),
             "time": out.time,
         }

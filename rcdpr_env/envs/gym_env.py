@@ -207,9 +207,9 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Episode End
 
-    ``terminated`` is True when one of these happens; ``info["termination_reason"]``
-    names it (``""`` otherwise) and ``info["termination_code"]`` is its row below
-    (1–7; 0 otherwise):
+    ``terminated`` is True when one of these happens; ``info["termination_code"]`` is
+    its row below (1–7; 0 otherwise) and
+    :func:`rcdpr_env.envs.terminations.termination_reason` names it (``""`` for 0):
 
     | reason          | condition                                                            |
     |-----------------|----------------------------------------------------------------------|
@@ -229,14 +229,15 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Info
 
-    The same keys at reset and at every step, each a number, a bool, a fixed-shape
-    float array or a string (so that tensor-based clients can stack it):
+    The same keys at reset and at every step, each a number, a bool or a fixed-shape
+    float array (what ``torch.as_tensor`` takes, so that tensor-based clients such as
+    TorchRL can stack it):
     ``tension_cmd`` (m,), ``tension_meas`` (m,), ``tension_no_td`` (m,) (the λ = 0
     solution), ``td_feasible`` (bool), ``cable_dirs`` (m, 3) (measured, world),
     ``payload_pos_err`` (m), ``payload_rot_err`` (rad), ``formation_err`` (m),
     ``formation_radius`` (m), ``reward_<term>`` (one float per term above, 0.0 at
-    reset), ``agent_rewards`` (m,), ``termination_reason`` (str, ``""`` while running),
-    ``termination_code`` (int), ``time`` (s). The arrays are fresh every step.
+    reset), ``agent_rewards`` (m,), ``termination_code`` (int, 0 while
+    running), ``time`` (s). The arrays are fresh every step.
 
     ## Arguments
 

@@ -48,9 +48,11 @@ def _positive(value: Any, path: str, allow_zero: bool = False) -> float:
 def _check_keys(data: Mapping[str, Any], allowed: set[str], path: str) -> None:
     for key in data:
         if key not in allowed:
-            what = "unexpected keyword argument" if path == "task" else "unknown key"
+            what = ", an unexpected keyword argument" if path == "task" else ""
             allowed_keys = sorted(allowed)
-            raise UnknownKeyError(f"{path}.{key}", f"{what} {key!r}; allowed keys: {allowed_keys}")
+            raise UnknownKeyError(
+                f"{path}.{key}", f"unknown key {key!r}{what}; allowed keys: {allowed_keys}"
+            )
 
 
 @dataclass(frozen=True)

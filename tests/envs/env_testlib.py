@@ -7,8 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from rcdpr_env.envs.core import TERMINATION_REASONS as REASONS
 from rcdpr_env.envs.rewards import TERMS, info_key, terms_from_info
+from rcdpr_env.envs.terminations import TERMINATION_REASONS as REASONS
+from rcdpr_env.envs.terminations import termination_reason
 
 TASKS = ("balance", "formation", "gap")
 
@@ -24,7 +25,6 @@ INFO_KEYS = {
     "cable_dirs",
     *SCALAR_INFO,
     "agent_rewards",
-    "termination_reason",
     "termination_code",
     *(info_key(name) for name in TERMS),
 }
@@ -34,8 +34,8 @@ INFO_KEYS = {
 def check_info(info: dict[str, Any], m: int, reward: float | None = None) -> None:
     """The documented info keys, shapes and types; reward terms sum to ``reward``.
 
-    Every entry is a number, a bool, a fixed-shape float array or (the termination
-    reason) a string, never ``None`` and never a nested container.
+    Every entry is a number, a bool or a fixed-shape float array (never ``None``, a
+    string or a nested container): what ``torch.as_tensor`` takes.
     """
     assert set(info) - {"agent_index"} == INFO_KEYS, set(info) ^ INFO_KEYS
     assert info["tension_no_td"].shape == (m,) and info["agent_rewards"].shape == (m,)
@@ -50,9 +50,10 @@ def check_info(info: dict[str, Any], m: int, reward: float | None = None) -> Non
         assert math.isfinite(info[key]), key
     for name in TERMS:
         assert isinstance(info[info_key(name)], float), name
-    reason, code = info["termination_reason"], info["termination_code"]
-    assert isinstance(reason, str) and (reason == "" or reason in TERMINATION_REASONS)
-    assert isinstance(code, int) and code == (REASONS.index(reason) + 1 if reason else 0)
+    code = info["termination_code"]
+    assert isinstance(code, int) and 0 <= code <= len(REASONS)
+    reason = termination_reason(info)
+    assert reason == (REASONS[code - 1] if code else "")
     if reward is not None:
         assert math.isclose(math.fsum(terms_from_info(info).values()), reward, rel_tol=1e-12)
 

@@ -10,6 +10,7 @@ import pytest
 
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.terminations import termination_reason
 
 
 def _local_dirs(core: TransportCore) -> np.ndarray:
@@ -49,7 +50,7 @@ def test_constant_action_reaches_its_target_direction(task: str) -> None:
     action = np.stack([np.full(8, 0.2), rng.uniform(0.0, 0.5, 8)], axis=1)
     for _ in range(120):  # 6 s: several gain time constants
         out = core.step(action)
-        assert not out.terminated, out.info["termination_reason"]
+        assert not out.terminated, termination_reason(out.info)
     polar0, az0 = _angles(core.rest_dirs)
     polar, az = _angles(_local_dirs(core))
     np.testing.assert_allclose(polar - polar0, 0.4 * action[:, 1], atol=2e-3)

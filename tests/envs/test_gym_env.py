@@ -26,9 +26,10 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 import rcdpr_env
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv
-from rcdpr_env.envs.core import TERMINATION_REASONS as CORE_REASONS
 from rcdpr_env.envs.observations import OBS_LIMIT
 from rcdpr_env.envs.rewards import TERMS, terms_from_info
+from rcdpr_env.envs.terminations import TERMINATION_REASONS as CORE_REASONS
+from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_env.sim.loop import ClosedLoop
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
@@ -292,9 +293,9 @@ def test_random_actions_1000_steps(task: str) -> None:
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert math.isfinite(reward)
         check_info(info, M, reward)
-        assert (info["termination_reason"] != "") == terminated
+        assert (termination_reason(info) != "") == terminated
         if terminated or truncated:
-            reasons.add(info["termination_reason"])
+            reasons.add(termination_reason(info))
             obs, info = env.reset()
             check_info(info, M)
             episodes += 1
@@ -420,7 +421,7 @@ def test_tiny_position_bound_terminates() -> None:
         if terminated:
             break
     assert terminated and not truncated
-    assert info["termination_reason"] == "payload_error"
+    assert termination_reason(info) == "payload_error"
     assert np.isfinite(obs).all() and env.observation_space.contains(obs)
     check_info(info, M)
 
@@ -434,7 +435,7 @@ def test_blooming_through_the_gap_terminates() -> None:
         if terminated or truncated:
             break
     assert terminated
-    reason = info["termination_reason"]
+    reason = termination_reason(info)
     assert isinstance(reason, str) and reason in TERMINATION_REASONS
     assert np.isfinite(obs).all() and env.observation_space.contains(obs)
     check_info(info, M)

@@ -96,7 +96,9 @@ def test_copy_of_a_rendering_env_opens_its_own_renderer() -> None:
 
 # ---------------------------------------------------------------------- unknown keywords
 def test_unknown_keyword_is_a_type_error_naming_the_field() -> None:
-    with pytest.raises(TypeError, match=r"task\.frameskip: unexpected keyword argument"):
+    with pytest.raises(
+        TypeError, match=r"task\.frameskip: unknown key 'frameskip', an unexpected keyword argument"
+    ):
         gymnasium.make(ENV_ID, frameskip=4)
     with pytest.raises(UnknownKeyError, match=r"task\.frameskip") as raised:
         rcdpr_env.parallel_env(frameskip=4)

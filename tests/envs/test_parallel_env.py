@@ -22,6 +22,7 @@ import rcdpr_env
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv, CableTransportParallelEnv
 from rcdpr_env.envs.observations import OBS_LIMIT
+from rcdpr_env.envs.terminations import termination_reason
 
 M = 8
 OBS_DIM = 36
@@ -253,7 +254,7 @@ def test_termination_empties_agents() -> None:
     assert all(terms.values()) and set(terms) == set(AGENTS)
     assert not any(truncs.values())
     for agent in AGENTS:
-        assert infos[agent]["termination_reason"] == "payload_error"
+        assert termination_reason(infos[agent]) == "payload_error"
         assert np.isfinite(obs[agent]).all()
         assert env.observation_space(agent).contains(obs[agent])
 
@@ -292,7 +293,7 @@ def test_random_actions_1000_steps(task: str) -> None:
         assert math.isfinite(reward) and set(rewards.values()) == {reward}
         check_info(infos["drone_0"], M, reward)
         check_info(infos[AGENTS[-1]], M, reward)
-        reason = infos["drone_0"]["termination_reason"]
+        reason = termination_reason(infos["drone_0"])
         assert (reason is not None) == terms["drone_0"]
         assert env.state_space.contains(env.state())
         if not env.agents:

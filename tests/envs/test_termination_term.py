@@ -7,6 +7,7 @@ import numpy as np
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.tasks import make_task_config
+from rcdpr_env.envs.terminations import termination_reason
 
 
 def test_termination_term_prices_only_the_terminating_step() -> None:
@@ -22,7 +23,7 @@ def test_termination_term_prices_only_the_terminating_step() -> None:
         values.append(out.info["reward_termination"])
         if out.terminated:
             break
-    assert out.terminated and out.info["termination_reason"] == "wall_collision"
+    assert out.terminated and termination_reason(out.info) == "wall_collision"
     assert values[-1] == -weight
     assert all(v == 0.0 for v in values[:-1])
     assert out.reward == sum(terms_from_info(out.info).values())

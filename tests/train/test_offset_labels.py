@@ -12,6 +12,7 @@ import pytest
 
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.terminations import termination_reason
 from train.pretrain import collect, offset_coordinates, offset_lead_steps
 
 
@@ -42,7 +43,7 @@ def test_replayed_labels_pass_the_window_as_the_baseline_does() -> None:
     core.reset(np.random.default_rng(1000))
     for action in labels:
         out = core.step(action)
-        assert not out.terminated, out.info["termination_reason"]
+        assert not out.terminated, termination_reason(out.info)
 
 
 def test_dagger_is_refused_with_offset_labels() -> None:

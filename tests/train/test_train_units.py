@@ -377,11 +377,14 @@ def test_episode_info_logger_counts_each_env_once() -> None:
         return [{**info, "agent_index": j} for info in env_infos for j in range(m)]
 
     steps = [
-        ([{"reward_alive": 1.0, "reward_tracking": -0.5}] * 2, [False, False]),
+        (
+            [{"reward_alive": 1.0, "reward_tracking": -0.5, "termination_code": 0}] * 2,
+            [False, False],
+        ),
         (
             [
-                {"reward_alive": 1.0, "reward_tracking": -1.5, "termination_reason": "slack"},
-                {"reward_alive": 0.0, "reward_tracking": -0.5, "termination_reason": ""},
+                {"reward_alive": 1.0, "reward_tracking": -1.5, "termination_code": 2},
+                {"reward_alive": 0.0, "reward_tracking": -0.5, "termination_code": 0},
             ],
             [True, True],
         ),
@@ -393,7 +396,7 @@ def test_episode_info_logger_counts_each_env_once() -> None:
     assert logger.records == {
         "reward_terms/alive": pytest.approx(0.75),
         "reward_terms/tracking": pytest.approx(-0.75),
-        "termination/slack": 1,  # per env, not per drone slot
+        "termination/cable_slack": 1,  # per env, not per drone slot
         "termination/time_limit": 1,
     }
     logger.records.clear()

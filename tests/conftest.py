@@ -1,0 +1,5 @@
+"""Suite-wide settings: headless rendering unless the caller chose a GL backend."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
