@@ -39,7 +39,7 @@ format: install
 	$(PY) -m ruff check --fix .
 
 demo: install
-	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m train.demo --out $(RESULTS)
+	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m rcdpr_train.demo --out $(RESULTS)
 
 bench: install
 	@set -e; for f in benchmarks/*.py; do \

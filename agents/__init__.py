@@ -1,12 +1,12 @@
 """Policies that choose the internal motions (baselines and learned).
 
-A :class:`~agents.base.Policy` maps the per-agent observations ``(m, obs_dim)`` (and,
+A :class:`~rcdpr_agents.base.Policy` maps the per-agent observations ``(m, obs_dim)`` (and,
 for model-based baselines, the privileged :class:`~rcdpr_env.envs.core.TransportCore`)
-to actions ``(m, 2)``; :mod:`agents.base` converts to and from the Gymnasium and
+to actions ``(m, 2)``; :mod:`rcdpr_agents.base` converts to and from the Gymnasium and
 PettingZoo forms and runs episodes on a core.
 """
 
-from agents.base import (
+from rcdpr_agents.base import (
     EpisodeStats,
     Policy,
     gym_action,
@@ -16,7 +16,7 @@ from agents.base import (
     run_episode,
     tension_balance_cost,
 )
-from agents.baselines import (
+from rcdpr_agents.baselines import (
     BASELINES,
     FixedFrame,
     ShrinkBloom,
@@ -25,8 +25,8 @@ from agents.baselines import (
     make_baseline,
     rates_to_actions,
 )
-from agents.feedback import TensionFeedback
-from agents.greedy import GreedyTension
+from rcdpr_agents.feedback import TensionFeedback
+from rcdpr_agents.greedy import GreedyTension
 
 __all__ = [
     "BASELINES",

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.base import Policy
-from agents.feedback import TensionFeedback
-from agents.greedy import GreedyTension
+from rcdpr_agents.base import Policy
+from rcdpr_agents.feedback import TensionFeedback
+from rcdpr_agents.greedy import GreedyTension
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import formation_radius

@@ -41,10 +41,10 @@ uses nothing else):
     clipped to [-1, 1], is ``(2,)`` per drone (shared) or ``(2 * num_drones,)`` (single,
     drone i's pair at ``2i, 2i + 1``).
 
-``algo: mappo`` (PPO with a centralised critic, shared mode; :mod:`train.mappo`)
+``algo: mappo`` (PPO with a centralised critic, shared mode; :mod:`rcdpr_agents.mappo`)
     The model observes, per drone, ``[obs_i | state]`` with ``state`` all drones'
     observations flattened (drone 0 first, the PettingZoo ``state()``), so ``d =
-    obs_dim + num_drones * obs_dim``; loading it needs ``train.mappo`` importable (its
+    obs_dim + num_drones * obs_dim``; loading it needs ``rcdpr_agents.mappo`` importable (its
     policy class). Only the critic reads the state part, and the critic is not used to
     act: a drone's action depends on its own observation alone (the first ``obs_dim``
     entries, normalised with the first ``obs_dim`` entries of ``mean`` / ``var``), so at
@@ -78,12 +78,23 @@ def algorithm_class(algo: Any, where: str = "train.algo") -> Any:
     return getattr(importlib.import_module("stable_baselines3"), name)
 
 
+def custom_objects(algo: str) -> dict[str, Any]:
+    """What ``ALGORITHMS[algo].load`` takes as ``custom_objects``: the policy class by
+    reference, not unpickled from the file (a MAPPO file names it by the module path
+    it was trained under, which may not exist where it is loaded)."""
+    if algo != "mappo":
+        return {}
+    from rcdpr_agents.mappo import CentralisedCriticPolicy
+
+    return {"policy_class": CentralisedCriticPolicy}
+
+
 class LearnedPolicy:
     """Deterministic actions of a stable-baselines3 model from per-agent observations
     ``(m, obs_dim)``.
 
     ``task`` and ``env_overrides`` are its training configuration (``None`` and ``{}``
-    when unknown, e.g. a bare ``.zip``); evaluation runs it there (:mod:`train.evaluate`).
+    when unknown, e.g. a bare ``.zip``); evaluation runs it there (:mod:`rcdpr_train.evaluate`).
     """
 
     def __init__(
@@ -124,7 +135,7 @@ class LearnedPolicy:
         if not model_path.is_file():
             raise PolicyLoadError(f"{source}: no model found (expected a run folder or a .zip)")
         try:
-            model = algorithm.load(model_path, device=device)
+            model = algorithm.load(model_path, device=device, custom_objects=custom_objects(algo))
         except Exception as err:
             raise PolicyLoadError(f"{model_path}: cannot load policy ({err})") from None
         return cls(model, norm, str(source), task, overrides)
@@ -161,7 +172,9 @@ class LearnedPolicy:
         m = observations.shape[0]
         x = observations if self.shared else observations.reshape(1, -1)
         if self.centralised:
-            from train.mappo import own_and_state  # a mappo model needs train.mappo anyway
+            from rcdpr_agents.mappo import (
+                own_and_state,  # a mappo model needs rcdpr_agents.mappo anyway
+            )
 
             x = own_and_state(observations)
         if self.norm is not None:

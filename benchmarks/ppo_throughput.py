@@ -3,7 +3,7 @@
 Both run SB3 PPO (MlpPolicy [64, 64], n_steps 256 per env, batch 256, 4 epochs) for the
 same number of env steps, in one process, one after the other: with one env
 (DummyVecEnv), and with 8 envs (HalfCheetah in a DummyVecEnv, ours in the batched
-vector env through :class:`train.vec.BatchedVecEnv`). Prints env steps per second,
+vector env through :class:`rcdpr_train.vec.BatchedVecEnv`). Prints env steps per second,
 the ratios, and each env's bare step time (random actions, no learning): HalfCheetah
 steps 5 ``mj_step`` of a 9-DoF model, ours 50 of a 62-DoF model, so the physics
 alone bounds the ratio far below 1.
@@ -20,7 +20,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 import rcdpr_env
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
-from train.vec import BatchedVecEnv
+from rcdpr_train.vec import BatchedVecEnv
 
 STEPS = 2048
 SETTINGS = {

@@ -63,7 +63,7 @@ def load_run(run_dir: str | Path) -> TrainedRun:
         raise ValueError(
             f"{run_dir}: train.algo 'mappo' (centralised critic) is not supported by this "
             "example: its policy class lives in this repository's train/mappo.py; load it "
-            "with agents.learned.LearnedPolicy"
+            "with rcdpr_agents.learned.LearnedPolicy"
         )
     if algo not in ALGORITHMS:
         raise ValueError(f"unknown train.algo {algo!r}; known: {sorted(ALGORITHMS)}")

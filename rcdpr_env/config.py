@@ -702,8 +702,11 @@ def system_config_to_dict(cfg: SystemConfig) -> dict[str, Any]:
 
 
 def config_dir() -> Path:
-    """The repository's top-level ``configs/`` folder."""
-    return Path(__file__).resolve().parents[1] / "configs"
+    """The shipped ``configs/`` folder: ``rcdpr_env/configs`` in an installed wheel, the
+    repository's top-level ``configs/`` in a checkout (and an editable install)."""
+    package = Path(__file__).resolve().parent
+    installed = package / "configs"
+    return installed if installed.is_dir() else package.parent / "configs"
 
 
 def _read_source(source: str | Path | Mapping[str, Any]) -> Any:

@@ -13,7 +13,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.envs.terminations import termination_reason
-from train.checkpoints import save_checkpoint
+from rcdpr_train.checkpoints import save_checkpoint
 
 
 class EpisodeInfoLogger(BaseCallback):

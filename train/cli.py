@@ -46,7 +46,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
     if args.video:
         # Headless by default; must be set before MuJoCo is first imported.
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from train.reproduce import reproduce
+    from rcdpr_train.reproduce import reproduce
 
     for name in args.scenarios:
         out_dir = args.out if len(args.scenarios) == 1 else args.out / name
@@ -110,10 +110,10 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    from train.checkpoints import CheckpointError
+    from rcdpr_train.checkpoints import CheckpointError
 
     try:
-        from train.ppo import resume, train
+        from rcdpr_train.ppo import resume, train
 
         if args.resume is not None:
             if args.override:
@@ -124,7 +124,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             done = resume(args.resume, progress_bar=not args.no_progress)
             run_dir = args.resume
         else:
-            from train.config import load_train_config
+            from rcdpr_train.config import load_train_config
 
             cfg = load_train_config(args.config, args.override)
             stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -171,8 +171,8 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:
-        from train.config import parse_overrides
-        from train.evaluate import run_evaluation
+        from rcdpr_train.config import parse_overrides
+        from rcdpr_train.evaluate import run_evaluation
 
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")

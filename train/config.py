@@ -76,7 +76,7 @@ ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS}
 
 SECTIONS = {"ppo": "ppo", "sac": "sac", "mappo": "ppo"}
 """The config section holding each algorithm's settings: mappo (PPO with a centralised
-critic, :mod:`train.mappo`) is PPO and reads ``ppo:``."""
+critic, :mod:`rcdpr_agents.mappo`) is PPO and reads ``ppo:``."""
 
 
 VEC_ENVS = ("subproc", "dummy", "batched")
@@ -143,8 +143,8 @@ class TrainConfig:
             )
         if self.pretrain and self.algo != "ppo":
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
-        from agents.baselines import BASELINES
-        from train.pretrain import check_pretrain
+        from rcdpr_agents.baselines import BASELINES
+        from rcdpr_train.pretrain import check_pretrain
 
         check_pretrain(self.pretrain)
         for name in self.eval_baselines:

@@ -69,7 +69,7 @@ import matplotlib.pyplot as plt
 
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.tasks import make_task_config
-from train.plots import DPI, _colors
+from rcdpr_train.plots import DPI, _colors
 
 __all__ = [
     "COSTS",

@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import EpisodeStats, Policy, run_episode
-from agents.baselines import BASELINES, make_baseline
-from agents.learned import LearnedPolicy, norm_from_vecnormalize
+from rcdpr_agents.base import EpisodeStats, Policy, run_episode
+from rcdpr_agents.baselines import BASELINES, make_baseline
+from rcdpr_agents.learned import LearnedPolicy, norm_from_vecnormalize
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
-from train.checkpoints import atomic_write_text
+from rcdpr_train.checkpoints import atomic_write_text
 
 METRICS = (
     ("episode_reward", "total_reward"),
@@ -255,7 +255,7 @@ def _with_note(table: str, note: str) -> str:
 def episode_timeseries(
     stats: EpisodeStats, core_t_min: float, core_t_max: float
 ) -> dict[str, np.ndarray]:
-    """The recorded traces of an episode in the layout ``train.plots.plot_episode`` reads."""
+    """The recorded traces of an episode in the layout ``rcdpr_train.plots.plot_episode`` reads."""
     assert stats.tension_cmd is not None and stats.time is not None
     ts: dict[str, np.ndarray] = {
         "t": stats.time,
@@ -271,7 +271,7 @@ def episode_timeseries(
 def evaluation_during_training(
     cfg: Any, run_dir: Path, venv: Any
 ) -> Callable[[Any], dict[str, dict[str, Any]]]:
-    """A callable for :class:`train.callbacks.PeriodicEvaluation`: evaluates the live model
+    """A callable for :class:`rcdpr_train.callbacks.PeriodicEvaluation`: evaluates the live model
     (with the current normalisation) and, once, the configured baselines, on held-out
     seeds; every call rewrites ``run_dir/eval.json`` atomically."""
     from stable_baselines3.common.vec_env import VecNormalize
@@ -387,7 +387,7 @@ def run_evaluation(
     Trained policies are checked against the task's spaces before any episode runs, and
     a policy trained on another task is refused.
     """
-    from train.plots import plot_episode
+    from rcdpr_train.plots import plot_episode
 
     resolved = [
         (label, resolve_policy(name, task))

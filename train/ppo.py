@@ -1,7 +1,7 @@
 """PPO or SAC (stable-baselines3) on the transport task: one policy, or one shared by drones.
 
 ``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``; ``mappo``,
-PPO with a centralised critic (:mod:`train.mappo`), reads ``ppo:``) the settings on top of
+PPO with a centralised critic (:mod:`rcdpr_agents.mappo`), reads ``ppo:``) the settings on top of
 the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
 ``resume(run_dir)`` continues one from its latest checkpoint with the same step count,
 optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
@@ -30,8 +30,8 @@ from stable_baselines3.common.logger import (
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rcdpr_env.config import ConfigError
-from train.callbacks import EpisodeInfoLogger, PeriodicCheckpoint, PeriodicEvaluation
-from train.checkpoints import (
+from rcdpr_train.callbacks import EpisodeInfoLogger, PeriodicCheckpoint, PeriodicEvaluation
+from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write,
     atomic_write_text,
@@ -39,8 +39,8 @@ from train.checkpoints import (
     save_checkpoint,
     save_obs_norm,
 )
-from train.config import SECTIONS, TrainConfig, train_config_from_dict
-from train.vec import make_vec_env
+from rcdpr_train.config import SECTIONS, TrainConfig, train_config_from_dict
+from rcdpr_train.vec import make_vec_env
 
 DEFAULT_PPO: dict[str, Any] = {
     "learning_rate": 3e-4,
@@ -68,7 +68,7 @@ DEFAULT_SAC: dict[str, Any] = {
 ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], dict[str, Any]]] = {
     "ppo": (PPO, DEFAULT_PPO),
     "sac": (SAC, DEFAULT_SAC),
-    "mappo": (PPO, DEFAULT_PPO),  # with train.mappo.CentralisedCriticPolicy
+    "mappo": (PPO, DEFAULT_PPO),  # with rcdpr_agents.mappo.CentralisedCriticPolicy
 }
 """Algorithm class and default settings per ``algo``."""
 
@@ -126,7 +126,7 @@ def _logger(run_dir: Path) -> Logger:
 
 
 def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bool) -> CallbackList:
-    from train.evaluate import evaluation_during_training
+    from rcdpr_train.evaluate import evaluation_during_training
 
     callbacks = [
         EpisodeInfoLogger(),
@@ -134,7 +134,7 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
     ]
     critic_rollouts = int(cfg.pretrain.get("critic_rollouts", 0))
     if critic_rollouts > 0 and model_is_fresh:
-        from train.pretrain import FrozenActor
+        from rcdpr_train.pretrain import FrozenActor
 
         callbacks.append(FrozenActor(critic_rollouts))
     if cfg.eval_episodes > 0:
@@ -190,7 +190,7 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
         policy: Any = "MlpPolicy"
         settings = _settings(cfg)
         if cfg.algo == "mappo":
-            from train.mappo import centralised_critic
+            from rcdpr_agents.mappo import centralised_critic
 
             policy, settings = centralised_critic(venv, settings)
         try:
@@ -203,7 +203,7 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
         )
         if cfg.pretrain:
-            from train.pretrain import warm_start
+            from rcdpr_train.pretrain import warm_start
 
             fit = warm_start(
                 model, _vecnorm(venv), cfg.pretrain, cfg.task, cfg.env, shared=cfg.mode == "shared"
@@ -240,7 +240,11 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
                     f"{norm_path}: cannot load normalisation ({type(err).__name__}: {err})"
                 ) from None
         try:
-            model = ALGORITHMS[cfg.algo][0].load(model_path, env=venv, device=cfg.device)
+            from rcdpr_agents.learned import custom_objects
+
+            model = ALGORITHMS[cfg.algo][0].load(
+                model_path, env=venv, device=cfg.device, custom_objects=custom_objects(cfg.algo)
+            )
         except Exception as err:
             raise CheckpointError(f"{model_path}: cannot load checkpoint ({err})") from None
         remaining = cfg.total_timesteps - step

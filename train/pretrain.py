@@ -39,7 +39,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.base import Policy, run_episode
+from rcdpr_agents.base import Policy, run_episode
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 
@@ -172,8 +172,8 @@ def _collect_offset_labels(
     thus fitted on observations of its own interface (own rates, own last action), not
     on the baseline's.
     """
-    from agents.baselines import make_baseline
-    from train.evaluate import baseline_overrides
+    from rcdpr_agents.baselines import make_baseline
+    from rcdpr_train.evaluate import baseline_overrides
 
     expert = make_baseline(baseline, task, **options)
     learner_core = TransportCore(task, **dict(env_overrides))
@@ -219,7 +219,7 @@ def collect(
     baseline labels the visited states (DAgger). With ``action_mode: offset`` the labels
     are offset actions (module docstring).
     """
-    from agents.baselines import make_baseline
+    from rcdpr_agents.baselines import make_baseline
 
     if env_overrides.get("action_mode") == "offset":
         if learner is not None:
@@ -274,7 +274,7 @@ def warm_start(
     shared: bool,
 ) -> dict[str, Any]:
     """Fit ``model``'s actor to the baseline (cloning, then DAgger); the fit's statistics."""
-    from agents.learned import LearnedPolicy, norm_from_vecnormalize
+    from rcdpr_agents.learned import LearnedPolicy, norm_from_vecnormalize
 
     p = {**DEFAULTS, **dict(spec)}
     baseline, episodes, seed = str(p["baseline"]), int(p["episodes"]), int(p["seed"])

@@ -27,10 +27,10 @@ from stable_baselines3.common.vec_env import (
 )
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from rcdpr_agents.mappo import own_and_state
 from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
-from train.config import TrainConfig
-from train.mappo import own_and_state
+from rcdpr_train.config import TrainConfig
 
 
 class StackedAgentsEnv(gym.Env):
@@ -194,7 +194,7 @@ class AgentsAsEnvs(VecEnvWrapper):
     ``with_state=True`` (``algo: mappo``, a centralised critic): each slot observes
     ``[own obs | state]``, the state being all m rows of its env flattened (drone 0
     first, the PettingZoo ``state()``), in ``terminal_observation`` too; see
-    :func:`train.mappo.own_and_state`. ``own_obs_dim`` is the per-drone size either way.
+    :func:`rcdpr_agents.mappo.own_and_state`. ``own_obs_dim`` is the per-drone size either way.
     """
 
     def __init__(self, venv: VecEnv, with_state: bool = False) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import (
+from rcdpr_agents import (
     BASELINES,
     FixedFrame,
     GreedyTension,

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import BASELINES, FixedFrame, ShrinkBloom, ZeroWorld, make_baseline, run_episode
-from agents.base import EpisodeStats, Policy
+from rcdpr_agents import BASELINES, FixedFrame, ShrinkBloom, ZeroWorld, make_baseline, run_episode
+from rcdpr_agents.base import EpisodeStats, Policy
 from rcdpr_env.envs.core import TransportCore
 
 pytestmark = pytest.mark.slow

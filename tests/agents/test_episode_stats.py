@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import FixedFrame, ShrinkBloom, run_episode, tension_balance_cost
+from rcdpr_agents import FixedFrame, ShrinkBloom, run_episode, tension_balance_cost
 from rcdpr_env.envs.core import TransportCore
 
 

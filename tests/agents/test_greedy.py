@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import FixedFrame, GreedyTension, ZeroWorld, run_episode
-from agents.base import Policy
+from rcdpr_agents import FixedFrame, GreedyTension, ZeroWorld, run_episode
+from rcdpr_agents.base import Policy
 from rcdpr_env.core.kinematics import wrench_matrix
 from rcdpr_env.core.tension import DualNewtonTensionSolver
 from rcdpr_env.envs.core import TransportCore
@@ -116,7 +116,7 @@ def test_predicted_tensions_match_the_exact_distribution() -> None:
 
 def test_batched_geometry_matches_the_core_functions() -> None:
     """The greedy's batched wrench maps and cable distances equal the core's, per candidate."""
-    from agents.greedy import pair_segment_distances, wrench_matrix_batch
+    from rcdpr_agents.greedy import pair_segment_distances, wrench_matrix_batch
     from rcdpr_env.core.geometry import normalize, segment_distances
 
     rng = np.random.default_rng(0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents import (
+from rcdpr_agents import (
     ZeroWorld,
     gym_action,
     observations_from_gym,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents import FixedFrame, TensionFeedback, make_baseline, run_episode
-from agents.feedback import TENSION_ENTRY
+from rcdpr_agents import FixedFrame, TensionFeedback, make_baseline, run_episode
+from rcdpr_agents.feedback import TENSION_ENTRY
 from rcdpr_env.envs.core import TransportCore
 
 

@@ -13,8 +13,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from agents import FixedFrame, ShrinkBloom, ZeroWorld, run_episode
-from agents.base import Policy
+from rcdpr_agents import FixedFrame, ShrinkBloom, ZeroWorld, run_episode
+from rcdpr_agents.base import Policy
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import GAP_LOOKAHEAD, WALL_NAMES, GapPath

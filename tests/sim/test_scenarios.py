@@ -105,7 +105,7 @@ def test_reproduce_cli_writes_timeseries_metrics_plots_and_video(tmp_path: Path)
     cmd = [
         sys.executable,
         "-m",
-        "train.cli",
+        "rcdpr_train.cli",
         "paper_experiment",
         "--out",
         str(out),
@@ -143,7 +143,7 @@ def test_reproduce_cli_writes_timeseries_metrics_plots_and_video(tmp_path: Path)
 def test_reproduce_cli_unknown_scenario_is_a_one_line_error(tmp_path: Path) -> None:
     """A wrong name exits 2 with a message listing the available scenarios."""
     proc = subprocess.run(
-        [sys.executable, "-m", "train.cli", "nope", "--out", str(tmp_path)],
+        [sys.executable, "-m", "rcdpr_train.cli", "nope", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
         timeout=120,

@@ -9,9 +9,9 @@ import pytest
 from stable_baselines3 import SAC
 
 from rcdpr_env.config import ConfigError
-from train.config import load_train_config
-from train.ppo import resume, train
-from train.vec import make_vec_env
+from rcdpr_train.config import load_train_config
+from rcdpr_train.ppo import resume, train
+from rcdpr_train.vec import make_vec_env
 
 SAC_TINY = {
     "task": "balance",

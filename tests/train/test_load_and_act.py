@@ -1,5 +1,5 @@
 """``examples/load_and_act.py``: a run folder used with numpy + stable-baselines3 +
-rcdpr_env alone acts exactly as :class:`agents.learned.LearnedPolicy` does."""
+rcdpr_env alone acts exactly as :class:`rcdpr_agents.learned.LearnedPolicy` does."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from train_cli_testlib import REPO, Run, run_in_repo
 
-from agents.learned import LearnedPolicy
-from train.evaluate import evaluate
+from rcdpr_agents.learned import LearnedPolicy
+from rcdpr_train.evaluate import evaluate
 
 EXAMPLE = REPO / "examples" / "load_and_act.py"
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from agents import FixedFrame, run_episode
-from agents.learned import LearnedPolicy
+from rcdpr_agents import FixedFrame, run_episode
+from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.envs.core import TransportCore
 
 POLICIES = Path(__file__).resolve().parents[2] / "policies"

@@ -28,7 +28,7 @@ from train_cli_testlib import (
     snapshot,
 )
 
-from train.cli import eval_main, train_main
+from rcdpr_train.cli import eval_main, train_main
 
 
 def _train(run_dir: Path, *args: object) -> subprocess.CompletedProcess:

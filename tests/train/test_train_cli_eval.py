@@ -25,11 +25,11 @@ from train_cli_testlib import (
     run_cli,
 )
 
-from agents.baselines import BASELINES
-from agents.learned import ALGORITHMS, LearnedPolicy, PolicyLoadError
-from train import evaluate as evaluate_module
-from train.cli import eval_main
-from train.evaluate import config_differences, merge_overrides, overrides_note
+from rcdpr_agents.baselines import BASELINES
+from rcdpr_agents.learned import ALGORITHMS, LearnedPolicy, PolicyLoadError
+from rcdpr_train import evaluate as evaluate_module
+from rcdpr_train.cli import eval_main
+from rcdpr_train.evaluate import config_differences, merge_overrides, overrides_note
 
 METRIC_KEYS = (
     "episode_reward_mean",
@@ -294,7 +294,7 @@ def test_the_algorithm_is_read_from_the_run_config(
         LearnedPolicy.load(unknown)
     loaded: list[Path] = []
 
-    def fake_sac_load(path: Path, device: str = "auto") -> Any:
+    def fake_sac_load(path: Path, device: str = "auto", custom_objects: Any = None) -> Any:
         loaded.append(Path(path))
         return stable_baselines3.PPO.load(path, device=device)  # any model with the API
 

@@ -24,7 +24,7 @@ from train_cli_testlib import (
     snapshot,
 )
 
-from agents.learned import LearnedPolicy
+from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.envs.core import TransportCore
 
 

@@ -21,8 +21,8 @@ from train_cli_testlib import (
     tensorboard_scalar_tags,
 )
 
-from train.checkpoints import KEEP_CHECKPOINTS
-from train.config import load_train_config, train_config_from_dict
+from rcdpr_train.checkpoints import KEEP_CHECKPOINTS
+from rcdpr_train.config import load_train_config, train_config_from_dict
 
 
 def _saved_config(run_dir: Path) -> dict:

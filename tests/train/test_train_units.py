@@ -14,11 +14,11 @@ import pytest
 import yaml
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
+from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.rewards import terms_from_info
-from train.callbacks import EpisodeInfoLogger
-from train.checkpoints import (
+from rcdpr_train.callbacks import EpisodeInfoLogger
+from rcdpr_train.checkpoints import (
     KEEP_CHECKPOINTS,
     CheckpointError,
     atomic_write,
@@ -27,14 +27,14 @@ from train.checkpoints import (
     save_checkpoint,
     save_obs_norm,
 )
-from train.config import (
+from rcdpr_train.config import (
     TrainConfig,
     load_train_config,
     parse_overrides,
     resolve_path,
     train_config_from_dict,
 )
-from train.vec import AgentsAsEnvs, StackedAgentsEnv, make_vec_env
+from rcdpr_train.vec import AgentsAsEnvs, StackedAgentsEnv, make_vec_env
 
 
 def _umask() -> int:

@@ -1,7 +1,7 @@
 """Helpers for the ``rcdpr-train`` / ``rcdpr-eval`` tests: subprocess runs and run-folder checks.
 
 Every training run here is tiny (a few hundred env steps, one env in-process, no
-evaluation unless a test asks for it); the commands run as ``python -m train.cli ...``
+evaluation unless a test asks for it); the commands run as ``python -m rcdpr_train.cli ...``
 from the repository root with ``MUJOCO_GL=egl``.
 """
 
@@ -55,17 +55,17 @@ TINY = (
 
 def cli_env() -> dict[str, str]:
     """The environment of every CLI subprocess: headless rendering (run from the repo root,
-    so ``-m train.cli`` imports this checkout)."""
+    so ``-m rcdpr_train.cli`` imports this checkout)."""
     return {**os.environ, "MUJOCO_GL": "egl"}
 
 
 def cli_command(command: str, *args: Any) -> list[str]:
-    """``python -m train.cli COMMAND ARGS...``."""
-    return [sys.executable, "-m", "train.cli", command, *map(str, args)]
+    """``python -m rcdpr_train.cli COMMAND ARGS...``."""
+    return [sys.executable, "-m", "rcdpr_train.cli", command, *map(str, args)]
 
 
 def run_cli(command: str, *args: Any, timeout: float = TIMEOUT_S) -> subprocess.CompletedProcess:
-    """Run ``train.cli COMMAND`` to completion, capturing its output."""
+    """Run ``rcdpr_train.cli COMMAND`` to completion, capturing its output."""
     return run_in_repo(cli_command(command, *args), timeout)
 
 
