@@ -52,7 +52,7 @@ Backend = Literal["numpy", "numba"]
 DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 """Canonical order of the payload task-space DoF (rows of the 6x6 identity)."""
 
-_MAX_PHYSICS_DT = 0.002  # s; largest supported physics step
+MAX_PHYSICS_DT = 0.002  # s; largest supported physics step
 _MAX_CABLE_ANGLE_DEG = 85.0  # near-horizontal cables cannot hold the payload up
 _GEOM_TOL = 1e-9  # m; slack for points lying exactly on the box surface
 _MIN_ATTACH_SPACING = 1e-6  # m; closer attachments are treated as duplicates
@@ -331,9 +331,9 @@ class TimingConfig(_ArrayFieldsEq):
     def __post_init__(self) -> None:
         path = "system.timing"
         physics_dt = _number(self.physics_dt, f"{path}.physics_dt")
-        if not 0.0 < physics_dt <= _MAX_PHYSICS_DT:
+        if not 0.0 < physics_dt <= MAX_PHYSICS_DT:
             raise ConfigError(
-                f"{path}.physics_dt", f"must be in (0, {_MAX_PHYSICS_DT}] s, got {physics_dt:g}"
+                f"{path}.physics_dt", f"must be in (0, {MAX_PHYSICS_DT}] s, got {physics_dt:g}"
             )
         control_dt = _number(self.control_dt, f"{path}.control_dt")
         ratio = control_dt / physics_dt

@@ -256,7 +256,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | override              | default  | meaning                                                  |
     |-----------------------|----------|----------------------------------------------------------|
     | system                | default  | system config name (``configs/systems/NAME.yaml``)       |
-    | system_overrides      | ()       | dotted ``key=value`` overrides of the system config      |
+    | system_overrides      | per task | dotted ``key=value`` overrides of the system config,     |
+    |                       |          | applied after the task's own (``gap`` sets its start)    |
     | num_drones            | None     | team size m in 3..16 (None: the system's, 8); below 6    |
     |                       |          | the payload task drops to ``[x, y, z]``                  |
     | control_ticks_per_step| 5        | control ticks (10 ms) per env step                       |

@@ -169,15 +169,33 @@ def default_task_dict(task: str) -> dict[str, Any]:
     return dict(data.get("task", data))
 
 
+def _override_list(value: Any, path: str) -> list[str]:
+    """``key=value`` strings of a ``system_overrides`` entry (None: none)."""
+    if value is None:
+        return []
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+        raise ConfigError(path, f"must be a list of 'key=value' strings, got {value!r}")
+    for item in value:
+        if not isinstance(item, str) or "=" not in item:
+            raise ConfigError(path, f"entries must be 'key=value' strings, got {item!r}")
+    return list(value)
+
+
 def make_task_config(task: str, overrides: Mapping[str, Any] | None = None) -> TaskConfig:
     """Defaults of ``task`` merged with ``overrides``; validated."""
     if overrides and "name" in overrides:
         raise ConfigError("task.name", "is chosen by the task argument, not an override")
-    data = _merge(default_task_dict(task), overrides or {})
+    defaults = default_task_dict(task)
+    system_overrides = [
+        *_override_list(defaults.get("system_overrides"), "task.system_overrides"),
+        *_override_list((overrides or {}).get("system_overrides"), "task.system_overrides"),
+    ]
+    data = _merge(defaults, overrides or {})
+    data["system_overrides"] = system_overrides
     data["name"] = task
     allowed = {f.name for f in fields(TaskConfig)}
     _check_keys(data, allowed, "task")
     term = data.pop("termination", {}) or {}
     _check_keys(term, {f.name for f in fields(TerminationConfig)}, "task.termination")
-    data["system_overrides"] = tuple(data.get("system_overrides") or ())
+    data["system_overrides"] = tuple(data["system_overrides"])
     return TaskConfig(termination=TerminationConfig(**term), **data)

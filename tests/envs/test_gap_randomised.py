@@ -129,9 +129,10 @@ def test_bad_gap_ranges_raise_config_error(overrides: dict, path: str) -> None:
 
 
 def test_window_at_the_start_of_the_path_still_gives_episodes() -> None:
-    """Replacing ``system_overrides`` drops the start 1.6 m before the window: the team
-    then starts inside it; the path is still valid and the episode ends at once."""
-    core = TransportCore("gap", system_overrides=[])
+    """Overriding the task's start 1.6 m before the window (``system_overrides`` apply
+    after the task's own) puts the team inside it; the path is still valid and the episode
+    ends at once."""
+    core = TransportCore("gap", system_overrides=["initial_position=[0.0, 0.0, 1.0]"])
     stats = run_episode(core, ZeroWorld(), 0)
     assert stats.termination_reason == "wall_collision" and stats.steps == 1
     ref = core.loop.reference
@@ -314,3 +315,16 @@ def test_shrink_bloom_schedule_follows_the_episode() -> None:
     wide.reset(np.random.default_rng(0))
     policy.reset(wide, 0)
     assert policy.schedule == [] and policy.alpha(5.0) == 0.0
+
+
+def test_system_overrides_apply_after_the_tasks_own() -> None:
+    """A user's ``system_overrides`` (here the backend) keep the task's start before the
+    window; a later entry for the same key wins; a bare string is refused."""
+    core = TransportCore("gap", system_overrides=["backend=numpy"])
+    assert core.task.system_overrides == ("initial_position=[-1.6, 0.0, 1.0]", "backend=numpy")
+    assert core.system.backend == "numpy"
+    np.testing.assert_array_equal(core.system.initial_position, [-1.6, 0.0, 1.0])
+    moved = TransportCore("gap", system_overrides=["initial_position=[-2.0, 0.0, 1.0]"])
+    np.testing.assert_array_equal(moved.system.initial_position, [-2.0, 0.0, 1.0])
+    with pytest.raises(ConfigError, match=r"task\.system_overrides: must be a list"):
+        TransportCore("gap", system_overrides="backend=numpy")
