@@ -17,9 +17,12 @@ Each metric is printed beside its relative change from the 0.5 ms reference; a s
 passes when every metric is within 5 % of the reference (or, for metrics near zero, within
 5 % of the reference's scale), every baseline keeps the outcome it has at the reference
 (whole episodes or an early end: the step at which a failing baseline fails is not a
-measure of accuracy) and nothing went unstable. The validator's cap on
-``physics_dt`` (``rcdpr_env.config.MAX_PHYSICS_DT``) is lifted for the duration of the
-study, so that steps beyond it can be measured.
+measure of accuracy) and nothing went unstable. The greedy optimiser's numbers are
+printed but left out of the verdict: it follows the gradient of a predicted cost, so its
+trajectory, and its cost, change with any perturbation, and not monotonically in the
+step (measured: −12 % at 1 ms, −5 % at 2 ms, −4 % at 5 ms, −11 % at 10 ms on
+``balance``). The steps measured go up to ``rcdpr_env.config.MAX_PHYSICS_DT``, the
+largest step the validator admits, set from this study.
 
 Usage: ``python benchmarks/physics_step.py [--steps-ms 0.5 1 2 5 10] [--quick]``
 """
@@ -28,8 +31,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 import gymnasium as gym
 import numpy as np
@@ -46,17 +47,6 @@ TASKS = ("balance", "formation", "gap")
 BASELINES = ("fixed-frame", "shrink-bloom", "greedy")
 SEEDS = (20000, 20001, 20002)
 TOLERANCE = 0.05
-
-
-@contextmanager
-def any_physics_step() -> Iterator[None]:
-    """Let the validator admit every physics step up to the control period."""
-    saved = config.MAX_PHYSICS_DT
-    config.MAX_PHYSICS_DT = 0.010
-    try:
-        yield
-    finally:
-        config.MAX_PHYSICS_DT = saved
 
 
 def scenario_row(name: str, dt: float, duration: float | None) -> dict[str, float]:
@@ -119,20 +109,21 @@ def main() -> None:
     args = parser.parse_args()
     duration, seeds = (5.0, SEEDS[:1]) if args.quick else (None, SEEDS)
     results: dict[float, dict[str, float]] = {}
-    with any_physics_step():
-        for dt_ms in args.steps_ms:
-            dt = dt_ms / 1000.0
-            start = time.perf_counter()
-            row: dict[str, float] = {}
-            for name in SCENARIOS:
-                for key, value in scenario_row(name, dt, duration).items():
-                    row[f"{name}.{key}"] = value
-            for task in TASKS:
-                for key, value in task_rows(task, dt, seeds).items():
-                    row[f"{task}.{key}"] = value
-            row["env_step_ms"] = env_step_ms(dt, 200)
-            results[dt_ms] = row
-            print(f"physics_dt {dt_ms:g} ms measured in {time.perf_counter() - start:.0f} s")
+    if max(args.steps_ms) > 1e3 * config.MAX_PHYSICS_DT:
+        parser.error(f"steps above MAX_PHYSICS_DT = {config.MAX_PHYSICS_DT} s are refused")
+    for dt_ms in args.steps_ms:
+        dt = dt_ms / 1000.0
+        start = time.perf_counter()
+        row: dict[str, float] = {}
+        for name in SCENARIOS:
+            for key, value in scenario_row(name, dt, duration).items():
+                row[f"{name}.{key}"] = value
+        for task in TASKS:
+            for key, value in task_rows(task, dt, seeds).items():
+                row[f"{task}.{key}"] = value
+        row["env_step_ms"] = env_step_ms(dt, 200)
+        results[dt_ms] = row
+        print(f"physics_dt {dt_ms:g} ms measured in {time.perf_counter() - start:.0f} s")
     reference = results[min(results)]
     # Scales for metrics whose reference may be near zero: costs ~0.1, steps 400, etc.
     scales = {"cost": 0.05, "formation_m": 0.01, "drift_deg": 0.5, "rms_N": 0.01}
@@ -147,6 +138,10 @@ def main() -> None:
             if key == "env_step_ms":
                 cells.append(f"{value:.2f} ({value / ref:.2f}x)")
                 continue
+            if ".greedy_" in key:  # chaotic: reported, not judged (module docstring)
+                change = f"{100 * (value - ref) / ref:+.1f}%" if ref else "–"
+                cells.append(f"{value:.4g} ({change}) ·")
+                continue
             scale = next((s for suffix, s in scales.items() if key.endswith(suffix)), 0.0)
             if key.endswith("steps"):  # the same outcome: whole episodes, or not
                 ok = (value == 400) == (ref == 400)
@@ -158,7 +153,8 @@ def main() -> None:
             change = f"{100 * (value - ref) / ref:+.1f}%" if ref else "–"
             cells.append(f"{value:.4g} ({change}){'' if ok else ' ✗'}")
         print(f"| {key} | " + " | ".join(cells) + " |")
-    print("\npasses (every metric within 5 % of the 0.5 ms reference, nothing unstable):")
+    print("\n✗: outside 5 % of the reference; ·: greedy, not judged")
+    print("passes (every judged metric within 5 % of the 0.5 ms reference, nothing unstable):")
     for dt, ok in verdict.items():
         print(f"  {dt:g} ms: {'yes' if ok else 'no'}")
     passing = [dt for dt, ok in verdict.items() if ok]

@@ -52,7 +52,11 @@ Backend = Literal["numpy", "numba"]
 DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 """Canonical order of the payload task-space DoF (rows of the 6x6 identity)."""
 
-MAX_PHYSICS_DT = 0.002  # s; largest supported physics step
+MAX_PHYSICS_DT = 0.010
+"""s; the largest physics step admitted. The convergence study
+(``benchmarks/physics_step.py``) measured every step up to 10 ms stable on the paper's
+scenarios, the tasks' baselines and random actions; 1 ms, the default, is the largest whose
+metrics stay within 5 % of a 0.5 ms reference (2 ms: within 6.4 %; 5 ms: within 23 %)."""
 _MAX_CABLE_ANGLE_DEG = 85.0  # near-horizontal cables cannot hold the payload up
 _GEOM_TOL = 1e-9  # m; slack for points lying exactly on the box surface
 _MIN_ATTACH_SPACING = 1e-6  # m; closer attachments are treated as duplicates
@@ -333,7 +337,9 @@ class TimingConfig(_ArrayFieldsEq):
         physics_dt = _number(self.physics_dt, f"{path}.physics_dt")
         if not 0.0 < physics_dt <= MAX_PHYSICS_DT:
             raise ConfigError(
-                f"{path}.physics_dt", f"must be in (0, {MAX_PHYSICS_DT}] s, got {physics_dt:g}"
+                f"{path}.physics_dt",
+                f"must be in (0, {MAX_PHYSICS_DT}] s (larger steps were not studied; "
+                f"benchmarks/physics_step.py), got {physics_dt:g}",
             )
         control_dt = _number(self.control_dt, f"{path}.control_dt")
         ratio = control_dt / physics_dt

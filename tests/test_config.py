@@ -132,7 +132,7 @@ INVALID: list[tuple[str, dict[str, Any], str]] = [
     ("paper_sim", {"timing.control_dt": 0.0005}, "system.timing.control_dt"),  # < physics_dt
     (
         "paper_sim",
-        {"timing.physics_dt": 0.005, "timing.control_dt": 0.01},
+        {"timing.physics_dt": 0.02, "timing.control_dt": 0.04},  # above the studied 10 ms
         "system.timing.physics_dt",
     ),
     ("paper_sim", {"timing.physics_dt": 0.0}, "system.timing.physics_dt"),
