@@ -25,6 +25,11 @@ from typing import Any, ClassVar, Literal, get_args
 import numpy as np
 import yaml
 
+from rcdpr_env.validation import ConfigError, UnknownKeyError
+from rcdpr_env.validation import choice as _choice
+from rcdpr_env.validation import number as _number
+from rcdpr_env.validation import positive as _positive
+
 __all__ = [
     "DOF_NAMES",
     "ConfigError",
@@ -63,72 +68,12 @@ _MIN_ATTACH_SPACING = 1e-6  # m; closer attachments are treated as duplicates
 _UNIT_TOL = 1e-12  # vectors this close to unit norm are kept bit-for-bit (exact round trips)
 
 
-class ConfigError(ValueError):
-    """Invalid configuration; ``path`` is the dotted name of the field, e.g. system.drone.mass."""
-
-    def __init__(self, path: str, message: str) -> None:
-        super().__init__(path, message)  # both args kept so the error pickles across processes
-        self.path = path
-        self.message = message
-
-    def __str__(self) -> str:
-        return f"{self.path}: {self.message}"
-
-
-class UnknownKeyError(ConfigError, TypeError):
-    """An unknown config key. Also a ``TypeError``, what Python raises for an unexpected
-    keyword argument: clients that probe an env constructor with optional keywords
-    (TorchRL's ``GymEnv`` with ``frameskip``) catch that and retry without them.
-
-    Like any ``TypeError`` it can be rebuilt from its message alone, as
-    ``gymnasium.make`` does to add the env id: ``path`` is then read back from the
-    ``"path: message"`` text.
-    """
-
-    def __init__(self, path: str, message: str | None = None) -> None:
-        if message is None:
-            head, sep, tail = path.partition(": ")
-            dotted = head.replace(".", "_").isidentifier()
-            path, message = (head, tail) if sep and dotted else ("", path)
-        super().__init__(path, message)
-
-    def __str__(self) -> str:
-        return super().__str__() if self.path else self.message
-
-
 # ----------------------------------------------------------------------------- value helpers
 
 
 def _fmt(value: object) -> str:
     """Compact text of a number or array for error messages."""
     return str(np.round(np.asarray(value, dtype=np.float64), 6).tolist())
-
-
-def _number(value: object, path: str) -> float:
-    """A finite float; numeric strings are accepted because PyYAML reads ``1e-3`` as a str."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, str, np.number)):
-        raise ConfigError(path, f"must be a number, got {value!r}")
-    try:
-        number = float(value)
-    except ValueError:
-        raise ConfigError(path, f"must be a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise ConfigError(path, f"must be finite, got {number}")
-    return number
-
-
-def _positive(value: object, path: str) -> float:
-    number = _number(value, path)
-    if number <= 0.0:
-        raise ConfigError(path, f"must be > 0, got {number:g}")
-    return number
-
-
-def _choice(value: object, options: tuple[str, ...], path: str) -> str:
-    if not isinstance(value, str) or value not in options:
-        allowed = "{" + ", ".join(repr(option) for option in options) + "}"
-        raise ConfigError(path, f"must be one of {allowed}, got {value!r}")
-    return value
 
 
 def _array(value: object, shape: tuple[int | None, ...], path: str) -> np.ndarray:

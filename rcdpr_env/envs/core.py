@@ -40,6 +40,15 @@ from rcdpr_env.sim.strategies import FilteredRates
 ACTION_DIM = 2
 
 
+def real_actions(actions: Any, what: str = "actions") -> Array:
+    """``actions`` as a float array; complex, string or object entries raise ``ValueError``
+    (NumPy would drop an imaginary part with only a warning)."""
+    raw = np.asarray(actions)
+    if raw.dtype.kind not in "biuf":
+        raise ValueError(f"{what} must be real numbers, got dtype {raw.dtype}")
+    return raw.astype(float, copy=False)
+
+
 def agent_name(i: int) -> str:
     """PettingZoo name of drone i."""
     return f"drone_{i}"
@@ -225,7 +234,7 @@ class TransportCore:
     # ------------------------------------------------------------------ step
     def validate(self, actions: Any) -> Array:
         """``(m, 2)`` float actions clipped to [−1, 1]; NaN, inf or a wrong shape raise."""
-        a = np.asarray(actions, dtype=float)
+        a = real_actions(actions)
         if a.shape != (self.num_agents, ACTION_DIM):
             raise ValueError(
                 f"actions must have shape {(self.num_agents, ACTION_DIM)}, got {a.shape}"

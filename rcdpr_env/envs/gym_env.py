@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from rcdpr_env.envs.core import ACTION_DIM, TransportCore
+from rcdpr_env.envs.core import ACTION_DIM, TransportCore, real_actions
 from rcdpr_env.envs.observations import OBS_LIMIT
 
 RENDER_MODES = ("human", "rgb_array")
@@ -346,7 +346,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Advance one env step (``control_ticks_per_step`` control ticks)."""
-        a = np.asarray(action, dtype=float)
+        a = real_actions(action, "action")
         expected = self.action_space.shape
         if a.shape != expected:
             raise ValueError(

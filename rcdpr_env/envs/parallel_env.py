@@ -11,7 +11,7 @@ from pettingzoo import ParallelEnv
 
 from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.config import ConfigError
-from rcdpr_env.envs.core import ACTION_DIM, TransportCore, agent_name
+from rcdpr_env.envs.core import ACTION_DIM, TransportCore, agent_name, real_actions
 from rcdpr_env.envs.gym_env import RENDER_MODES, check_render_mode
 from rcdpr_env.envs.observations import OBS_LIMIT
 
@@ -220,7 +220,7 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         for agent in self.possible_agents:
             if agent not in actions:
                 raise ValueError(f"no action for {agent}")
-            a = np.asarray(actions[agent], dtype=float)
+            a = real_actions(actions[agent], f"action for {agent}")
             if a.shape != (ACTION_DIM,):
                 raise ValueError(
                     f"action for {agent} must have shape {(ACTION_DIM,)}, got {a.shape}"

@@ -25,7 +25,6 @@ radius: the team fits when the third entry is below the second.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -33,7 +32,6 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rcdpr_env.config import ConfigError, UnknownKeyError
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.sim.references import (
     PayloadReference,
@@ -41,6 +39,7 @@ from rcdpr_env.sim.references import (
     SmoothTrajectory6D,
     quintic_smoothstep,
 )
+from rcdpr_env.validation import ConfigError, check_keys, integer, number, positive
 
 # Keys of the gap task and their defaults (ranges where a pair).
 _GAP_GOAL: dict[str, Any] = {
@@ -58,6 +57,17 @@ _GAP_REFERENCE: dict[str, Any] = {
     "end_y": 0.0,  # m, lateral offset of the path's end from the window's centre line
     "straight": 1.0,  # m, the path is straight within this distance of the window (fixed)
 }
+_SMOOTH_DEFAULTS: dict[str, Any] = {  # balance / formation (configs/tasks/*.yaml set them)
+    "amplitude_pos": [0.3, 0.3, 0.2],  # m, maximum; each episode draws 30-100 %
+    "amplitude_rpy_deg": [8, 8, 10],
+    "period_range": [6.0, 12.0],  # s
+    "ramp_time": 2.0,  # s
+    "radius_range": [0.6, 1.0],  # m, formation targets
+    "changes": 8,
+    "change_every": 5.0,  # s
+}
+_SMOOTH_REFERENCE = ("amplitude_pos", "amplitude_rpy_deg", "period_range", "ramp_time")
+_FORMATION_GOAL = ("radius_range", "changes", "change_every")
 _GAP_FIXED = ("thickness", "x_start", "x_end", "start_time", "straight")
 WALL_NAMES = ("wall_left", "wall_right")
 """Names of the two wall geoms of the ``gap`` window (``+y`` side first)."""
@@ -77,21 +87,28 @@ def _range(spec: Mapping[str, Any], key: str, default: Any, path: str) -> tuple[
     """A ``[low, high]`` pair, or a scalar as the pair ``(value, value)``."""
     value = _get(spec, key, default, path)
     pair = value if isinstance(value, (list, tuple)) else (value, value)
-    try:
-        low, high = (float(v) for v in pair)
-    except (TypeError, ValueError):
-        raise ConfigError(
-            f"{path}.{key}", f"must be a number or a [low, high] pair, got {value!r}"
-        ) from None
-    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+    if len(pair) != 2:
+        raise ConfigError(f"{path}.{key}", f"must be a number or a [low, high] pair, got {value!r}")
+    low, high = (number(v, f"{path}.{key}") for v in pair)
+    if not low <= high:
         raise ConfigError(f"{path}.{key}", f"must be finite with low <= high, got {value!r}")
     return low, high
 
 
-def _check_gap_keys(spec: Mapping[str, Any], allowed: Mapping[str, Any], path: str) -> None:
-    for key in spec:
-        if key not in allowed:
-            raise UnknownKeyError(f"{path}.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
+def _vector(
+    spec: Mapping[str, Any], key: str, size: int, path: str, low: float, ordered: bool = False
+) -> Array:
+    """``size`` finite numbers >= ``low`` (non-decreasing with ``ordered``)."""
+    value = _get(spec, key, _SMOOTH_DEFAULTS[key], path)
+    where = f"{path}.{key}"
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise ConfigError(where, f"must be a list of {size} numbers, got {value!r}")
+    out = np.array([number(v, where) for v in value])
+    if np.any(out < low):
+        raise ConfigError(where, f"entries must be >= {low:g}, got {value!r}")
+    if ordered and np.any(np.diff(out) < 0):
+        raise ConfigError(where, f"must be [low, high] with low <= high, got {value!r}")
+    return out
 
 
 def _smoothstep_inverse(s: float) -> float:
@@ -191,19 +208,38 @@ class Scene:
         drone_radius: float,
     ) -> None:
         self.task = task
-        self.reference_spec = dict(reference)
-        self.goal_spec = dict(goal)
         self.start = np.asarray(start, dtype=float)
         self.rest_radius = rest_radius
         self.drone_radius = drone_radius
         self.targets = np.array([rest_radius])
         if task == "gap":
             self._init_gap(reference, goal)
+        else:
+            self._init_smooth(reference, goal)
+
+    def _init_smooth(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
+        """Parse and check the ``balance`` / ``formation`` reference and goal at once."""
+        path = "task.reference"
+        check_keys(reference, _SMOOTH_REFERENCE, path)
+        self.amplitude_pos = _vector(reference, "amplitude_pos", 3, path, low=0.0)
+        self.amplitude_rpy = np.radians(_vector(reference, "amplitude_rpy_deg", 3, path, low=0.0))
+        self.period_range = _vector(reference, "period_range", 2, path, low=1e-3, ordered=True)
+        self.ramp_time = positive(
+            _get(reference, "ramp_time", 2.0, path), f"{path}.ramp_time", True
+        )
+        path = "task.goal"
+        check_keys(goal, _FORMATION_GOAL if self.task == "formation" else (), path)
+        if self.task == "formation":
+            self.radius_range = _vector(goal, "radius_range", 2, path, low=1e-3, ordered=True)
+            self.changes = integer(_get(goal, "changes", 8, path), f"{path}.changes", 1)
+            self.change_every = positive(
+                _get(goal, "change_every", 5.0, path), f"{path}.change_every"
+            )
 
     def _init_gap(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         """Parse and check the gap ranges; the nominal window is the middle of each."""
-        _check_gap_keys(goal, _GAP_GOAL, "task.goal")
-        _check_gap_keys(reference, _GAP_REFERENCE, "task.reference")
+        check_keys(goal, _GAP_GOAL, "task.goal")
+        check_keys(reference, _GAP_REFERENCE, "task.reference")
         self.ranges: dict[str, tuple[float, float]] = {}
         for spec, defaults, path in (
             (goal, _GAP_GOAL, "task.goal"),
@@ -242,24 +278,17 @@ class Scene:
         """Draw this episode's reference and goal schedule (and the ``gap`` window)."""
         if self.task == "gap":
             return self._new_gap_episode(rng)
-        spec, path = self.reference_spec, "task.reference"
-        amp_pos = np.asarray(_get(spec, "amplitude_pos", [0.3, 0.3, 0.2], path), dtype=float)
-        amp_rpy = np.radians(
-            np.asarray(_get(spec, "amplitude_rpy_deg", [8, 8, 10], path), dtype=float)
-        )
-        periods = np.asarray(_get(spec, "period_range", [6.0, 12.0], path), dtype=float)
         scale = rng.uniform(0.3, 1.0, 6)
         if self.task == "formation":
-            targets = _get(self.goal_spec, "radius_range", [0.6, 1.0], "task.goal")
-            count = int(_get(self.goal_spec, "changes", 8, "task.goal"))
-            self.targets = rng.uniform(targets[0], targets[1], count)
+            low, high = self.radius_range
+            self.targets = rng.uniform(low, high, self.changes)
         return SmoothTrajectory6D(
             center=self.start,
-            amplitude_pos=amp_pos * scale[:3],
-            amplitude_rpy=amp_rpy * scale[3:],
-            period=rng.uniform(periods[0], periods[1], 6),
+            amplitude_pos=self.amplitude_pos * scale[:3],
+            amplitude_rpy=self.amplitude_rpy * scale[3:],
+            period=rng.uniform(self.period_range[0], self.period_range[1], 6),
             phases=rng.uniform(0.0, 2 * np.pi, 6),
-            ramp_time=float(_get(spec, "ramp_time", 2.0, path)),
+            ramp_time=self.ramp_time,
         )
 
     def _new_gap_episode(self, rng: np.random.Generator) -> GapPath:
@@ -286,8 +315,8 @@ class Scene:
         """Formation radius the team should have at time t."""
         if self.task != "formation":
             return self.rest_radius
-        every = float(_get(self.goal_spec, "change_every", 5.0, "task.goal"))
-        return float(self.targets[min(int(t // every), len(self.targets) - 1)])
+        index = min(int(t // self.change_every), len(self.targets) - 1)
+        return float(self.targets[index])
 
     def half_extent(self, drone_pos: Array) -> float:
         """``gap``: largest drone distance from the window's centre line + drone radius (m)."""

@@ -15,8 +15,17 @@ from typing import Any
 
 import yaml
 
-from rcdpr_env.config import ConfigError, UnknownKeyError, config_dir
+from rcdpr_env.config import config_dir
 from rcdpr_env.envs.rewards import TERMS
+from rcdpr_env.validation import (
+    ConfigError,
+    UnknownKeyError,
+    check_keys,
+    choice,
+    integer,
+    number,
+    positive,
+)
 
 TASKS = ("balance", "formation", "gap")
 
@@ -31,28 +40,39 @@ AGENT_REWARDS = ("team", "local")
 """``agent_reward``: every agent gets the team reward, or its own share of it
 (:func:`rcdpr_env.envs.rewards.agent_rewards`, whose mean is the team reward)."""
 
+RANDOMIZE_LIMITS = {
+    "payload_mass": 0.9,
+    "payload_com": 1.0,
+    "payload_inertia": 0.9,
+    "cable_length": 0.9,
+}
+"""Largest ``randomize`` spread admitted: relative for mass, inertia and cable length (1 or
+more would draw a zero or negative value at some reset), metres for the centre of mass
+(clipped into the box). Spreads that keep the nominal strategies feasible are far
+smaller (cable length ±5 % already ends eq. (29) episodes: the controller knows only the
+nominal parameters)."""
+
 REWARD_TERMS = tuple(TERMS)
 """Named reward terms; ``info["reward_<term>"]`` is each weighted term, summing to the reward."""
 
 
-def _positive(value: Any, path: str, allow_zero: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(path, f"must be a number, got {value!r}") from None
-    if not (x >= 0.0 if allow_zero else x > 0.0) or x != x:
-        raise ConfigError(path, f"must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return x
-
-
 def _check_keys(data: Mapping[str, Any], allowed: set[str], path: str) -> None:
+    """Unknown keys raise; at the top level the message says what Python would say."""
+    if path != "task":
+        check_keys(data, allowed, path)
+        return
     for key in data:
         if key not in allowed:
-            what = ", an unexpected keyword argument" if path == "task" else ""
-            allowed_keys = sorted(allowed)
             raise UnknownKeyError(
-                f"{path}.{key}", f"unknown key {key!r}{what}; allowed keys: {allowed_keys}"
+                f"task.{key}",
+                f"unknown key {key!r}, an unexpected keyword argument; "
+                f"allowed keys: {sorted(allowed)}",
             )
+
+
+def _store(obj: object, name: str, value: object) -> None:
+    """Keep the normalised value on a frozen dataclass (``__post_init__``)."""
+    object.__setattr__(obj, name, value)
 
 
 @dataclass(frozen=True)
@@ -69,7 +89,8 @@ class TerminationConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             allow_zero = f.name == "min_drone_distance"
-            _positive(getattr(self, f.name), f"task.termination.{f.name}", allow_zero)
+            value = positive(getattr(self, f.name), f"task.termination.{f.name}", allow_zero)
+            _store(self, f.name, value)
 
 
 @dataclass(frozen=True)
@@ -104,47 +125,50 @@ class TaskConfig:
     action_delay_steps: int = 0
 
     def __post_init__(self) -> None:
-        if self.name not in TASKS:
-            raise ConfigError("task.name", f"must be one of {TASKS}, got {self.name!r}")
-        if self.num_drones is not None and not 3 <= int(self.num_drones) <= 16:
-            raise ConfigError("task.num_drones", f"must be in 3..16, got {self.num_drones!r}")
-        if int(self.control_ticks_per_step) < 1:
-            raise ConfigError("task.control_ticks_per_step", "must be >= 1")
-        _positive(self.max_rate, "task.max_rate")
-        if self.action_frame not in ("payload", "world"):
-            raise ConfigError(
-                "task.action_frame",
-                f"must be one of ('payload', 'world'), got {self.action_frame!r}",
-            )
-        _positive(self.action_time_constant, "task.action_time_constant")
-        if self.action_mode not in ACTION_MODES:
-            raise ConfigError(
-                "task.action_mode", f"must be one of {ACTION_MODES}, got {self.action_mode!r}"
-            )
-        if not 0.0 < float(self.max_offset) <= 1.0:
-            raise ConfigError("task.max_offset", f"must be in (0, 1] rad, got {self.max_offset!r}")
-        _positive(self.offset_gain, "task.offset_gain")
-        if not 0 <= int(self.neighbours) <= 15:
-            raise ConfigError("task.neighbours", f"must be in 0..15, got {self.neighbours!r}")
-        if self.agent_reward not in AGENT_REWARDS:
-            raise ConfigError(
-                "task.agent_reward", f"must be one of {AGENT_REWARDS}, got {self.agent_reward!r}"
-            )
-        _check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
-        for key, value in self.reward_weights.items():
-            _positive(value, f"task.reward_weights.{key}", allow_zero=True)
-        _check_keys(
-            self.randomize,
-            {"payload_mass", "payload_com", "payload_inertia", "cable_length"},
-            "task.randomize",
+        choice(self.name, TASKS, "task.name")
+        if not isinstance(self.system, str):
+            raise ConfigError("task.system", f"must be a system config name, got {self.system!r}")
+        if self.num_drones is not None:
+            _store(self, "num_drones", integer(self.num_drones, "task.num_drones", 3, 16))
+        ticks = integer(self.control_ticks_per_step, "task.control_ticks_per_step", 1)
+        _store(self, "control_ticks_per_step", ticks)
+        choice(self.action_frame, ("payload", "world"), "task.action_frame")
+        choice(self.action_mode, ACTION_MODES, "task.action_mode")
+        choice(self.agent_reward, AGENT_REWARDS, "task.agent_reward")
+        for name in ("max_rate", "action_time_constant", "offset_gain", "wind_time_constant"):
+            _store(self, name, positive(getattr(self, name), f"task.{name}"))
+        for name in ("wind_force_std", "observation_noise_std"):
+            _store(self, name, positive(getattr(self, name), f"task.{name}", allow_zero=True))
+        max_offset = number(self.max_offset, "task.max_offset")
+        if not 0.0 < max_offset <= 1.0:
+            raise ConfigError("task.max_offset", f"must be in (0, 1] rad, got {max_offset:g}")
+        _store(self, "max_offset", max_offset)
+        _store(self, "neighbours", integer(self.neighbours, "task.neighbours", 0, 15))
+        _store(
+            self,
+            "action_delay_steps",
+            integer(self.action_delay_steps, "task.action_delay_steps", 0),
         )
+        for name in ("reference", "goal", "reward_weights", "randomize"):
+            if not isinstance(getattr(self, name), Mapping):
+                raise ConfigError(f"task.{name}", f"must be a mapping, got {getattr(self, name)!r}")
+        _check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
+        weights = {
+            key: positive(value, f"task.reward_weights.{key}", allow_zero=True)
+            for key, value in self.reward_weights.items()
+        }
+        _store(self, "reward_weights", weights)
+        _check_keys(self.randomize, set(RANDOMIZE_LIMITS), "task.randomize")
+        spreads = {}
         for key, value in self.randomize.items():
-            _positive(value, f"task.randomize.{key}", allow_zero=True)
-        _positive(self.wind_force_std, "task.wind_force_std", allow_zero=True)
-        _positive(self.wind_time_constant, "task.wind_time_constant")
-        _positive(self.observation_noise_std, "task.observation_noise_std", allow_zero=True)
-        if int(self.action_delay_steps) < 0:
-            raise ConfigError("task.action_delay_steps", "must be >= 0")
+            spread = positive(value, f"task.randomize.{key}", allow_zero=True)
+            if spread > RANDOMIZE_LIMITS[key]:
+                raise ConfigError(
+                    f"task.randomize.{key}",
+                    f"must be in [0, {RANDOMIZE_LIMITS[key]:g}], got {spread:g}",
+                )
+            spreads[key] = spread
+        _store(self, "randomize", spreads)
 
     def weight(self, term: str) -> float:
         """Weight of a reward term (0 when the task leaves it out)."""

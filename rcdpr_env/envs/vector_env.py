@@ -27,7 +27,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from rcdpr_env.envs.core import ACTION_DIM, TransportCore
+from rcdpr_env.envs.core import ACTION_DIM, TransportCore, real_actions
 from rcdpr_env.envs.gym_env import team_spaces
 from rcdpr_env.sim.batch import PhysicsPool, run_ticks
 from rcdpr_env.sim.loop import TickOutput
@@ -121,7 +121,7 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
         autoreset: ``(obs, reward, terminated, truncated, info)`` per env, as the
         single env (under its time limit) returns them. Bad actions raise before any
         env moves."""
-        a = np.asarray(actions, dtype=float)
+        a = real_actions(actions)
         expected = (len(indices), *self._action_shape)
         if a.shape != expected:
             raise ValueError(f"actions must have shape {expected}, got {a.shape}")
@@ -206,7 +206,7 @@ class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
         dict[str, Any],
     ]:
         """Step every env with ``actions`` ``(K, 2m)``, autoresetting as configured."""
-        a = np.asarray(actions, dtype=float)
+        a = real_actions(actions)
         if a.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
         if not self._started:

@@ -1,0 +1,108 @@
+"""One way to check configuration values: typed parsing, finite and integer checks,
+ranges and unknown keys, each error naming the field, the value and what is allowed.
+
+Every config entry point (system, task, goal and reference, train, scenario, CLI
+overrides) raises :class:`ConfigError` from these helpers at construction, and stores the
+normalised value they return (a numeric string such as ``"5e-1"``, which YAML 1.1 reads
+as a string where YAML 1.2 reads a float, becomes ``0.5``), so nothing that passes
+validation fails later.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+
+class ConfigError(ValueError):
+    """Invalid configuration; ``path`` is the dotted name of the field, e.g. system.drone.mass."""
+
+    def __init__(self, path: str, message: str) -> None:
+        super().__init__(path, message)  # both args kept so the error pickles across processes
+        self.path = path
+        self.message = message
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}"
+
+
+class UnknownKeyError(ConfigError, TypeError):
+    """An unknown config key. Also a ``TypeError``, what Python raises for an unexpected
+    keyword argument: clients that probe an env constructor with optional keywords
+    (TorchRL's ``GymEnv`` with ``frameskip``) catch that and retry without them.
+
+    Like any ``TypeError`` it can be rebuilt from its message alone, as
+    ``gymnasium.make`` does to add the env id: ``path`` is then read back from the
+    ``"path: message"`` text.
+    """
+
+    def __init__(self, path: str, message: str | None = None) -> None:
+        if message is None:
+            head, sep, tail = path.partition(": ")
+            dotted = head.replace(".", "_").isidentifier()
+            path, message = (head, tail) if sep and dotted else ("", path)
+        super().__init__(path, message)
+
+    def __str__(self) -> str:
+        return super().__str__() if self.path else self.message
+
+
+def number(value: object, path: str) -> float:
+    """A finite float from an int, a float or a numeric string (not a bool or complex)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, str, np.number)):
+        raise ConfigError(path, f"must be a number, got {value!r}")
+    if isinstance(value, (complex, np.complexfloating)):
+        raise ConfigError(path, f"must be a real number, got {value!r}")
+    try:
+        result = float(value)
+    except ValueError:
+        raise ConfigError(path, f"must be a number, got {value!r}") from None
+    if not math.isfinite(result):
+        raise ConfigError(path, f"must be finite, got {result}")
+    return result
+
+
+def positive(value: object, path: str, allow_zero: bool = False) -> float:
+    """A finite number > 0 (>= 0 with ``allow_zero``)."""
+    result = number(value, path)
+    if result < 0.0 or (result == 0.0 and not allow_zero):
+        raise ConfigError(path, f"must be {'>= 0' if allow_zero else '> 0'}, got {result:g}")
+    return result
+
+
+def integer(value: object, path: str, low: int | None = None, high: int | None = None) -> int:
+    """An integer in ``[low, high]`` from an int or an integral number (8.0, "8"; not 8.5)."""
+    result = number(value, path)
+    if not result.is_integer():
+        raise ConfigError(path, f"must be an integer, got {value!r}")
+    out = int(result)
+    if (low is not None and out < low) or (high is not None and out > high):
+        bounds = f"{'' if low is None else low}..{'' if high is None else high}"
+        raise ConfigError(path, f"must be an integer in {bounds}, got {out}")
+    return out
+
+
+def choice(value: object, options: tuple[str, ...], path: str) -> str:
+    """One of ``options``."""
+    if not isinstance(value, str) or value not in options:
+        allowed = "{" + ", ".join(repr(option) for option in options) + "}"
+        raise ConfigError(path, f"must be one of {allowed}, got {value!r}")
+    return value
+
+
+def boolean(value: object, path: str) -> bool:
+    """``True`` or ``False`` (not ``"maybe"``, not 1)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(path, f"must be true or false, got {value!r}")
+    return bool(value)
+
+
+def check_keys(data: Mapping[str, Any], allowed: Iterable[str], path: str) -> None:
+    """Every key of ``data`` is allowed; an unknown one raises :class:`UnknownKeyError`."""
+    allowed = sorted(allowed)
+    for key in data:
+        if key not in allowed:
+            raise UnknownKeyError(f"{path}.{key}", f"unknown key {key!r}; allowed keys: {allowed}")
