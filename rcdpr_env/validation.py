@@ -75,13 +75,21 @@ def positive(value: object, path: str, allow_zero: bool = False) -> float:
 
 def integer(value: object, path: str, low: int | None = None, high: int | None = None) -> int:
     """An integer in ``[low, high]`` from an int or an integral number (8.0, "8"; not 8.5)."""
-    result = number(value, path)
+    if low is not None and high is not None:
+        wanted = f"an integer in {low}..{high}"
+    elif low is not None or high is not None:
+        wanted = f"an integer >= {low}" if low is not None else f"an integer <= {high}"
+    else:
+        wanted = "an integer"
+    try:
+        result = number(value, path)
+    except ConfigError:
+        raise ConfigError(path, f"must be {wanted}, got {value!r}") from None
     if not result.is_integer():
-        raise ConfigError(path, f"must be an integer, got {value!r}")
+        raise ConfigError(path, f"must be {wanted}, got {value!r}")
     out = int(result)
     if (low is not None and out < low) or (high is not None and out > high):
-        bounds = f"{'' if low is None else low}..{'' if high is None else high}"
-        raise ConfigError(path, f"must be an integer in {bounds}, got {out}")
+        raise ConfigError(path, f"must be {wanted}, got {out}")
     return out
 
 

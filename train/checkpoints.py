@@ -90,10 +90,16 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int]:
         raise CheckpointError(f"{run_dir}: no checkpoint to resume from (missing {pointer})")
     try:
         entry = json.loads(pointer.read_text())
-        model = run_dir / "checkpoints" / entry["model"]
-        norm = run_dir / "checkpoints" / entry["vecnorm"] if entry.get("vecnorm") else None
-        step = int(entry["step"])
-    except (ValueError, KeyError, TypeError) as err:
+        step = entry["step"]
+        if isinstance(step, bool) or not isinstance(step, int) or step < 0:
+            raise ValueError(f"step must be an integer >= 0, got {step!r}")
+        names = {"model": f"step_{step}.zip", "vecnorm": f"step_{step}.vecnorm.pkl"}
+        for key in ("model", "vecnorm"):  # only this run's own files, nothing elsewhere
+            if entry.get(key) not in (names[key], None if key == "vecnorm" else names[key]):
+                raise ValueError(f"{key} must be {names[key]!r}, got {entry.get(key)!r}")
+        model = run_dir / "checkpoints" / names["model"]
+        norm = run_dir / "checkpoints" / names["vecnorm"] if entry.get("vecnorm") else None
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
         raise CheckpointError(f"{pointer}: corrupt checkpoint index ({err})") from None
     for path in (model, norm):
         if path is not None and not path.is_file():

@@ -17,7 +17,8 @@ from typing import Any
 
 import yaml
 
-from rcdpr_env.config import ConfigError, config_dir
+from rcdpr_env.config import config_dir
+from rcdpr_env.validation import ConfigError, boolean, integer, number
 
 MODES = ("single", "shared")
 
@@ -81,6 +82,62 @@ critic, :mod:`rcdpr_agents.mappo`) is PPO and reads ``ppo:``."""
 
 VEC_ENVS = ("subproc", "dummy", "batched")
 
+DEVICE_PATTERN = re.compile(r"(cpu|auto|mps|cuda(:\d+)?)")
+"""Devices a run may name (PyTorch's device strings)."""
+
+# Ranges of the algorithm settings: (kind, low, high, low_open); kind "int" or "float".
+_RANGES: dict[str, tuple[str, float, float, bool]] = {
+    "learning_rate": ("float", 0.0, 1.0, True),
+    "n_steps": ("int", 1, 1e9, False),
+    "batch_size": ("int", 1, 1e9, False),
+    "n_epochs": ("int", 1, 1e6, False),
+    "gamma": ("float", 0.0, 1.0, True),
+    "gae_lambda": ("float", 0.0, 1.0, False),
+    "clip_range": ("float", 0.0, 10.0, True),
+    "vf_coef": ("float", 0.0, 1e6, False),
+    "max_grad_norm": ("float", 0.0, 1e6, True),
+    "buffer_size": ("int", 1, 1e12, False),
+    "learning_starts": ("int", 0, 1e12, False),
+    "tau": ("float", 0.0, 1.0, True),
+    "gradient_steps": ("int", -1, 1e9, False),
+    "sde_sample_freq": ("int", -1, 1e9, False),
+}
+
+
+def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """The numeric settings of ``ppo:`` / ``sac:`` checked against :data:`_RANGES` and
+    normalised; ``policy_kwargs.net_arch`` a list of layer sizes >= 1."""
+    out = dict(settings)
+    for key, value in settings.items():
+        path = f"train.{section}.{key}"
+        if key in _RANGES:
+            kind, low, high, low_open = _RANGES[key]
+            x: float = integer(value, path) if kind == "int" else number(value, path)
+            if not (low < x if low_open else low <= x) or x > high:
+                bracket = "(" if low_open else "["
+                raise ConfigError(path, f"must be in {bracket}{low:g}, {high:g}], got {value!r}")
+            out[key] = x
+        elif key == "use_sde":
+            out[key] = boolean(value, path)
+        elif key == "ent_coef" and not (section == "sac" and str(value).startswith("auto")):
+            out[key] = number(value, path)
+            if out[key] < 0:
+                raise ConfigError(path, f"must be >= 0, got {value!r}")
+    kwargs = settings.get("policy_kwargs") or {}
+    if not isinstance(kwargs, Mapping):
+        raise ConfigError(f"train.{section}.policy_kwargs", f"must be a mapping, got {kwargs!r}")
+    arch = kwargs.get("net_arch")
+    if arch is not None:
+        layers = arch if isinstance(arch, (list, tuple)) else None
+        if not layers or isinstance(arch, str):
+            raise ConfigError(
+                f"train.{section}.policy_kwargs.net_arch", f"must be a list of sizes, got {arch!r}"
+            )
+        for size in layers:
+            if not isinstance(size, Mapping):  # per-network dicts are SB3's own format
+                integer(size, f"train.{section}.policy_kwargs.net_arch", 1)
+    return out
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -114,15 +171,22 @@ class TrainConfig:
             raise ConfigError("train.vec_env", f"must be one of {VEC_ENVS}, got {self.vec_env!r}")
         counts = ("total_timesteps", "n_envs", "checkpoint_every", "eval_every", "torch_threads")
         for name in counts:
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ConfigError(f"train.{name}", f"must be an integer >= 1, got {value!r}")
-        if not isinstance(self.eval_episodes, int) or self.eval_episodes < 0:
+            _store(self, name, integer(getattr(self, name), f"train.{name}", 1))
+        _store(self, "eval_episodes", integer(self.eval_episodes, "train.eval_episodes", 0))
+        _store(self, "seed", integer(self.seed, "train.seed"))
+        _store(self, "eval_seed", integer(self.eval_seed, "train.eval_seed", 0))
+        for name in ("normalize_obs", "normalize_reward"):
+            _store(self, name, boolean(getattr(self, name), f"train.{name}"))
+        if not isinstance(self.device, str) or not DEVICE_PATTERN.fullmatch(self.device):
             raise ConfigError(
-                "train.eval_episodes", f"must be an integer >= 0, got {self.eval_episodes!r}"
+                "train.device", f"must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
             )
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
-            raise ConfigError("train.seed", f"must be an integer, got {self.seed!r}")
+        if isinstance(self.eval_baselines, str) or not isinstance(
+            self.eval_baselines, (list, tuple)
+        ):
+            raise ConfigError(
+                "train.eval_baselines", f"must be a list of names, got {self.eval_baselines!r}"
+            )
         if self.algo not in ALGOS:
             raise ConfigError("train.algo", f"must be one of {tuple(ALGOS)}, got {self.algo!r}")
         for name in ("env", "ppo", "sac", "pretrain"):
@@ -137,6 +201,8 @@ class TrainConfig:
                     raise ConfigError(
                         f"train.{section}.{key}", f"unknown key; allowed: {sorted(keys)}"
                     )
+        for section in sorted(set(SECTIONS.values())):
+            _store(self, section, _check_algorithm_settings(section, getattr(self, section)))
         if self.algo == "mappo" and self.mode != "shared":
             raise ConfigError(
                 "train.algo", "mappo (centralised critic over the drones) needs mode: shared"
@@ -158,6 +224,11 @@ class TrainConfig:
         out["env"], out["ppo"], out["sac"] = dict(self.env), dict(self.ppo), dict(self.sac)
         out["pretrain"] = dict(self.pretrain)
         return out
+
+
+def _store(obj: object, name: str, value: object) -> None:
+    """Keep a normalised value on the frozen config (``__post_init__``)."""
+    object.__setattr__(obj, name, value)
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
@@ -213,8 +284,10 @@ def train_config_from_dict(data: Mapping[str, Any]) -> TrainConfig:
     for key in raw:
         if key not in allowed:
             raise ConfigError(f"train.{key}", f"unknown key; allowed keys: {sorted(allowed)}")
-    if "eval_baselines" in raw:
-        raw["eval_baselines"] = tuple(raw["eval_baselines"] or ())
+    if isinstance(raw.get("eval_baselines"), list):
+        raw["eval_baselines"] = tuple(raw["eval_baselines"])
+    elif raw.get("eval_baselines", ()) is None:
+        raw["eval_baselines"] = ()
     return TrainConfig(**raw)
 
 

@@ -170,8 +170,7 @@ def _learn(
     # The deployable policy is refreshed on interruption too, so an interrupted run
     # can be evaluated; resuming continues from the checkpoint.
     save_checkpoint(run_dir, model, _vecnorm(venv))
-    atomic_write(run_dir / "model.zip", lambda p: model.save(p))
-    save_obs_norm(run_dir / "obs_norm.npz", _vecnorm(venv))
+    _final_save(run_dir, model, venv)
     return completed
 
 
@@ -225,6 +224,12 @@ def load_run_config(run_dir: Path) -> TrainConfig:
         raise CheckpointError(f"{path}: unreadable ({err})") from None
 
 
+def _final_save(run_dir: Path, model: Any, venv: VecEnv) -> None:
+    """The policy a user loads: ``model.zip`` and ``obs_norm.npz`` (each written atomically)."""
+    atomic_write(run_dir / "model.zip", lambda p: model.save(p))
+    save_obs_norm(run_dir / "obs_norm.npz", _vecnorm(venv))
+
+
 def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``."""
     cfg = load_run_config(run_dir)
@@ -247,8 +252,16 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
             )
         except Exception as err:
             raise CheckpointError(f"{model_path}: cannot load checkpoint ({err})") from None
+        if int(model.num_timesteps) != step:  # the model's own count is the truth
+            raise CheckpointError(
+                f"{run_dir}: latest.json says step {step}, its model has "
+                f"{model.num_timesteps}; the checkpoint index is corrupt"
+            )
         remaining = cfg.total_timesteps - step
         if remaining <= 0:
+            # Rewritten from the last checkpoint every time: a kill during the final save
+            # may have left no model.zip, or a stale one from an earlier interruption.
+            _final_save(run_dir, model, venv)
             print(
                 json.dumps(
                     {"run_dir": str(run_dir), "status": "already complete", "num_timesteps": step}

@@ -115,7 +115,7 @@ def test_console_script_reports_the_same_error(tmp_path: Path) -> None:
         (["mode=both"], ["train.mode", "'both'"]),
         (["eval_episodes=-1"], ["train.eval_episodes"]),
         # PPO refuses it (after the env is built: one env in-process keeps that cheap)
-        (["ppo.learning_rate=fast", "vec_env=dummy", "n_envs=1"], ["train.ppo", "learning rate"]),
+        (["ppo.learning_rate=fast", "vec_env=dummy", "n_envs=1"], ["train.ppo", "learning_rate"]),
         (["env.nonsense=1"], ["task.nonsense", "unknown key"]),  # the task refuses it
         (["env.num_drones=2"], ["num_drones"]),
     ],
@@ -213,11 +213,23 @@ def test_resume_with_missing_or_corrupt_files_in_process(
     # latest.json pointing at a file that is gone
     pointer = run_dir / "checkpoints" / "latest.json"
     original = pointer.read_text()
-    pointer.write_text(json.dumps({**entry, "model": "step_999999.zip"}))
+    missing = {"step": 999999, "model": "step_999999.zip", "vecnorm": None}
+    pointer.write_text(json.dumps(missing))
     before = snapshot(run_dir)
     code_err = _in_process(train_main, ["--resume", run_dir], capsys)
     assert_one_line_error(code_err, "rcdpr-train", "step_999999.zip", "missing")
     assert snapshot(run_dir) == before
+    # latest.json whose step is not its model's own count (the model is the truth)
+    (run_dir / "checkpoints" / f"step_{entry['step'] + 5}.zip").write_bytes(
+        (run_dir / "checkpoints" / entry["model"]).read_bytes()
+    )
+    shifted = {**entry, "step": entry["step"] + 5, "model": f"step_{entry['step'] + 5}.zip"}
+    pointer.write_text(json.dumps({**shifted, "vecnorm": None}))
+    before = snapshot(run_dir)
+    code_err = _in_process(train_main, ["--resume", run_dir], capsys)
+    assert_one_line_error(code_err, "rcdpr-train", f"its model has {entry['step']}", "corrupt")
+    assert snapshot(run_dir) == before
+    (run_dir / "checkpoints" / f"step_{entry['step'] + 5}.zip").unlink()
     # a corrupt VecNormalize pickle
     pointer.write_text(original)
     (run_dir / "checkpoints" / entry["vecnorm"]).write_bytes(b"\x80\x04garbage")

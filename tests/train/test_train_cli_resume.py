@@ -134,3 +134,22 @@ def test_resume_continues_to_the_target(interrupted_run: Run, tmp_path: Path) ->
     assert_ok(again)
     assert '"status": "already complete"' in again.stdout
     assert snapshot(run_dir) == before
+
+
+@pytest.mark.parametrize("lost", [("model.zip",), ("obs_norm.npz",), ("model.zip", "obs_norm.npz")])
+def test_resume_completes_a_final_save_that_was_killed(
+    shared_run: Run, tmp_path: Path, lost: tuple[str, ...]
+) -> None:
+    """A kill during the final save leaves the last checkpoint complete and the policy
+    files missing (or stale): ``--resume`` writes them again from that checkpoint."""
+    run_dir = tmp_path / "run"
+    shutil.copytree(shared_run.run_dir, run_dir)
+    for name in lost:
+        (run_dir / name).unlink()
+    assert_ok(run_cli("train", "--resume", run_dir))
+    assert (run_dir / "model.zip").is_file() and (run_dir / "obs_norm.npz").is_file()
+    restored = PPO.load(run_dir / "model.zip")
+    checkpoint = PPO.load(run_dir / "checkpoints" / latest(run_dir)["model"])
+    assert _state_dicts_equal(restored, checkpoint)
+    assert restored.num_timesteps == latest(run_dir)["step"]
+    LearnedPolicy.load(run_dir)  # and rcdpr-eval can load it

@@ -124,6 +124,14 @@ def test_parse_overrides_values() -> None:
         (["ppo=3"], "train.ppo", "mapping"),
         (["env=[1]"], "train.env", "mapping"),
         (["ppo.gamma.x=1"], "train.ppo.gamma.x", "not a mapping"),
+        (["normalize_obs=maybe"], "train.normalize_obs", "true or false"),
+        (["eval_episodes=true"], "train.eval_episodes", "integer >= 0"),
+        (["ppo.gamma=2"], "train.ppo.gamma", "(0, 1]"),
+        (["ppo.n_steps=0"], "train.ppo.n_steps", "[1,"),
+        (["ppo.learning_rate=inf"], "train.ppo.learning_rate", "finite"),
+        (["device=foo"], "train.device", "cuda:N"),
+        (["ppo.policy_kwargs={net_arch: [-1]}"], "train.ppo.policy_kwargs.net_arch", ">= 1"),
+        (["eval_baselines=fixed-frame"], "train.eval_baselines", "list of names"),
     ],
 )
 def test_bad_overrides_name_the_field(overrides, path, message) -> None:
@@ -252,6 +260,11 @@ def test_checkpoints_prune_and_latest_json(tmp_path: Path) -> None:
         ("{torn", "corrupt checkpoint index"),
         ('{"model": "step_1.zip"}', "corrupt checkpoint index"),
         ('{"step": 1, "model": "step_1.zip"}', "step_1.zip is missing"),
+        ('{"step": -100000, "model": "step_-100000.zip"}', "step must be an integer >= 0"),
+        ('{"step": 1e12, "model": "step_1e12.zip"}', "step must be an integer >= 0"),
+        ('{"step": 1, "model": "../../../model.zip"}', "model must be 'step_1.zip'"),
+        ('{"step": 1, "model": "/tmp/step_1.zip"}', "model must be 'step_1.zip'"),
+        ('{"step": 1, "model": "step_1.zip", "vecnorm": "../x.pkl"}', "vecnorm must be"),
     ],
 )
 def test_latest_checkpoint_errors(index: str | None, message: str, tmp_path: Path) -> None:
