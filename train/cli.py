@@ -9,12 +9,20 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from rcdpr_env.config import ConfigError
+
+
+def output_name(scenario: str) -> str:
+    """The folder name of a scenario's outputs: its file stem, reduced to safe characters."""
+    stem = Path(scenario).stem
+    safe = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".")
+    return safe or "scenario"
 
 
 def reproduce_main(argv: Sequence[str] | None = None) -> int:
@@ -49,7 +57,9 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
     from rcdpr_train.reproduce import reproduce
 
     for name in args.scenarios:
-        out_dir = args.out if len(args.scenarios) == 1 else args.out / name
+        # One folder per scenario, named by the file's stem alone: a name given as a
+        # path (relative with '..', or absolute) never reaches outside --out.
+        out_dir = args.out if len(args.scenarios) == 1 else args.out / output_name(name)
         try:
             metrics = reproduce(
                 name,

@@ -16,6 +16,7 @@ the numbers the paper's claims are checked against.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,9 @@ from rcdpr_env.core.tension import TensionResult
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.references import make_reference
 from rcdpr_env.sim.strategies import make_strategy
+
+SETTLE_TIME = 1.0
+"""s at the start of a run that the metrics leave out (the controller settles)."""
 
 _SCENARIO_KEYS = {"system", "system_overrides", "duration", "reference", "internal_motion"}
 
@@ -82,8 +86,11 @@ def load_scenario(
     overrides.update(dict(o.split("=", 1) for o in system_overrides))
     system = load_system_config(data["system"], overrides or None)
     duration = float(data["duration"] if duration is None else duration)
-    if not duration > 0:
-        raise ValueError(f"scenario.duration: must be > 0, got {duration}")
+    if not (math.isfinite(duration) and duration > SETTLE_TIME):
+        raise ValueError(
+            f"scenario.duration: must be finite and > {SETTLE_TIME:g} s (the metrics leave "
+            f"out the first {SETTLE_TIME:g} s), got {duration}"
+        )
     return Scenario(path.stem, system, duration, data["reference"], data["internal_motion"])
 
 
@@ -152,7 +159,7 @@ def _angle_between(a: Array, b: Array) -> Array:
     return np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0))
 
 
-def scenario_metrics(ts: Mapping[str, Array], settle_time: float = 1.0) -> dict[str, float]:
+def scenario_metrics(ts: Mapping[str, Array], settle_time: float = SETTLE_TIME) -> dict[str, float]:
     """Summary numbers of a run; ``settle_time`` seconds at the start are excluded."""
     keep = ts["t"] >= ts["t"][0] + settle_time
     pos_diff = (ts["payload_pos"] - ts["payload_pos_ref"])[keep]

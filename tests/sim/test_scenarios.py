@@ -12,6 +12,7 @@ Thresholds, and why (also in the README):
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -150,3 +151,34 @@ def test_reproduce_cli_unknown_scenario_is_a_one_line_error(tmp_path: Path) -> N
     )
     assert proc.returncode == 2
     assert "available" in proc.stderr and "paper_sim1" in proc.stderr
+
+
+def test_reproduce_writes_only_under_out_whatever_the_scenario_paths(tmp_path: Path) -> None:
+    """Scenario names given as paths (relative with '..', absolute) get folders named by
+    their stem inside ``--out``; nothing is written beside the scenario files."""
+    from rcdpr_env.config import config_dir
+
+    scenarios = tmp_path / "scenarios"
+    shutil.copytree(config_dir() / "scenarios", scenarios)
+    work = tmp_path / "work"
+    work.mkdir()
+    before = sorted(p.name for p in scenarios.iterdir())
+    cmd = [
+        sys.executable,
+        "-m",
+        "rcdpr_train.cli",
+        "../scenarios/paper_sim2.yaml",
+        str(scenarios / "paper_experiment.yaml"),
+        "--out",
+        "A/B",
+        "--duration",
+        "1.5",
+    ]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300, cwd=work)
+    assert sorted(p.name for p in scenarios.iterdir()) == before
+    assert sorted(p.name for p in (work / "A" / "B").iterdir()) == [
+        "paper_experiment",
+        "paper_sim2",
+    ]
+    assert sorted(p.name for p in work.iterdir()) == ["A"]
+    assert sorted(p.name for p in (work / "A").iterdir()) == ["B"]
