@@ -55,6 +55,7 @@ uses nothing else):
 from __future__ import annotations
 
 import importlib
+import json
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -78,15 +79,91 @@ def algorithm_class(algo: Any, where: str = "train.algo") -> Any:
     return getattr(importlib.import_module("stable_baselines3"), name)
 
 
-def custom_objects(algo: str) -> dict[str, Any]:
-    """What ``ALGORITHMS[algo].load`` takes as ``custom_objects``: the policy class by
-    reference, not unpickled from the file (a MAPPO file names it by the module path
-    it was trained under, which may not exist where it is loaded)."""
-    if algo != "mappo":
-        return {}
-    from rcdpr_agents.mappo import CentralisedCriticPolicy
+def policy_class(algo: str) -> Any:
+    """The stable-baselines3 policy class a model of ``algo`` is built with."""
+    if algo == "mappo":
+        from rcdpr_agents.mappo import CentralisedCriticPolicy
 
-    return {"policy_class": CentralisedCriticPolicy}
+        return CentralisedCriticPolicy
+    if algo == "sac":
+        from stable_baselines3.sac.policies import SACPolicy
+
+        return SACPolicy
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    return ActorCriticPolicy
+
+
+def custom_objects(algo: str) -> dict[str, Any]:
+    """``custom_objects`` for resuming training from this project's own checkpoints: the
+    policy class by reference, not unpickled from the file (a MAPPO file names it by the
+    module path it was trained under, which may not exist where it is loaded)."""
+    return {"policy_class": policy_class(algo)} if algo == "mappo" else {}
+
+
+def _box(entry: Any, low: float, high: float, where: str) -> Any:
+    """A float32 Box rebuilt from the plain-text fields SB3 stores beside a pickled space."""
+    from gymnasium import spaces
+
+    if not isinstance(entry, dict) or "Box" not in str(entry.get(":type:")):
+        raise PolicyLoadError(f"{where}: not a Box space")
+    try:
+        stored = entry["_shape"]
+        shape = tuple(int(n) for n in (json.loads(stored) if isinstance(stored, str) else stored))
+    except (KeyError, TypeError, ValueError):
+        raise PolicyLoadError(f"{where}: unreadable space shape") from None
+    if entry.get("dtype") != "float32" or len(shape) != 1:
+        raise PolicyLoadError(f"{where}: expected a 1-D float32 Box, got {entry.get('dtype')}")
+    return spaces.Box(low, high, shape, np.float32)
+
+
+def safe_load_objects(model_path: Path, algo: str) -> dict[str, Any]:
+    """Stand-ins for every pickled field of a stable-baselines3 zip, so that loading it to
+    act unpickles nothing: the file's ``data`` is JSON in which SB3 keeps some fields as
+    cloudpickle blobs (which a crafted file can make run code); the weights are read
+    with ``torch.load(weights_only=True)``. The stand-ins are what acting needs (the
+    policy class, the spaces from their stored shape) or nothing (buffers, schedules);
+    a pickled field this loader does not know is refused."""
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+    from stable_baselines3.common.utils import ConstantSchedule
+
+    from rcdpr_env.envs.observations import OBS_LIMIT
+
+    try:
+        data = json.loads(zipfile.ZipFile(model_path).read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as err:
+        problem = f"not a stable-baselines3 model: {err}"
+        raise PolicyLoadError(f"{model_path}: cannot load policy ({problem})") from None
+    pickled = {k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v}
+    standins: dict[str, Any] = {
+        "policy_class": policy_class(algo),
+        "observation_space": _box(
+            data.get("observation_space"), -OBS_LIMIT, OBS_LIMIT, str(model_path)
+        ),
+        "action_space": _box(data.get("action_space"), -1.0, 1.0, str(model_path)),
+        "lr_schedule": ConstantSchedule(0.0),
+        "clip_range": ConstantSchedule(0.0),
+        "train_freq": TrainFreq(1, TrainFrequencyUnit.STEP),
+        **dict.fromkeys(
+            (
+                "_last_obs",
+                "_last_episode_starts",
+                "_last_original_obs",
+                "ep_info_buffer",
+                "ep_success_buffer",
+                "rollout_buffer_class",
+                "replay_buffer_class",
+            )
+        ),
+    }
+    unknown = sorted(pickled - standins.keys())
+    if unknown:
+        raise PolicyLoadError(
+            f"{model_path}: holds pickled fields this loader does not rebuild ({unknown}); "
+            "it was not written by rcdpr-train: load it with stable-baselines3 only if you "
+            "trust it"
+        )
+    return {key: standins[key] for key in pickled}
 
 
 class LearnedPolicy:
@@ -134,8 +211,9 @@ class LearnedPolicy:
         algorithm = algorithm_class(algo, where)
         if not model_path.is_file():
             raise PolicyLoadError(f"{source}: no model found (expected a run folder or a .zip)")
+        objects = safe_load_objects(model_path, algo)
         try:
-            model = algorithm.load(model_path, device=device, custom_objects=custom_objects(algo))
+            model = algorithm.load(model_path, device=device, custom_objects=objects)
         except Exception as err:
             raise PolicyLoadError(f"{model_path}: cannot load policy ({err})") from None
         return cls(model, norm, str(source), task, overrides)

@@ -224,9 +224,7 @@ class Scene:
         self.amplitude_pos = _vector(reference, "amplitude_pos", 3, path, low=0.0)
         self.amplitude_rpy = np.radians(_vector(reference, "amplitude_rpy_deg", 3, path, low=0.0))
         self.period_range = _vector(reference, "period_range", 2, path, low=1e-3, ordered=True)
-        self.ramp_time = positive(
-            _get(reference, "ramp_time", 2.0, path), f"{path}.ramp_time", True
-        )
+        self.ramp_time = positive(_get(reference, "ramp_time", 2.0, path), f"{path}.ramp_time")
         path = "task.goal"
         check_keys(goal, _FORMATION_GOAL if self.task == "formation" else (), path)
         if self.task == "formation":
