@@ -706,6 +706,22 @@ def _apply_override(raw: dict[str, Any], key: str, value: object) -> None:
         node, section = child, part
 
 
+def parse_override(text: object) -> tuple[str, object]:
+    """``"dotted.key=value"`` as ``(key, value)``, the value read as YAML (``[x, y]``, ``5e-1``)."""
+    if not isinstance(text, str):
+        raise ConfigError("system", f"override {text!r} must be a 'dotted.key=value' string")
+    key, sep, value_text = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError("system", f"override {text!r} must look like 'dotted.key=value'")
+    try:
+        value = yaml.safe_load(value_text)
+    except yaml.YAMLError as err:
+        problem = " ".join(str(err).split())
+        where = f"system.{key.strip()}"
+        raise ConfigError(where, f"unreadable value {value_text!r} ({problem})") from None
+    return key.strip(), value
+
+
 def load_system_config(
     source: str | Path | Mapping[str, Any],
     overrides: Sequence[str] | Mapping[str, object] | None = None,
@@ -722,11 +738,7 @@ def load_system_config(
     if isinstance(overrides, Mapping):
         items.extend(overrides.items())
     else:
-        for text in overrides or ():
-            key, sep, value_text = text.partition("=")
-            if not sep or not key.strip():
-                raise ConfigError("system", f"override {text!r} must look like 'dotted.key=value'")
-            items.append((key.strip(), yaml.safe_load(value_text)))
+        items.extend(parse_override(text) for text in overrides or ())
     for key, value in items:
         _apply_override(raw, key, value)
     return system_config_from_dict(raw)

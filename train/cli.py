@@ -68,9 +68,8 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
                 overrides=tuple(args.override),
                 duration=args.duration,
             )
-        except (ConfigError, FileNotFoundError, ValueError) as err:
-            print(f"rcdpr-reproduce: {name}: {err}", file=sys.stderr)
-            return 2
+        except USER_ERRORS as err:
+            return _fail("rcdpr-reproduce", ValueError(f"{name}: {err}"))
         summary = ", ".join(
             f"{k}={v:.4g}"
             for k, v in metrics.items()

@@ -22,7 +22,7 @@ import numpy as np
 
 from rcdpr_agents.base import EpisodeStats, Policy, run_episode
 from rcdpr_agents.baselines import BASELINES, make_baseline
-from rcdpr_agents.learned import LearnedPolicy, norm_from_vecnormalize
+from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, norm_from_vecnormalize
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_train.checkpoints import atomic_write_text
@@ -42,6 +42,10 @@ def resolve_policy(name: str, task: str) -> Policy:
     """A baseline by name, or a trained policy from a run folder or ``.zip``."""
     if name in BASELINES:
         return make_baseline(name, task)
+    if not Path(name).exists():
+        raise PolicyLoadError(
+            f"{name}: neither a baseline ({', '.join(BASELINES)}) nor a run folder or .zip"
+        )
     return LearnedPolicy.load(name)
 
 

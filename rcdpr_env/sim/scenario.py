@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rcdpr_env.config import SystemConfig, config_dir, load_system_config
+from rcdpr_env.config import SystemConfig, config_dir, load_system_config, parse_override
 from rcdpr_env.core.geometry import Array, quat_to_rotation, rotation_error, rotation_to_quat
 from rcdpr_env.core.tension import TensionResult
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
@@ -70,7 +70,10 @@ def load_scenario(
     if not path.is_file():
         available = sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
         raise FileNotFoundError(f"scenario {str(source)!r} not found; available: {available}")
-    raw = yaml.safe_load(path.read_text())
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: unreadable YAML ({' '.join(str(err).split())})") from None
     data = raw.get("scenario", raw) if isinstance(raw, dict) else None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping under 'scenario'")
@@ -83,14 +86,11 @@ def load_scenario(
         if key not in data:
             raise ValueError(f"scenario.{key}: missing")
     overrides = dict(data.get("system_overrides") or {})
-    overrides.update(dict(o.split("=", 1) for o in system_overrides))
+    overrides.update(parse_override(text) for text in system_overrides)
     system = load_system_config(data["system"], overrides or None)
     duration = float(data["duration"] if duration is None else duration)
-    if not (math.isfinite(duration) and duration > SETTLE_TIME):
-        raise ValueError(
-            f"scenario.duration: must be finite and > {SETTLE_TIME:g} s (the metrics leave "
-            f"out the first {SETTLE_TIME:g} s), got {duration}"
-        )
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"scenario.duration: must be finite and > 0 s, got {duration}")
     return Scenario(path.stem, system, duration, data["reference"], data["internal_motion"])
 
 
@@ -162,6 +162,12 @@ def _angle_between(a: Array, b: Array) -> Array:
 def scenario_metrics(ts: Mapping[str, Array], settle_time: float = SETTLE_TIME) -> dict[str, float]:
     """Summary numbers of a run; ``settle_time`` seconds at the start are excluded."""
     keep = ts["t"] >= ts["t"][0] + settle_time
+    if not keep.any():
+        run = float(ts["t"][-1] + ts["control_dt"]) if len(ts["t"]) else 0.0
+        raise ValueError(
+            f"a run of {run:g} s is too short for the metrics, which leave out the first "
+            f"{settle_time:g} s: run longer than that"
+        )
     pos_diff = (ts["payload_pos"] - ts["payload_pos_ref"])[keep]
     pos_err = np.linalg.norm(pos_diff, axis=1)
     controlled = [k for k, dof in enumerate("xyz") if dof in set(ts["task_dofs"].tolist())]

@@ -182,3 +182,28 @@ def test_reproduce_writes_only_under_out_whatever_the_scenario_paths(tmp_path: P
     ]
     assert sorted(p.name for p in work.iterdir()) == ["A"]
     assert sorted(p.name for p in (work / "A").iterdir()) == ["B"]
+
+
+def _reproduce(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "rcdpr_train.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+def test_reproduce_reads_override_values_as_yaml_and_reports_bad_input_in_one_line(
+    tmp_path: Path,
+) -> None:
+    ok = _reproduce(
+        "paper_sim1", "--out", "a", "--duration", "1.5", "-o", "task_dofs=[x, y, z]", cwd=tmp_path
+    )
+    assert ok.returncode == 0, ok.stderr
+    (tmp_path / "bad.yaml").write_text("scenario: {a: [1\n")
+    for args, needle in (
+        (["paper_sim1", "-o", "task_dofs=[x,"], "system.task_dofs: unreadable value"),
+        (["./bad.yaml"], "unreadable YAML"),
+        (["paper_sim1", "--duration", "inf"], "scenario.duration: must be finite"),
+        (["paper_sim1", "--duration", "0.5"], "too short for the metrics"),
+    ):
+        proc = _reproduce(*args, "--out", "b", cwd=tmp_path)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+        assert lines[0].startswith("rcdpr-reproduce: error: ") and needle in lines[0], lines[0]

@@ -299,7 +299,7 @@ def test_eval_more_bad_inputs_in_process(shared_run: Run, tmp_path: Path, capsys
     # neither a baseline nor a policy file
     argv = ["--policy", "fixed_frame", "--out", out]
     assert_one_line_error(
-        _in_process(eval_main, argv, capsys), "rcdpr-eval", "fixed_frame", "no model found"
+        _in_process(eval_main, argv, capsys), "rcdpr-eval", "fixed_frame", "neither a baseline"
     )
     # an unknown task, a bad env override, no episodes
     argv = ["--policy", "zero", "--task", "juggle", "--out", out]
@@ -309,3 +309,10 @@ def test_eval_more_bad_inputs_in_process(shared_run: Run, tmp_path: Path, capsys
     argv = ["--policy", "zero", "--episodes", 0, "--out", out]
     assert_one_line_error(_in_process(eval_main, argv, capsys), "rcdpr-eval", "--episodes")
     assert snapshot(out) == before
+
+
+def test_eval_of_a_mistyped_baseline_lists_the_baselines(tmp_path: Path) -> None:
+    result = run_cli("eval", "--policy", "fixed-framee", "--episodes", 1, "--out", tmp_path / "e")
+    assert_one_line_error(
+        result, "rcdpr-eval", "fixed-framee", "neither a baseline", "fixed-frame, shrink-bloom"
+    )
