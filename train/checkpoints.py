@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -52,6 +53,25 @@ def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+_TEMPORARY = re.compile(
+    r"\.(step_\d+\.zip|step_\d+\.vecnorm\.pkl|latest\.json|model\.zip|obs_norm\.npz"
+    r"|config\.yaml|eval\.json|pretrain\.json)\..+"
+)
+"""Names :func:`atomic_write` gives its temporary files in a run folder."""
+
+
+def remove_stale_temporaries(run_dir: Path) -> list[Path]:
+    """Delete the temporary files a killed :func:`atomic_write` left in a run folder (and
+    its ``checkpoints/``); the removed paths."""
+    removed = []
+    for folder in (run_dir, run_dir / "checkpoints"):
+        for path in folder.glob(".*") if folder.is_dir() else ():
+            if path.is_file() and _TEMPORARY.fullmatch(path.name):
+                path.unlink()
+                removed.append(path)
+    return removed
 
 
 def atomic_write_text(path: Path, text: str) -> None:

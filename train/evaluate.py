@@ -120,6 +120,17 @@ def evaluation_overrides(policy: Policy, env_overrides: Mapping[str, Any]) -> di
     return dict(env_overrides)
 
 
+def _previous_evaluations(path: Path) -> list[dict[str, Any]]:
+    """The entries of an existing ``eval.json`` (none when absent or unreadable)."""
+    try:
+        entries = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    if not isinstance(entries, list):
+        return []
+    return [e for e in entries if isinstance(e, dict) and isinstance(e.get("num_timesteps"), int)]
+
+
 def baseline_overrides(env_overrides: Mapping[str, Any]) -> dict[str, Any]:
     """A trained policy's env overrides without the action-interface keys: the task the
     baselines (which act through the default rate interface) are compared on."""
@@ -277,11 +288,12 @@ def evaluation_during_training(
 ) -> Callable[[Any], dict[str, dict[str, Any]]]:
     """A callable for :class:`rcdpr_train.callbacks.PeriodicEvaluation`: evaluates the live model
     (with the current normalisation) and, once, the configured baselines, on held-out
-    seeds; every call rewrites ``run_dir/eval.json`` atomically."""
+    seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
+    evaluations of the steps before its checkpoint (later ones belong to the lost part)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     baseline_results: dict[str, dict[str, Any]] = {}
-    history: list[dict[str, Any]] = []
+    history = _previous_evaluations(run_dir / "eval.json")
 
     def run(model: Any) -> dict[str, dict[str, Any]]:
         vecnorm = venv if isinstance(venv, VecNormalize) else None
@@ -297,7 +309,9 @@ def evaluation_during_training(
                     evaluate(baseline, cfg.task, task_only, cfg.eval_episodes, cfg.eval_seed)
                 )
         results.update(baseline_results)
-        history.append({"num_timesteps": int(model.num_timesteps), "policies": results})
+        step = int(model.num_timesteps)
+        history[:] = [entry for entry in history if entry["num_timesteps"] < step]
+        history.append({"num_timesteps": step, "policies": results})
         atomic_write_text(run_dir / "eval.json", json.dumps(history, indent=2) + "\n")
         return results
 

@@ -36,6 +36,7 @@ from rcdpr_train.checkpoints import (
     atomic_write,
     atomic_write_text,
     latest_checkpoint,
+    remove_stale_temporaries,
     save_checkpoint,
     save_obs_norm,
 )
@@ -175,11 +176,24 @@ def _learn(
 
 
 def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
-    """Start a new run in ``run_dir`` (which must not hold one already)."""
+    """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
+    one holding anything else, which the run's files could overwrite)."""
     if (run_dir / "config.yaml").exists():
         raise CheckpointError(
             f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
         )
+    if run_dir.is_dir() and any(run_dir.iterdir()):
+        raise CheckpointError(
+            f"{run_dir} is not empty and holds no run (its files could be overwritten); "
+            "choose a new or empty --run-dir"
+        )
+    if run_dir.exists() and not run_dir.is_dir():
+        raise CheckpointError(f"{run_dir} is a file; choose a new or empty --run-dir")
+    return _start(cfg, run_dir, progress_bar)
+
+
+def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
+    """Train ``cfg`` from scratch in ``run_dir`` (writing or rewriting its config)."""
     # The env and the model are built before anything is written, so bad settings leave
     # no half-made run folder behind (one that --run-dir would then refuse).
     torch.set_num_threads(cfg.torch_threads)
@@ -231,8 +245,13 @@ def _final_save(run_dir: Path, model: Any, venv: VecEnv) -> None:
 
 
 def resume(run_dir: Path, progress_bar: bool = True) -> bool:
-    """Continue a run from its latest checkpoint up to its ``total_timesteps``."""
+    """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
+    failed before its first checkpoint starts again from its saved config."""
     cfg = load_run_config(run_dir)
+    remove_stale_temporaries(run_dir)
+    if not (run_dir / "checkpoints" / "latest.json").exists():
+        print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
+        return _start(cfg, run_dir, progress_bar)
     torch.set_num_threads(cfg.torch_threads)
     model_path, norm_path, step = latest_checkpoint(run_dir)
     venv: VecEnv = make_vec_env(cfg)

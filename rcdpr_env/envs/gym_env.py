@@ -260,7 +260,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     |                       |          | applied after the task's own (``gap`` sets its start)    |
     | num_drones            | None     | team size m in 3..16 (None: the system's, 8); below 6    |
     |                       |          | the payload task drops to ``[x, y, z]``                  |
-    | control_ticks_per_step| 5        | control ticks (10 ms) per env step                       |
+    | control_ticks_per_step| 5        | control ticks (10 ms) per env step (1..100)              |
     | max_rate              | 0.5      | rad/s of cable rotation at \|action\| = 1                |
     | action_frame          | payload  | ``payload`` or ``world`` (``gap``: world)                |
     | action_time_constant  | 0.15     | s, smoothing of the commanded rates                      |
@@ -280,7 +280,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | wind_force_std        | 0.0      | N, Ornstein-Uhlenbeck gusts on drones and payload        |
     | wind_time_constant    | 1.0      | s                                                        |
     | observation_noise_std | 0.0      | std of Gaussian noise on the scaled observations         |
-    | action_delay_steps    | 0        | env steps between an action and its effect               |
+    | action_delay_steps    | 0        | env steps between an action and its effect (0..400)      |
 
     The MuJoCo handles are ``env.unwrapped.model`` and ``env.unwrapped.data``; the
     shared core is ``env.unwrapped.core``.

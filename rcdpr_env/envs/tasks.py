@@ -130,7 +130,7 @@ class TaskConfig:
             raise ConfigError("task.system", f"must be a system config name, got {self.system!r}")
         if self.num_drones is not None:
             _store(self, "num_drones", integer(self.num_drones, "task.num_drones", 3, 16))
-        ticks = integer(self.control_ticks_per_step, "task.control_ticks_per_step", 1)
+        ticks = integer(self.control_ticks_per_step, "task.control_ticks_per_step", 1, 100)
         _store(self, "control_ticks_per_step", ticks)
         choice(self.action_frame, ("payload", "world"), "task.action_frame")
         choice(self.action_mode, ACTION_MODES, "task.action_mode")
@@ -147,7 +147,7 @@ class TaskConfig:
         _store(
             self,
             "action_delay_steps",
-            integer(self.action_delay_steps, "task.action_delay_steps", 0),
+            integer(self.action_delay_steps, "task.action_delay_steps", 0, 400),
         )
         for name in ("reference", "goal", "reward_weights", "randomize"):
             if not isinstance(getattr(self, name), Mapping):

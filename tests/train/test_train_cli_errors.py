@@ -165,16 +165,6 @@ def test_resume_of_a_folder_without_a_run(tmp_path: Path) -> None:
     assert not (tmp_path / "absent").exists()
 
 
-def test_resume_of_a_run_without_a_checkpoint(shared_run: Run, tmp_path: Path) -> None:
-    run_dir = tmp_path / "run"
-    run_dir.mkdir()
-    shutil.copy2(shared_run.run_dir / "config.yaml", run_dir / "config.yaml")
-    before = snapshot(run_dir)
-    result = run_cli("train", "--resume", run_dir)
-    assert_one_line_error(result, "rcdpr-train", "no checkpoint to resume from", "latest.json")
-    assert snapshot(run_dir) == before
-
-
 def test_resume_of_a_truncated_checkpoint(interrupted_run: Run, tmp_path: Path) -> None:
     run_dir = _copy(interrupted_run, tmp_path)
     model = run_dir / "checkpoints" / latest(run_dir)["model"]

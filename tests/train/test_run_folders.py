@@ -1,0 +1,80 @@
+"""Run folders lose nothing: a new run never writes into a folder of someone else's files,
+a run that failed before its first checkpoint can be resumed (it starts over), killed
+writes leave no temporaries behind a resume, and a resumed run keeps its evaluations."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+import yaml
+from train_cli_testlib import TINY, Run, assert_ok, assert_one_line_error, run_cli, snapshot
+
+import rcdpr_train.evaluate as evaluate_module
+from rcdpr_train.checkpoints import remove_stale_temporaries
+from rcdpr_train.config import load_train_config
+
+
+def test_a_new_run_refuses_a_folder_of_other_files(tmp_path: Path) -> None:
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "model.zip").write_bytes(b"my own model")
+    before = snapshot(folder)
+    result = run_cli(
+        "train", "--config", "demo", *TINY, "-o", "total_timesteps=64", "--run-dir", folder
+    )
+    assert_one_line_error(result, "rcdpr-train", "is not empty and holds no run")
+    assert snapshot(folder) == before
+
+
+def test_resume_of_a_run_that_failed_before_its_first_checkpoint_starts_over(
+    tmp_path: Path,
+) -> None:
+    """What a failure before the first checkpoint leaves: the config and nothing else."""
+    run_dir = tmp_path / "failed"
+    run_dir.mkdir()
+    cfg = load_train_config("demo", [*TINY[1::2], "total_timesteps=256", "checkpoint_every=128"])
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"train": cfg.to_dict()}))
+    result = run_cli("train", "--resume", run_dir)
+    assert_ok(result)
+    assert "starting over" in result.stdout
+    assert (run_dir / "model.zip").is_file() and (run_dir / "checkpoints" / "latest.json").is_file()
+
+
+def test_resume_removes_temporaries_of_killed_writes(shared_run: Run, tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    shutil.copytree(shared_run.run_dir, run_dir)
+    stale = [
+        run_dir / ".model.zip.k3j2h1.zip",
+        run_dir / ".obs_norm.npz.aa11bb.npz",
+        run_dir / "checkpoints" / ".step_1024.zip.q9w8e7.zip",
+        run_dir / "checkpoints" / ".latest.json.zz99yy.json",
+    ]
+    kept = run_dir / ".notes"  # not a temporary of ours
+    for path in [*stale, kept]:
+        path.write_bytes(b"partial")
+    assert sorted(remove_stale_temporaries(run_dir)) == sorted(stale)
+    assert kept.exists() and not any(p.exists() for p in stale)
+    for path in stale:
+        path.write_bytes(b"partial")
+    assert_ok(run_cli("train", "--resume", run_dir))
+    assert kept.exists() and not any(p.exists() for p in stale)
+
+
+def test_evaluations_before_the_resumed_checkpoint_are_kept(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The first evaluation after a resume at step 250 keeps the entries of steps 100 and
+    199 and drops the one of step 300 (after the checkpoint: lost with the killed part)."""
+    entries = [{"num_timesteps": s, "policies": {"ppo": {"s": s}}} for s in (100, 199, 300)]
+    (tmp_path / "eval.json").write_text(json.dumps(entries))
+    monkeypatch.setattr(evaluate_module, "evaluate", lambda *args, **kwargs: [])
+    monkeypatch.setattr(evaluate_module, "summarize", lambda stats: {"new": True})
+    cfg = SimpleNamespace(task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=())
+    run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
+    run(SimpleNamespace(num_timesteps=250))
+    steps = [e["num_timesteps"] for e in json.loads((tmp_path / "eval.json").read_text())]
+    assert steps == [100, 199, 250]
