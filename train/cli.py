@@ -11,6 +11,7 @@ import argparse
 import os
 import re
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -56,6 +57,10 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
     from rcdpr_train.reproduce import reproduce
 
+    try:
+        check_writable(args.out, "--out")
+    except OutputError as err:
+        return _fail("rcdpr-reproduce", err)
     for name in args.scenarios:
         # One folder per scenario, named by the file's stem alone: a name given as a
         # path (relative with '..', or absolute) never reaches outside --out.
@@ -87,6 +92,23 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
 
 
 USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, FileNotFoundError, ValueError)
+
+
+class OutputError(ValueError):
+    """An output folder that cannot be written (checked before any work)."""
+
+
+def check_writable(folder: Path, option: str) -> None:
+    """Create ``folder`` (and parents) and write and remove a probe file in it, so that an
+    unwritable output fails at once, not after minutes of work."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-probe-"):
+            pass
+    except OSError as err:
+        raise OutputError(
+            f"{option} {folder}: cannot write there ({err.strerror or err})"
+        ) from None
 
 
 def _fail(prog: str, err: BaseException) -> int:
@@ -138,6 +160,8 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             cfg = load_train_config(args.config, args.override)
             stamp = time.strftime("%Y%m%d-%H%M%S")
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
+            if not (run_dir / "config.yaml").exists():  # else train() names the run it holds
+                check_writable(run_dir, "--run-dir")
             done = train(cfg, run_dir, progress_bar=not args.no_progress)
     except (ConfigError, FileNotFoundError, ValueError, CheckpointError) as err:
         return _fail("rcdpr-train", err)
@@ -185,6 +209,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
 
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        check_writable(args.out, "--out")
         env = dict(parse_overrides(args.env_override))
         table = run_evaluation(
             args.policy, args.task, env, args.episodes, args.seed, args.out, video=args.video

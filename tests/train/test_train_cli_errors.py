@@ -306,3 +306,25 @@ def test_eval_of_a_mistyped_baseline_lists_the_baselines(tmp_path: Path) -> None
     assert_one_line_error(
         result, "rcdpr-eval", "fixed-framee", "neither a baseline", "fixed-frame, shrink-bloom"
     )
+
+
+@pytest.mark.parametrize(
+    ("command", "args", "option"),
+    [
+        ("eval", ["--policy", "zero", "--episodes", 1, "--out"], "--out"),
+        (
+            "train",
+            ["--config", "demo", *TINY, "-o", "total_timesteps=64", "--run-dir"],
+            "--run-dir",
+        ),
+    ],
+)
+def test_an_unwritable_output_fails_before_any_work(
+    command: str, args: list, option: str, tmp_path: Path
+) -> None:
+    """An output under a regular file (what root cannot write either) is a one-line error."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    result = run_cli(command, *args, blocker / "out")
+    assert_one_line_error(result, f"rcdpr-{command}", option, "cannot write there")
+    assert blocker.read_text() == "not a folder"
