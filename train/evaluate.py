@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
@@ -25,7 +26,7 @@ from rcdpr_agents.baselines import BASELINES, make_baseline
 from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, norm_from_vecnormalize
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
-from rcdpr_train.checkpoints import atomic_write_text
+from rcdpr_train.checkpoints import atomic_write, atomic_write_text, save_obs_norm
 
 METRICS = (
     ("episode_reward", "total_reward"),
@@ -118,6 +119,24 @@ def evaluation_overrides(policy: Policy, env_overrides: Mapping[str, Any]) -> di
     if isinstance(policy, LearnedPolicy):
         return merge_overrides(policy.env_overrides, env_overrides)
     return dict(env_overrides)
+
+
+def _reward(entry: Mapping[str, Any]) -> float:
+    """The learned policy's mean episode reward in an ``eval.json`` entry (-inf if absent)."""
+    value = entry.get("policies", {}).get("ppo", {}).get("episode_reward_mean")
+    return float(value) if isinstance(value, (int, float)) else -math.inf
+
+
+def _save_best(run_dir: Path, model: Any, vecnorm: Any, step: int, reward: float) -> None:
+    """``run_dir/best/``: the policy, its normalisation and the run config, then best.json."""
+    best = run_dir / "best"
+    atomic_write(best / "model.zip", lambda p: model.save(p))
+    save_obs_norm(best / "obs_norm.npz", vecnorm)
+    config = run_dir / "config.yaml"
+    if config.is_file():
+        atomic_write_text(best / "config.yaml", config.read_text())
+    record = {"num_timesteps": step, "episode_reward_mean": reward}
+    atomic_write_text(best / "best.json", json.dumps(record, indent=2) + "\n")
 
 
 def _previous_evaluations(path: Path) -> list[dict[str, Any]]:
@@ -289,7 +308,13 @@ def evaluation_during_training(
     """A callable for :class:`rcdpr_train.callbacks.PeriodicEvaluation`: evaluates the live model
     (with the current normalisation) and, once, the configured baselines, on held-out
     seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
-    evaluations of the steps before its checkpoint (later ones belong to the lost part)."""
+    evaluations of the steps before its checkpoint (later ones belong to the lost part).
+
+    The policy with the highest mean episode reward so far on these (tuning) seeds is kept
+    in ``run_dir/best/`` (``model.zip``, ``obs_norm.npz``, ``config.yaml``, ``best.json``),
+    a run folder of its own for ``rcdpr-eval --policy RUN/best``: training can lose what
+    it learned (a policy that passed the gap window, then stopped passing it), and
+    choosing by the tuning seeds leaves the evaluation seeds untouched."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     baseline_results: dict[str, dict[str, Any]] = {}
@@ -311,7 +336,10 @@ def evaluation_during_training(
         results.update(baseline_results)
         step = int(model.num_timesteps)
         history[:] = [entry for entry in history if entry["num_timesteps"] < step]
+        best = max((_reward(entry) for entry in history), default=-math.inf)
         history.append({"num_timesteps": step, "policies": results})
+        if _reward(history[-1]) > best:
+            _save_best(run_dir, model, vecnorm, step, _reward(history[-1]))
         atomic_write_text(run_dir / "eval.json", json.dumps(history, indent=2) + "\n")
         return results
 

@@ -78,3 +78,37 @@ def test_evaluations_before_the_resumed_checkpoint_are_kept(
     run(SimpleNamespace(num_timesteps=250))
     steps = [e["num_timesteps"] for e in json.loads((tmp_path / "eval.json").read_text())]
     assert steps == [100, 199, 250]
+
+
+def test_the_best_evaluated_policy_is_kept_in_best(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``best/`` follows the highest mean episode reward on the tuning seeds, across a
+    resume (the earlier entries of eval.json count), and is a loadable run folder."""
+    (tmp_path / "config.yaml").write_text("train: {task: balance}\n")
+    previous = [{"num_timesteps": 100, "policies": {"ppo": {"episode_reward_mean": 100.0}}}]
+    (tmp_path / "eval.json").write_text(json.dumps(previous))
+    rewards = iter([50.0, 150.0, 120.0])
+    monkeypatch.setattr(evaluate_module, "evaluate", lambda *args, **kwargs: [])
+    monkeypatch.setattr(
+        evaluate_module, "summarize", lambda stats: {"episode_reward_mean": next(rewards)}
+    )
+    saved: list[int] = []
+
+    class Model:
+        def __init__(self, step: int) -> None:
+            self.num_timesteps = step
+
+        def save(self, path: Path) -> None:
+            saved.append(self.num_timesteps)
+            Path(path).write_bytes(b"model")
+
+    cfg = SimpleNamespace(task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=())
+    run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
+    for step in (200, 300, 400):
+        run(Model(step))
+    assert saved == [300]  # 50 < 100 (before the resume), 150 is best, 120 is not
+    best = json.loads((tmp_path / "best" / "best.json").read_text())
+    assert best == {"num_timesteps": 300, "episode_reward_mean": 150.0}
+    assert (tmp_path / "best" / "config.yaml").read_text() == "train: {task: balance}\n"
+    assert (tmp_path / "best" / "obs_norm.npz").is_file()
