@@ -12,7 +12,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rcdpr_env.envs.core import ACTION_DIM, TransportCore, real_actions
-from rcdpr_env.envs.observations import OBS_LIMIT
+from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
 
 RENDER_MODES = ("human", "rgb_array")
 
@@ -159,6 +159,8 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     the half extent being the largest lateral drone distance from the window's centre
     line plus the drone radius (the team fits when it is below the half width).
     With ``observation_noise_std > 0`` Gaussian noise is added to the scaled entries.
+    ``env.unwrapped.observation_structure`` names the parts of a row with their sizes, in
+    order (as Gymnasium v5's MuJoCo envs do; the PettingZoo face has the same property).
 
     ## Rewards
 
@@ -327,6 +329,12 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     def data(self) -> Any:
         """The MuJoCo ``MjData`` of the current episode."""
         return self.core.data
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Parts of one drone's row of the observation, name -> size, in order (the flat
+        observation is the m rows, drone 0 first), as Gymnasium v5's MuJoCo envs give it."""
+        return observation_structure(self.core.task.neighbours)
 
     @property
     def dt(self) -> float:

@@ -37,12 +37,33 @@ from numpy.typing import NDArray
 from rcdpr_env.core.geometry import Array
 
 OBS_LIMIT = 10.0
-BASE_SIZE = 30
+
+OBSERVATION_FIELDS = (
+    ("payload_pos_err", 3),
+    ("payload_rot_err", 3),
+    ("payload_twist", 6),
+    ("cable_dir", 3),
+    ("attach_point", 3),
+    ("tension", 4),
+    ("goal", 3),
+    ("rate", 3),
+    ("last_action", 2),
+)
+"""The fixed part of an agent's observation, in order: (name, size); the k nearest
+neighbours' relative positions (``neighbours``, 3k) follow."""
+
+BASE_SIZE = sum(size for _, size in OBSERVATION_FIELDS)
 
 
 def observation_size(neighbours: int) -> int:
     """Length of one agent's observation."""
     return BASE_SIZE + 3 * neighbours
+
+
+def observation_structure(neighbours: int) -> dict[str, int]:
+    """Name -> size of each part of one agent's observation, in order (Gymnasium v5's
+    ``observation_structure``); the sizes add up to :func:`observation_size`."""
+    return {**dict(OBSERVATION_FIELDS), "neighbours": 3 * neighbours}
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import ACTION_DIM, TransportCore, agent_name, real_actions
 from rcdpr_env.envs.gym_env import RENDER_MODES, check_render_mode
-from rcdpr_env.envs.observations import OBS_LIMIT
+from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
 
 AgentID = str
 Observation = NDArray[np.float32]
@@ -171,6 +171,11 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
     def action_space(self, agent: AgentID) -> spaces.Box:
         """``Box(-1, 1, (2,), float32)`` (the same object on every call)."""
         return self._act_boxes[agent]
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Parts of each agent's observation, name -> size, in order (Gymnasium v5 style)."""
+        return observation_structure(self.core.task.neighbours)
 
     def state(self) -> NDArray[np.float32]:
         """The global observation: every agent's latest row concatenated, drone 0 first."""
