@@ -132,7 +132,7 @@ class CentralisedCriticPolicy(ActorCriticPolicy):
         self.mlp_extractor = SplitMlpExtractor(  # type: ignore[assignment]
             self.pi_features_extractor.features_dim,
             self.vf_features_extractor.features_dim,
-            net_arch=self.net_arch,  # type: ignore[arg-type]
+            net_arch=self.net_arch,
             activation_fn=self.activation_fn,
             device=self.device,
         )

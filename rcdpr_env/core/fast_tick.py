@@ -38,7 +38,7 @@ BOX_MAX_ITER = 200
 
 
 @numba.njit(cache=True, inline="always")
-def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float):  # type: ignore[no-untyped-def]
+def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
@@ -110,7 +110,7 @@ def _rmatvec(A: Array, x: Array) -> Array:
 
 
 @numba.njit(cache=True)
-def _dual_evaluate(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam: Array):  # type: ignore[no-untyped-def]
+def _dual_evaluate(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam: Array):
     m = A.shape[1]
     z = _rmatvec(A, lam)
     t = np.empty(m)
@@ -127,9 +127,7 @@ def _dual_evaluate(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, l
 
 
 @numba.njit(cache=True)
-def dual_newton(  # type: ignore[no-untyped-def]
-    A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam: Array
-):
+def dual_newton(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam: Array):
     """:func:`rcdpr_env.core.tension.dual_newton` with ``reg = 0`` and scalar bounds.
 
     Returns ``(t, λ, converged, iterations)``.
@@ -189,7 +187,7 @@ def dual_newton(  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def box_qp(H: Array, q: Array, t_lo: float, t_hi: float, t0: Array):  # type: ignore[no-untyped-def]
+def box_qp(H: Array, q: Array, t_lo: float, t_hi: float, t0: Array):
     """:func:`rcdpr_env.core.tension.box_qp` with scalar bounds: ``(t, iterations)``."""
     m = q.shape[0]
     t = np.empty(m)
@@ -258,7 +256,7 @@ def box_qp(H: Array, q: Array, t_lo: float, t_hi: float, t0: Array):  # type: ig
 
 
 @numba.njit(cache=True)
-def solve_tensions(  # type: ignore[no-untyped-def]
+def solve_tensions(
     A: Array,
     f: Array,
     t_min: float,
@@ -331,7 +329,7 @@ def solve_tensions(  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def control_tick(  # type: ignore[no-untyped-def]
+def control_tick(
     ref_pos: Array,
     ref_rot: Array,
     ref_vel: Array,
@@ -578,9 +576,7 @@ def _quat_rotation(q: Array) -> Array:
 
 
 @numba.njit(cache=True)
-def read_state(  # type: ignore[no-untyped-def]
-    qpos: Array, qvel: Array, payload_qv: Array, drone_q: Array, drone_v: Array
-):
+def read_state(qpos: Array, qvel: Array, payload_qv: Array, drone_q: Array, drone_v: Array):
     """Payload and drone states from ``qpos``/``qvel`` (``Simulator.payload_state`` and
     ``drone_states``): ``(pay_pos, pay_rot, pay_twist, drone_pos, drone_vel, drone_rot,
     drone_rate)``, the payload twist world-frame, the drone rates body-frame."""
@@ -605,7 +601,7 @@ def read_state(  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def rotate_directions(n: Array, omega_n: Array, dt: float):  # type: ignore[no-untyped-def]
+def rotate_directions(n: Array, omega_n: Array, dt: float):
     """:func:`rcdpr_env.core.kinematics.integrate_directions` and ``ṅ = ω × n`` after it."""
     m = n.shape[0]
     n_next = np.empty((m, 3))
@@ -634,7 +630,7 @@ def rotate_directions(n: Array, omega_n: Array, dt: float):  # type: ignore[no-u
 
 
 @numba.njit(cache=True)
-def tick_from_state(  # type: ignore[no-untyped-def]
+def tick_from_state(
     qpos: Array,
     qvel: Array,
     payload_qv: Array,
@@ -685,7 +681,7 @@ NUM_TICK_OUTPUTS = 27
 
 
 @numba.njit(cache=True)
-def tick_batch(  # type: ignore[no-untyped-def]
+def tick_batch(
     qpos: Array,
     qvel: Array,
     payload_qv: Array,

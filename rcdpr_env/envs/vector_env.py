@@ -47,7 +47,7 @@ def _autoreset_mode(mode: str | AutoresetMode) -> AutoresetMode:
     raise ValueError(f"autoreset_mode must be one of {allowed}, got {mode!r}")
 
 
-class CableTransportVectorEnv(VectorEnv):  # type: ignore[type-arg]
+class CableTransportVectorEnv(VectorEnv):
     """K cable-transport teams stepped together (see the module docstring)."""
 
     metadata: dict[str, Any] = {  # noqa: RUF012 - per-instance copy below

@@ -324,7 +324,7 @@ class SmoothTrajectory6D:
 
 
 @numba.njit(cache=True)
-def _smooth_trajectory_sample(  # type: ignore[no-untyped-def]
+def _smooth_trajectory_sample(
     t: float,
     center: Array,
     amplitude: Array,

@@ -148,7 +148,7 @@ class FilteredRates:
 
 
 @numba.njit(cache=True)
-def _filtered_rates(  # type: ignore[no-untyped-def]
+def _filtered_rates(
     rate: Array,
     rate_dot: Array,
     target: Array,
