@@ -11,7 +11,6 @@ import argparse
 import os
 import re
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -99,16 +98,15 @@ class OutputError(ValueError):
 
 
 def check_writable(folder: Path, option: str) -> None:
-    """Create ``folder`` (and parents) and write and remove a probe file in it, so that an
-    unwritable output fails at once, not after minutes of work."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-probe-"):
-            pass
-    except OSError as err:
-        raise OutputError(
-            f"{option} {folder}: cannot write there ({err.strerror or err})"
-        ) from None
+    """Refuse an output folder that cannot be made or written, before any work and without
+    creating anything: the nearest existing ancestor must be a writable folder."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputError(f"{option} {folder}: cannot write there ({existing} is not a folder)")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputError(f"{option} {folder}: cannot write there ({existing} is read-only)")
 
 
 def _fail(prog: str, err: BaseException) -> int:

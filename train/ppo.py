@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -244,6 +245,18 @@ def _final_save(run_dir: Path, model: Any, venv: VecEnv) -> None:
     save_obs_norm(run_dir / "obs_norm.npz", _vecnorm(venv))
 
 
+def _final_save_matches(run_dir: Path, step: int) -> bool:
+    """Whether ``model.zip`` and ``obs_norm.npz`` exist and the model is at ``step`` (read
+    from the zip's JSON, nothing unpickled)."""
+    if not (run_dir / "obs_norm.npz").is_file():
+        return False
+    try:
+        data = json.loads(zipfile.ZipFile(run_dir / "model.zip").read("data"))
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return False
+    return data.get("num_timesteps") == step
+
+
 def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
     failed before its first checkpoint starts again from its saved config."""
@@ -278,9 +291,10 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
             )
         remaining = cfg.total_timesteps - step
         if remaining <= 0:
-            # Rewritten from the last checkpoint every time: a kill during the final save
-            # may have left no model.zip, or a stale one from an earlier interruption.
-            _final_save(run_dir, model, venv)
+            # A kill during the final save may have left no model.zip / obs_norm.npz, or
+            # a stale model.zip from an earlier interruption: write them from the checkpoint.
+            if not _final_save_matches(run_dir, step):
+                _final_save(run_dir, model, venv)
             print(
                 json.dumps(
                     {"run_dir": str(run_dir), "status": "already complete", "num_timesteps": step}

@@ -294,7 +294,7 @@ def test_random_actions_1000_steps(task: str) -> None:
         check_info(infos["drone_0"], M, reward)
         check_info(infos[AGENTS[-1]], M, reward)
         reason = termination_reason(infos["drone_0"])
-        assert (reason is not None) == terms["drone_0"]
+        assert (reason != "") == terms["drone_0"]
         assert env.state_space.contains(env.state())
         if not env.agents:
             assert reason == "" or reason in TERMINATION_REASONS

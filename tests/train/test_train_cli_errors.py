@@ -326,5 +326,5 @@ def test_an_unwritable_output_fails_before_any_work(
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")
     result = run_cli(command, *args, blocker / "out")
-    assert_one_line_error(result, f"rcdpr-{command}", option, "cannot write there")
+    assert_one_line_error(result, f"rcdpr-{command}", option, "cannot write there", "not a folder")
     assert blocker.read_text() == "not a folder"
