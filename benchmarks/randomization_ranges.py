@@ -40,6 +40,8 @@ def main() -> None:
     print("| task | baseline | randomize | whole episodes | early ends |")
     print("|---|---|---|---|---|")
     for task, baseline in (("balance", "fixed-frame"), ("formation", "shrink-bloom")):
+        fraction, ends = whole_fraction(task, {}, baseline)
+        print(f"| {task} | {baseline} | none | {fraction:.0%} | {ends} |")
         for key, values in SPREADS.items():
             for value in values:
                 fraction, ends = whole_fraction(task, {key: value}, baseline)
