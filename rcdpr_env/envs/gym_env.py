@@ -299,7 +299,10 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Since 0.1.0 the info is flat and tensor-friendly
+      (``reward_<term>`` floats and an integer ``termination_code`` replace the
+      ``reward_terms`` dict and the ``termination_reason`` string); observations, rewards
+      and dynamics are unchanged, so results stay comparable.
     """
 
     # Class default for gymnasium.make; each instance sets its own render_fps (as in

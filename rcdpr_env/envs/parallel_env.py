@@ -103,7 +103,10 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. Since 0.1.0 the info is flat and tensor-friendly
+      (``reward_<term>`` floats and an integer ``termination_code`` replace the
+      ``reward_terms`` dict and the ``termination_reason`` string); observations, rewards
+      and dynamics are unchanged, so results stay comparable.
     """
 
     # Each instance sets its own render_fps: an overridable attribute, not a ClassVar.
