@@ -112,3 +112,29 @@ def test_the_best_evaluated_policy_is_kept_in_best(
     assert best == {"num_timesteps": 300, "episode_reward_mean": 150.0}
     assert (tmp_path / "best" / "config.yaml").read_text() == "train: {task: balance}\n"
     assert (tmp_path / "best" / "obs_norm.npz").is_file()
+
+
+@pytest.mark.slow
+def test_a_run_with_evaluations_writes_a_best_folder_rcdpr_eval_loads(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    evaluated = ("-o", "eval_every=512", "-o", "eval_episodes=1", "-o", "eval_baselines=[]")
+    assert_ok(
+        run_cli(
+            "train",
+            "--config",
+            "demo",
+            *TINY,
+            *evaluated,
+            "-o",
+            "total_timesteps=1536",
+            "--run-dir",
+            run_dir,
+        )
+    )
+    best = json.loads((run_dir / "best" / "best.json").read_text())
+    history = json.loads((run_dir / "eval.json").read_text())
+    rewards = {e["num_timesteps"]: e["policies"]["ppo"]["episode_reward_mean"] for e in history}
+    assert best["episode_reward_mean"] == max(rewards.values()) == rewards[best["num_timesteps"]]
+    out = tmp_path / "eval"
+    assert_ok(run_cli("eval", "--policy", run_dir / "best", "--episodes", 1, "--out", out))
+    assert (out / "results.json").is_file()
