@@ -12,18 +12,6 @@ the magnitudes involved) is ~1e4 ulps, far below any modelling error.
 from __future__ import annotations
 
 import numpy as np
-from core_testlib import (
-    GRAVITY,
-    HYP,
-    Body,
-    bodies,
-    finite,
-    inverse_dynamics_wrench,
-    rotations,
-    rotvec_matrix,
-    up_directions,
-    vectors,
-)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -41,6 +29,18 @@ from rcdpr_env.core.control import (
 )
 from rcdpr_env.core.dynamics import RigidBodyParams, payload_acceleration, quadrotor_acceleration
 from rcdpr_env.core.geometry import rotation_from_rpy
+from tests.core.core_testlib import (
+    GRAVITY,
+    HYP,
+    Body,
+    bodies,
+    finite,
+    inverse_dynamics_wrench,
+    rotations,
+    rotvec_matrix,
+    up_directions,
+    vectors,
+)
 
 E3 = np.array([0.0, 0.0, 1.0])
 BIG = 1e9  # "no saturation" limits

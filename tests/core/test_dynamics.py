@@ -13,7 +13,18 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from core_testlib import (
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+from scipy.spatial.transform import Rotation
+
+from rcdpr_env.core.dynamics import (
+    RigidBodyParams,
+    payload_acceleration,
+    payload_terms,
+    quadrotor_acceleration,
+)
+from tests.core.core_testlib import (
     GRAVITY,
     HYP,
     HYP_FEW,
@@ -26,17 +37,6 @@ from core_testlib import (
     skew_oracle,
     up_directions,
     vectors,
-)
-from hypothesis import given
-from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
-from scipy.spatial.transform import Rotation
-
-from rcdpr_env.core.dynamics import (
-    RigidBodyParams,
-    payload_acceleration,
-    payload_terms,
-    quadrotor_acceleration,
 )
 
 RTOL = 1e-9
@@ -99,7 +99,12 @@ def test_payload_acceleration_vs_mujoco_free_body(body, R, p, v, omega, wrench):
     """A MuJoCo free body with the same mass, offset COM (ipos) and full inertia, under
     the same wrench (applied at the COM via xfrc_applied: torque_c = τ_O − c × F) and
     state (qvel[3:6] is ω in the body frame) has the same qacc (linear: body origin in
-    world; angular: body frame, rotated here by R)."""
+    world; angular: body frame, rotated here by R). MuJoCo's compiler snaps an inertial
+    offset within its same-frame tolerance to the body origin, so the oracle holds only
+    for a COM offset that is zero or clearly larger (a drawn offset of 6.6e-9 m was
+    compiled to 0)."""
+    offset = np.abs(body.com_local).max()
+    assume(offset == 0.0 or offset > 1e-6)
     model = _mujoco_free_body(body)
     data = mujoco.MjData(model)
     x, y, z, w = Rotation.from_matrix(R).as_quat()

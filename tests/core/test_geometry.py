@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
-from core_testlib import HYP, finite, rotations, spherical, vectors
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -31,6 +30,7 @@ from rcdpr_env.core.geometry import (
     tangent_basis,
     vee,
 )
+from tests.core.core_testlib import HYP, finite, rotations, spherical, vectors
 
 TOL = 1e-12
 

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from core_testlib import HYP, fd5, finite, rotations, rotvec_matrix, spherical, vectors
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from rcdpr_env.core.internal_motion import fixed_in_payload_frame, rates_to_omega, shrink_bloom
 from rcdpr_env.core.kinematics import cable_direction_rates, integrate_directions
+from tests.core.core_testlib import HYP, fd5, finite, rotations, rotvec_matrix, spherical, vectors
 
 E3 = np.array([0.0, 0.0, 1.0])
 

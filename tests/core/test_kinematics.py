@@ -11,18 +11,6 @@ round-off, ~1e-14; ``ATOL = 1e-11`` leaves margin for sums over 3m entries.
 from __future__ import annotations
 
 import numpy as np
-from core_testlib import (
-    HYP,
-    J_xi_oracle,
-    block_N,
-    configurations,
-    fd5,
-    finite,
-    rotations,
-    rotvec_matrix,
-    up_directions,
-    vectors,
-)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -38,6 +26,18 @@ from rcdpr_env.core.kinematics import (
     null_space_jacobian,
     proposition1,
     wrench_matrix,
+)
+from tests.core.core_testlib import (
+    HYP,
+    J_xi_oracle,
+    block_N,
+    configurations,
+    fd5,
+    finite,
+    rotations,
+    rotvec_matrix,
+    up_directions,
+    vectors,
 )
 
 ATOL = 1e-11

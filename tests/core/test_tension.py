@@ -22,20 +22,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from core_testlib import (
-    HYP_TENSION,
-    HYP_TENSION_FEW,
-    TensionProblem,
-    finite,
-    infeasible_wrench,
-    interior_tensions,
-    kkt_enumeration,
-    relaxed_oracle,
-    slsqp_oracle,
-    spherical,
-    tension_problems,
-    wrench_map,
-)
 from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.optimize import linprog
@@ -48,6 +34,20 @@ from rcdpr_env.core.tension import (
     pseudo_inverse_tensions,
     unbounded_tensions,
     wrench_rank,
+)
+from tests.core.core_testlib import (
+    HYP_TENSION,
+    HYP_TENSION_FEW,
+    TensionProblem,
+    finite,
+    infeasible_wrench,
+    interior_tensions,
+    kkt_enumeration,
+    relaxed_oracle,
+    slsqp_oracle,
+    spherical,
+    tension_problems,
+    wrench_map,
 )
 
 SOLVERS = [OsqpTensionSolver, DualNewtonTensionSolver]

@@ -19,7 +19,6 @@ import gymnasium
 import mujoco
 import numpy as np
 import pytest
-from env_testlib import TASKS, TERMINATION_REASONS, action_sequence, assert_same, check_info
 from gymnasium.utils.env_checker import check_env
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
@@ -33,6 +32,13 @@ from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_env.sim.loop import ClosedLoop
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
+from tests.envs.env_testlib import (
+    TASKS,
+    TERMINATION_REASONS,
+    action_sequence,
+    assert_same,
+    check_info,
+)
 
 ENV_ID = "rcdpr_env/CableTransport-v0"
 M = 8  # default team size

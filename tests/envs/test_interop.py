@@ -15,13 +15,13 @@ from typing import Any
 import gymnasium
 import numpy as np
 import pytest
-from env_testlib import assert_same, check_info
 from pettingzoo.test import api_test
 
 import rcdpr_env
 from rcdpr_env import ENV_ID
 from rcdpr_env.config import ConfigError, UnknownKeyError, default_backend
 from rcdpr_env.envs import CableTransportEnv
+from tests.envs.env_testlib import assert_same, check_info
 
 M = 8
 # The compiled backend copies bit for bit; the numpy reference rebuilds its OSQP

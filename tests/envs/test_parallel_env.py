@@ -15,7 +15,6 @@ import gymnasium
 import mujoco
 import numpy as np
 import pytest
-from env_testlib import TASKS, TERMINATION_REASONS, action_sequence, assert_same, check_info
 from pettingzoo.test import parallel_api_test
 
 import rcdpr_env
@@ -23,6 +22,13 @@ from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv, CableTransportParallelEnv
 from rcdpr_env.envs.observations import OBS_LIMIT
 from rcdpr_env.envs.terminations import termination_reason
+from tests.envs.env_testlib import (
+    TASKS,
+    TERMINATION_REASONS,
+    action_sequence,
+    assert_same,
+    check_info,
+)
 
 M = 8
 OBS_DIM = 36

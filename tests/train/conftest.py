@@ -1,25 +1,19 @@
 """Tiny training runs shared by the ``rcdpr-train`` / ``rcdpr-eval`` tests (session scope).
 
 Tests that change a run folder work on a copy (``shutil.copytree``); these fixtures'
-folders are only read. Helpers live in ``train_cli_testlib.py`` beside this file; the
-directory is put on ``sys.path`` so the import works under any pytest import mode.
+folders are only read. Helpers live in ``train_cli_testlib.py`` beside this file.
 """
 
 from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-_HERE = str(Path(__file__).resolve().parent)
-if _HERE not in sys.path:
-    sys.path.insert(0, _HERE)
-
-from train_cli_testlib import (  # noqa: E402
+from tests.train.train_cli_testlib import (
     INTERRUPT_TARGET,
     REPO,
     SHARED_STEPS,

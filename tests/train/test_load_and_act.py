@@ -9,10 +9,10 @@ from types import ModuleType
 
 import numpy as np
 import pytest
-from train_cli_testlib import REPO, Run, run_in_repo
 
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_train.evaluate import evaluate
+from tests.train.train_cli_testlib import REPO, Run, run_in_repo
 
 EXAMPLE = REPO / "examples" / "load_and_act.py"
 

@@ -11,11 +11,18 @@ from types import SimpleNamespace
 
 import pytest
 import yaml
-from train_cli_testlib import TINY, Run, assert_ok, assert_one_line_error, run_cli, snapshot
 
 import rcdpr_train.evaluate as evaluate_module
 from rcdpr_train.checkpoints import remove_stale_temporaries
 from rcdpr_train.config import load_train_config
+from tests.train.train_cli_testlib import (
+    TINY,
+    Run,
+    assert_ok,
+    assert_one_line_error,
+    run_cli,
+    snapshot,
+)
 
 
 def test_a_new_run_refuses_a_folder_of_other_files(tmp_path: Path) -> None:

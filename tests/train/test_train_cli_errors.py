@@ -15,7 +15,9 @@ from pathlib import Path
 
 import pytest
 import yaml
-from train_cli_testlib import (
+
+from rcdpr_train.cli import eval_main, train_main
+from tests.train.train_cli_testlib import (
     REPO,
     TIMEOUT_S,
     TINY,
@@ -27,8 +29,6 @@ from train_cli_testlib import (
     run_cli,
     snapshot,
 )
-
-from rcdpr_train.cli import eval_main, train_main
 
 
 def _train(run_dir: Path, *args: object) -> subprocess.CompletedProcess:

@@ -13,7 +13,13 @@ from typing import Any
 
 import pytest
 import yaml
-from train_cli_testlib import (
+
+from rcdpr_agents.baselines import BASELINES
+from rcdpr_agents.learned import ALGORITHMS, LearnedPolicy, PolicyLoadError
+from rcdpr_train import evaluate as evaluate_module
+from rcdpr_train.cli import eval_main
+from rcdpr_train.evaluate import config_differences, merge_overrides, overrides_note
+from tests.train.train_cli_testlib import (
     REPO,
     TIMEOUT_S,
     Run,
@@ -24,12 +30,6 @@ from train_cli_testlib import (
     console_script,
     run_cli,
 )
-
-from rcdpr_agents.baselines import BASELINES
-from rcdpr_agents.learned import ALGORITHMS, LearnedPolicy, PolicyLoadError
-from rcdpr_train import evaluate as evaluate_module
-from rcdpr_train.cli import eval_main
-from rcdpr_train.evaluate import config_differences, merge_overrides, overrides_note
 
 METRIC_KEYS = (
     "episode_reward_mean",

@@ -11,7 +11,10 @@ import pytest
 import torch
 import yaml
 from stable_baselines3 import PPO
-from train_cli_testlib import (
+
+from rcdpr_agents.learned import LearnedPolicy
+from rcdpr_env.envs.core import TransportCore
+from tests.train.train_cli_testlib import (
     INTERRUPT_TARGET,
     OBS_DIM,
     Run,
@@ -23,9 +26,6 @@ from train_cli_testlib import (
     run_cli,
     snapshot,
 )
-
-from rcdpr_agents.learned import LearnedPolicy
-from rcdpr_env.envs.core import TransportCore
 
 
 def _state_dicts_equal(a: PPO, b: PPO) -> bool:

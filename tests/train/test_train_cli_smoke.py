@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 import yaml
 from stable_baselines3 import PPO
-from train_cli_testlib import (
+
+from rcdpr_train.checkpoints import KEEP_CHECKPOINTS
+from rcdpr_train.config import load_train_config, train_config_from_dict
+from tests.train.train_cli_testlib import (
     OBS_DIM,
     SHARED_STEPS,
     SINGLE_STEPS,
@@ -20,9 +23,6 @@ from train_cli_testlib import (
     read_progress,
     tensorboard_scalar_tags,
 )
-
-from rcdpr_train.checkpoints import KEEP_CHECKPOINTS
-from rcdpr_train.config import load_train_config, train_config_from_dict
 
 
 def _saved_config(run_dir: Path) -> dict:

@@ -1,0 +1,1 @@
+"""Test package (imports of the shared helpers go through it)."""
