@@ -1,7 +1,7 @@
 """Which domain-randomisation spreads leave the nominal strategies a task.
 
-The controller knows only the nominal system (``randomize`` perturbs the physics: payload
-mass, centre of mass, inertia, cable lengths). For each parameter alone and for a
+``randomize`` perturbs the physics (payload mass, centre of mass, inertia, cable lengths);
+the controller keeps the nominal payload and plans with the true cable lengths. For each parameter alone and for a
 combined preset, eq. (29) (``fixed-frame``) and shrink/bloom run ``balance`` and
 ``formation`` on study seeds 30000-30009 (neither training, tuning nor evaluation seeds);
 the script prints the fraction of episodes that run to the time limit and the most

@@ -197,7 +197,11 @@ class TransportCore:
         self._rng = rng
         self.loop.reference = self.scene.new_episode(rng)
         if any(self.task.randomize.values()):
-            self.loop.sim = Simulator(self._randomized_system(rng), self.scene.add_obstacles)
+            physics = self._randomized_system(rng)
+            self.loop.sim = Simulator(physics, self.scene.add_obstacles)
+            # The cables are measured: the controller plans with their true lengths. The
+            # payload's mass, centre of mass and inertia stay the nominal ones it knows.
+            self.loop.set_cable_lengths(np.asarray(physics.cable_lengths))
             self._close_renderer()
         self.scene.place_obstacles(self.model)  # this episode's walls (gap)
         self._reset_episode_state()
@@ -210,7 +214,8 @@ class TransportCore:
         return obs, self._info(self.last, dict.fromkeys(TERMS, 0.0), None, measures)
 
     def _randomized_system(self, rng: np.random.Generator) -> SystemConfig:
-        """Physics-only perturbation of the nominal system (the controller keeps the nominal)."""
+        """Physics perturbation of the nominal system (the controller keeps the nominal
+        payload, and learns the true cable lengths: :meth:`reset`)."""
         r, cfg = self.task.randomize, self.system
         p = cfg.payload
         half = np.asarray(p.box_size) / 2

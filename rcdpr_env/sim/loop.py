@@ -170,6 +170,18 @@ class ClosedLoop:
         J = wrench_matrix(np.asarray(self.cfg.cable_dirs), self.attach_local)
         return self.solver.solve(self.selection @ J.T, self.selection @ -g_L)
 
+    def set_cable_lengths(self, lengths: Array) -> None:
+        """The cable lengths the controller plans the anchors with (eq. 3), e.g. the true
+        lengths of a physics-randomised episode; the compiled tick's constants follow."""
+        lengths = np.asarray(lengths, dtype=float)
+        if lengths.shape != self.lengths.shape or not np.all(lengths > 0):
+            raise ValueError(f"cable lengths must be {self.lengths.shape} and > 0, got {lengths}")
+        self.lengths = lengths.copy()
+        self.cfg = replace(self.cfg, cable_lengths=self.lengths)
+        if self._fast is not None:
+            self._fast = None
+            self._fast_setup()
+
     def reset(self) -> None:
         """Keyframe state with drones tilted to hold their hover tensions; references restart.
 

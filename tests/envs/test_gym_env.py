@@ -25,6 +25,7 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 import rcdpr_env
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv
+from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.observations import OBS_LIMIT
 from rcdpr_env.envs.rewards import TERMS, terms_from_info
 from rcdpr_env.envs.terminations import TERMINATION_REASONS as CORE_REASONS
@@ -156,8 +157,8 @@ def test_different_seed_different_trajectory(task: str) -> None:
     assert not np.array_equal(obs_a, obs_b)
 
 
-# Small physics perturbations: the controller keeps the nominal model, and a COM offset of
-# 1 cm or cable lengths off by 5 % already end some episodes within a second.
+# Small physics perturbations: the controller keeps the nominal payload (a COM offset of
+# 1 cm already ends some episodes within a second) and plans with the true cable lengths.
 NOISY = {
     "randomize": {
         "payload_mass": 0.2,
@@ -445,3 +446,21 @@ def test_blooming_through_the_gap_terminates() -> None:
     assert isinstance(reason, str) and reason in TERMINATION_REASONS
     assert np.isfinite(obs).all() and env.observation_space.contains(obs)
     check_info(info, M)
+
+
+def test_the_controller_plans_with_the_true_cable_lengths_of_a_randomised_episode() -> None:
+    """``randomize.cable_length`` draws physical cables the controller then plans its
+    anchors with (they are measured), so eq. (29) keeps whole episodes at ±10 %; the
+    payload parameters stay nominal in the controller."""
+    from rcdpr_agents.base import run_episode
+    from rcdpr_agents.baselines import make_baseline
+
+    core = TransportCore("balance", randomize={"cable_length": 0.1, "payload_mass": 0.2})
+    nominal = np.asarray(core.system.cable_lengths)
+    for seed in (30000, 30001):
+        stats = run_episode(core, make_baseline("fixed-frame", "balance"), seed)
+        true = np.asarray(core.loop.sim.cfg.cable_lengths)
+        assert not np.allclose(true, nominal)
+        np.testing.assert_array_equal(core.loop.lengths, true)
+        assert core.loop.body.mass == core.system.payload.mass != core.loop.sim.cfg.payload.mass
+        assert stats.steps == 400, stats.termination_reason
