@@ -1,11 +1,11 @@
 """Which domain-randomisation spreads leave the nominal strategies a task.
 
 ``randomize`` perturbs the physics (payload mass, centre of mass, inertia, cable lengths);
-the controller keeps the nominal payload and plans with the true cable lengths. For each parameter alone and for a
-combined preset, eq. (29) (``fixed-frame``) and shrink/bloom run ``balance`` and
-``formation`` on study seeds 30000-30009 (neither training, tuning nor evaluation seeds);
-the script prints the fraction of episodes that run to the time limit and the most
-common early end. A spread is *safe* when every episode runs to the limit.
+the controller keeps the nominal payload and plans with the true cable lengths. For each
+parameter alone, eq. (29) (``fixed-frame``) on ``balance`` and shrink/bloom on
+``formation`` run study seeds 30000-30009 (neither training, tuning nor evaluation seeds);
+the script prints the fraction of episodes that run to the time limit and the most common
+early ends. A spread is *safe* when every episode runs to the limit.
 
 Usage: ``python benchmarks/randomization_ranges.py``
 """
