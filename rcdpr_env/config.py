@@ -25,7 +25,7 @@ from typing import Any, ClassVar, Literal, get_args
 import numpy as np
 import yaml
 
-from rcdpr_env.validation import ConfigError, UnknownKeyError
+from rcdpr_env.validation import ConfigError, UnknownKeyError, check_keys, store
 from rcdpr_env.validation import choice as _choice
 from rcdpr_env.validation import number as _number
 from rcdpr_env.validation import positive as _positive
@@ -107,11 +107,6 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def _set(obj: object, name: str, value: object) -> None:
-    """Store a normalised value on a frozen dataclass during ``__post_init__``."""
-    object.__setattr__(obj, name, value)
-
-
 def solid_box_inertia(mass: float, box_size: Any) -> np.ndarray:
     """Inertia (3, 3) of a homogeneous box about its centre: m/12 * (b^2 + c^2) etc."""
     a2, b2, c2 = np.square(np.asarray(box_size, dtype=np.float64))
@@ -174,16 +169,16 @@ class PayloadConfig(_ArrayFieldsEq):
 
     def __post_init__(self) -> None:
         path = "system.payload"
-        _set(self, "mass", _positive(self.mass, f"{path}.mass"))
+        store(self, "mass", _positive(self.mass, f"{path}.mass"))
         box = _positive_array(self.box_size, (3,), f"{path}.box_size")
-        _set(self, "box_size", box)
+        store(self, "box_size", box)
         com = _array(self.com, (3,), f"{path}.com")
         if np.any(np.abs(com) > box / 2.0 + _GEOM_TOL):
             raise ConfigError(
                 f"{path}.com", f"must lie inside the box |com| <= {_fmt(box / 2)}, got {_fmt(com)}"
             )
-        _set(self, "com", com)
-        _set(self, "inertia", _validated_inertia(self.inertia, f"{path}.inertia"))
+        store(self, "com", com)
+        store(self, "inertia", _validated_inertia(self.inertia, f"{path}.inertia"))
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -198,11 +193,11 @@ class DroneConfig(_ArrayFieldsEq):
 
     def __post_init__(self) -> None:
         path = "system.drone"
-        _set(self, "mass", _positive(self.mass, f"{path}.mass"))
-        _set(self, "inertia", _positive_array(self.inertia, (3,), f"{path}.inertia"))
-        _set(self, "radius", _positive(self.radius, f"{path}.radius"))
-        _set(self, "max_thrust", _positive(self.max_thrust, f"{path}.max_thrust"))
-        _set(self, "max_torque", _positive_array(self.max_torque, (3,), f"{path}.max_torque"))
+        store(self, "mass", _positive(self.mass, f"{path}.mass"))
+        store(self, "inertia", _positive_array(self.inertia, (3,), f"{path}.inertia"))
+        store(self, "radius", _positive(self.radius, f"{path}.radius"))
+        store(self, "max_thrust", _positive(self.max_thrust, f"{path}.max_thrust"))
+        store(self, "max_torque", _positive_array(self.max_torque, (3,), f"{path}.max_torque"))
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -224,8 +219,8 @@ class TensionConfig(_ArrayFieldsEq):
         t_max = _number(self.t_max, "system.tension.t_max")
         if t_max <= t_min:
             raise ConfigError("system.tension.t_max", f"must be > t_min = {t_min:g}, got {t_max:g}")
-        _set(self, "t_min", t_min)
-        _set(self, "t_max", t_max)
+        store(self, "t_min", t_min)
+        store(self, "t_max", t_max)
         _choice(self.solver, get_args(TensionSolverName), "system.tension.solver")
 
     @property
@@ -237,7 +232,7 @@ class TensionConfig(_ArrayFieldsEq):
 def _gain6(value: object, path: str) -> np.ndarray:
     """Expand a scalar, a 6-list or {pos: s, rot: s} into positive (6,) task-space gains."""
     if isinstance(value, Mapping):
-        _check_keys(value, ("pos", "rot"), path, required=("pos", "rot"))
+        check_keys(value, ("pos", "rot"), path, required=("pos", "rot"))
         pos = np.broadcast_to(_array(value["pos"], (), f"{path}.pos"), 3)
         rot = np.broadcast_to(_array(value["rot"], (), f"{path}.rot"), 3)
         value = np.concatenate([pos, rot])
@@ -264,9 +259,9 @@ class GainsConfig(_ArrayFieldsEq):
             path = f"system.gains.{f.name}"
             value = getattr(self, f.name)
             if f.name in ("payload_kp", "payload_kd"):
-                _set(self, f.name, _gain6(value, path))
+                store(self, f.name, _gain6(value, path))
             else:
-                _set(self, f.name, _positive(value, path))
+                store(self, f.name, _positive(value, path))
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -294,8 +289,8 @@ class TimingConfig(_ArrayFieldsEq):
                 f"must be an integer multiple (>= 1) of physics_dt = {physics_dt:g} s within 1e-9,"
                 f" got {control_dt:g}",
             )
-        _set(self, "physics_dt", physics_dt)
-        _set(self, "control_dt", control_dt)
+        store(self, "physics_dt", physics_dt)
+        store(self, "control_dt", control_dt)
         _choice(self.integrator, get_args(Integrator), f"{path}.integrator")
 
     @property
@@ -362,9 +357,9 @@ class SystemConfig(_ArrayFieldsEq):
         _choice(self.cable_model, get_args(CableModel), "system.cable_model")
         _choice(self.drone_yaw, get_args(DroneYaw), "system.drone_yaw")
         _choice(self.backend, get_args(Backend), "system.backend")
-        _set(self, "gravity", _positive(self.gravity, "system.gravity"))
-        _set(self, "td_relax_weight", _positive(self.td_relax_weight, "system.td_relax_weight"))
-        _set(
+        store(self, "gravity", _positive(self.gravity, "system.gravity"))
+        store(self, "td_relax_weight", _positive(self.td_relax_weight, "system.td_relax_weight"))
+        store(
             self, "initial_position", _array(self.initial_position, (3,), "system.initial_position")
         )
         self._validate_cables()
@@ -397,7 +392,7 @@ class SystemConfig(_ArrayFieldsEq):
                 path,
                 f"must be in canonical order {DOF_NAMES}, got {list(dofs)} (use {list(canonical)})",
             )
-        _set(self, "task_dofs", canonical)
+        store(self, "task_dofs", canonical)
 
     def _validate_cables(self) -> None:
         path = "system.team"
@@ -442,9 +437,9 @@ class SystemConfig(_ArrayFieldsEq):
                     f"{path}.cable_dirs[{i}]",
                     f"must point upward from its attachment (n_z > 0), got {_fmt(direction)}",
                 )
-        _set(self, "attach_points", points)
-        _set(self, "cable_lengths", lengths)
-        _set(self, "cable_dirs", _frozen(dirs))
+        store(self, "attach_points", points)
+        store(self, "cable_lengths", lengths)
+        store(self, "cable_dirs", _frozen(dirs))
 
     @property
     def num_drones(self) -> int:
@@ -486,23 +481,6 @@ _SCHEMA: dict[str, tuple[str, ...]] = {
     **{name: tuple(f.name for f in fields(cls)) for name, cls in _SECTIONS.items()},
 }
 _REQUIRED_TOP = ("payload", "drone", "tension", "team")
-
-
-def _check_keys(
-    section: object, allowed: Sequence[str], path: str, required: Sequence[str] = ()
-) -> Mapping[str, Any]:
-    """Reject non-mappings, unknown keys and missing required keys of one YAML section."""
-    if not isinstance(section, Mapping):
-        raise ConfigError(path, f"must be a mapping, got {type(section).__name__}")
-    for key in section:
-        if key not in allowed:
-            raise UnknownKeyError(
-                f"{path}.{key}", f"unknown key {key!r}; allowed keys: {', '.join(sorted(allowed))}"
-            )
-    for key in required:
-        if key not in section:
-            raise ConfigError(f"{path}.{key}", "required key is missing")
-    return section
 
 
 def _layout_points(team: Mapping[str, Any], layout: str, box_size: np.ndarray) -> np.ndarray:
@@ -549,7 +527,7 @@ def _angled_dirs(points: np.ndarray, team: Mapping[str, Any]) -> np.ndarray:
 def _team_arrays(team_raw: object, box_size: np.ndarray) -> tuple[np.ndarray, Any, Any]:
     """Resolve the team section into (attach_points, cable_lengths, cable_dirs)."""
     path = "system.team"
-    team = _check_keys(team_raw, _TEAM_KEYS, path, required=("layout", "cable_length"))
+    team = check_keys(team_raw, _TEAM_KEYS, path, required=("layout", "cable_length"))
     layout = _choice(team["layout"], get_args(Layout), f"{path}.layout")
     given_dirs = layout == "explicit" and "cable_dirs" in team
     unused: tuple[str, ...] = ("attach_scale",)
@@ -590,14 +568,14 @@ def _unwrap(data: object, required: Sequence[str] = ()) -> Mapping[str, Any]:
     """The system mapping, with or without its top-level ``system:`` key; keys checked."""
     if isinstance(data, Mapping) and set(data) == {"system"}:
         data = data["system"]
-    return _check_keys(data, _SCHEMA[""], "system", required=required)
+    return check_keys(data, _SCHEMA[""], "system", required=required)
 
 
 def system_config_from_dict(data: Mapping[str, Any]) -> SystemConfig:
     """Build and validate a SystemConfig from a plain (YAML-shaped) mapping."""
     raw = _unwrap(data, _REQUIRED_TOP)
     payload_raw = dict(
-        _check_keys(
+        check_keys(
             raw["payload"], _SCHEMA["payload"], "system.payload", required=("mass", "box_size")
         )
     )
@@ -612,7 +590,7 @@ def system_config_from_dict(data: Mapping[str, Any]) -> SystemConfig:
         required = [
             f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING
         ]
-        section = _check_keys(raw.get(name, {}), _SCHEMA[name], f"system.{name}", required)
+        section = check_keys(raw.get(name, {}), _SCHEMA[name], f"system.{name}", required)
         sections[name] = cls(**section)
     points, lengths, dirs = _team_arrays(raw["team"], sections["payload"].box_size)
     scalars = {k: v for k, v in raw.items() if k not in (*_SECTIONS, "team")}

@@ -108,9 +108,29 @@ def boolean(value: object, path: str) -> bool:
     return bool(value)
 
 
-def check_keys(data: Mapping[str, Any], allowed: Iterable[str], path: str) -> None:
-    """Every key of ``data`` is allowed; an unknown one raises :class:`UnknownKeyError`."""
+def check_keys(
+    section: object,
+    allowed: Iterable[str],
+    path: str,
+    required: Iterable[str] = (),
+    note: str = "",
+) -> Mapping[str, Any]:
+    """``section`` as a mapping whose keys are all allowed and include ``required``; an
+    unknown key raises :class:`UnknownKeyError` (``note`` is added after the key)."""
+    if not isinstance(section, Mapping):
+        raise ConfigError(path, f"must be a mapping, got {type(section).__name__}")
     allowed = sorted(allowed)
-    for key in data:
+    for key in section:
         if key not in allowed:
-            raise UnknownKeyError(f"{path}.{key}", f"unknown key {key!r}; allowed keys: {allowed}")
+            raise UnknownKeyError(
+                f"{path}.{key}", f"unknown key {key!r}{note}; allowed keys: {', '.join(allowed)}"
+            )
+    for key in required:
+        if key not in section:
+            raise ConfigError(f"{path}.{key}", "required key is missing")
+    return section
+
+
+def store(obj: object, name: str, value: object) -> None:
+    """Keep a normalised value on a frozen dataclass (in its ``__post_init__``)."""
+    object.__setattr__(obj, name, value)

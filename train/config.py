@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from rcdpr_env.config import config_dir
-from rcdpr_env.validation import ConfigError, boolean, integer, number
+from rcdpr_env.validation import ConfigError, boolean, integer, number, store
 
 MODES = ("single", "shared")
 
@@ -171,12 +171,12 @@ class TrainConfig:
             raise ConfigError("train.vec_env", f"must be one of {VEC_ENVS}, got {self.vec_env!r}")
         counts = ("total_timesteps", "n_envs", "checkpoint_every", "eval_every", "torch_threads")
         for name in counts:
-            _store(self, name, integer(getattr(self, name), f"train.{name}", 1))
-        _store(self, "eval_episodes", integer(self.eval_episodes, "train.eval_episodes", 0))
-        _store(self, "seed", integer(self.seed, "train.seed"))
-        _store(self, "eval_seed", integer(self.eval_seed, "train.eval_seed", 0))
+            store(self, name, integer(getattr(self, name), f"train.{name}", 1))
+        store(self, "eval_episodes", integer(self.eval_episodes, "train.eval_episodes", 0))
+        store(self, "seed", integer(self.seed, "train.seed"))
+        store(self, "eval_seed", integer(self.eval_seed, "train.eval_seed", 0))
         for name in ("normalize_obs", "normalize_reward"):
-            _store(self, name, boolean(getattr(self, name), f"train.{name}"))
+            store(self, name, boolean(getattr(self, name), f"train.{name}"))
         if not isinstance(self.device, str) or not DEVICE_PATTERN.fullmatch(self.device):
             raise ConfigError(
                 "train.device", f"must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
@@ -202,7 +202,7 @@ class TrainConfig:
                         f"train.{section}.{key}", f"unknown key; allowed: {sorted(keys)}"
                     )
         for section in sorted(set(SECTIONS.values())):
-            _store(self, section, _check_algorithm_settings(section, getattr(self, section)))
+            store(self, section, _check_algorithm_settings(section, getattr(self, section)))
         if self.algo == "mappo" and self.mode != "shared":
             raise ConfigError(
                 "train.algo", "mappo (centralised critic over the drones) needs mode: shared"
@@ -224,11 +224,6 @@ class TrainConfig:
         out["env"], out["ppo"], out["sac"] = dict(self.env), dict(self.ppo), dict(self.sac)
         out["pretrain"] = dict(self.pretrain)
         return out
-
-
-def _store(obj: object, name: str, value: object) -> None:
-    """Keep a normalised value on the frozen config (``__post_init__``)."""
-    object.__setattr__(obj, name, value)
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:

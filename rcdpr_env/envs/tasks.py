@@ -19,12 +19,12 @@ from rcdpr_env.config import config_dir
 from rcdpr_env.envs.rewards import TERMS
 from rcdpr_env.validation import (
     ConfigError,
-    UnknownKeyError,
     check_keys,
     choice,
     integer,
     number,
     positive,
+    store,
 )
 
 TASKS = ("balance", "formation", "gap")
@@ -48,31 +48,11 @@ RANDOMIZE_LIMITS = {
 }
 """Largest ``randomize`` spread admitted: relative for mass, inertia and cable length (1 or
 more would draw a zero or negative value at some reset), metres for the centre of mass
-(clipped into the box). Spreads that keep the nominal strategies feasible are far
-smaller (cable length ±5 % already ends eq. (29) episodes: the controller knows only the
-nominal parameters)."""
+(clipped into the box). Spreads that keep the nominal strategies feasible are far smaller
+(``benchmarks/randomization_ranges.py``; the controller knows the nominal payload)."""
 
 REWARD_TERMS = tuple(TERMS)
 """Named reward terms; ``info["reward_<term>"]`` is each weighted term, summing to the reward."""
-
-
-def _check_keys(data: Mapping[str, Any], allowed: set[str], path: str) -> None:
-    """Unknown keys raise; at the top level the message says what Python would say."""
-    if path != "task":
-        check_keys(data, allowed, path)
-        return
-    for key in data:
-        if key not in allowed:
-            raise UnknownKeyError(
-                f"task.{key}",
-                f"unknown key {key!r}, an unexpected keyword argument; "
-                f"allowed keys: {sorted(allowed)}",
-            )
-
-
-def _store(obj: object, name: str, value: object) -> None:
-    """Keep the normalised value on a frozen dataclass (``__post_init__``)."""
-    object.__setattr__(obj, name, value)
 
 
 @dataclass(frozen=True)
@@ -90,7 +70,7 @@ class TerminationConfig:
         for f in fields(self):
             allow_zero = f.name == "min_drone_distance"
             value = positive(getattr(self, f.name), f"task.termination.{f.name}", allow_zero)
-            _store(self, f.name, value)
+            store(self, f.name, value)
 
 
 @dataclass(frozen=True)
@@ -129,22 +109,22 @@ class TaskConfig:
         if not isinstance(self.system, str):
             raise ConfigError("task.system", f"must be a system config name, got {self.system!r}")
         if self.num_drones is not None:
-            _store(self, "num_drones", integer(self.num_drones, "task.num_drones", 3, 16))
+            store(self, "num_drones", integer(self.num_drones, "task.num_drones", 3, 16))
         ticks = integer(self.control_ticks_per_step, "task.control_ticks_per_step", 1, 100)
-        _store(self, "control_ticks_per_step", ticks)
+        store(self, "control_ticks_per_step", ticks)
         choice(self.action_frame, ("payload", "world"), "task.action_frame")
         choice(self.action_mode, ACTION_MODES, "task.action_mode")
         choice(self.agent_reward, AGENT_REWARDS, "task.agent_reward")
         for name in ("max_rate", "action_time_constant", "offset_gain", "wind_time_constant"):
-            _store(self, name, positive(getattr(self, name), f"task.{name}"))
+            store(self, name, positive(getattr(self, name), f"task.{name}"))
         for name in ("wind_force_std", "observation_noise_std"):
-            _store(self, name, positive(getattr(self, name), f"task.{name}", allow_zero=True))
+            store(self, name, positive(getattr(self, name), f"task.{name}", allow_zero=True))
         max_offset = number(self.max_offset, "task.max_offset")
         if not 0.0 < max_offset <= 1.0:
             raise ConfigError("task.max_offset", f"must be in (0, 1] rad, got {max_offset:g}")
-        _store(self, "max_offset", max_offset)
-        _store(self, "neighbours", integer(self.neighbours, "task.neighbours", 0, 15))
-        _store(
+        store(self, "max_offset", max_offset)
+        store(self, "neighbours", integer(self.neighbours, "task.neighbours", 0, 15))
+        store(
             self,
             "action_delay_steps",
             integer(self.action_delay_steps, "task.action_delay_steps", 0, 400),
@@ -152,13 +132,13 @@ class TaskConfig:
         for name in ("reference", "goal", "reward_weights", "randomize"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(f"task.{name}", f"must be a mapping, got {getattr(self, name)!r}")
-        _check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
+        check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
         weights = {
             key: positive(value, f"task.reward_weights.{key}", allow_zero=True)
             for key, value in self.reward_weights.items()
         }
-        _store(self, "reward_weights", weights)
-        _check_keys(self.randomize, set(RANDOMIZE_LIMITS), "task.randomize")
+        store(self, "reward_weights", weights)
+        check_keys(self.randomize, set(RANDOMIZE_LIMITS), "task.randomize")
         spreads = {}
         for key, value in self.randomize.items():
             spread = positive(value, f"task.randomize.{key}", allow_zero=True)
@@ -168,7 +148,7 @@ class TaskConfig:
                     f"must be in [0, {RANDOMIZE_LIMITS[key]:g}], got {spread:g}",
                 )
             spreads[key] = spread
-        _store(self, "randomize", spreads)
+        store(self, "randomize", spreads)
 
     def weight(self, term: str) -> float:
         """Weight of a reward term (0 when the task leaves it out)."""
@@ -218,8 +198,8 @@ def make_task_config(task: str, overrides: Mapping[str, Any] | None = None) -> T
     data["system_overrides"] = system_overrides
     data["name"] = task
     allowed = {f.name for f in fields(TaskConfig)}
-    _check_keys(data, allowed, "task")
+    check_keys(data, allowed, "task", note=", an unexpected keyword argument")
     term = data.pop("termination", {}) or {}
-    _check_keys(term, {f.name for f in fields(TerminationConfig)}, "task.termination")
+    check_keys(term, {f.name for f in fields(TerminationConfig)}, "task.termination")
     data["system_overrides"] = tuple(data["system_overrides"])
     return TaskConfig(termination=TerminationConfig(**term), **data)
