@@ -7,7 +7,7 @@ STAMP      = $(VENV)/.installed
 MUJOCO_GL ?= egl
 RESULTS   ?= results
 
-.PHONY: install test test-fast lint format demo bench clean distclean
+.PHONY: install test test-fast test-explore lint format demo bench clean distclean
 
 install: $(STAMP)
 
@@ -28,6 +28,12 @@ test: install  # the whole suite on the compiled backend (default), then on the 
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"
+
+# Property tests on fresh random examples (the suite itself runs a fixed sequence), with
+# more examples for the maths core: a soak run that looks for new counterexamples.
+test-explore: install
+	MUJOCO_GL=$(MUJOCO_GL) RCDPR_CORE_EXAMPLES=$${RCDPR_CORE_EXAMPLES:-500} \
+		$(PY) -m pytest -m "not slow" --hypothesis-profile=explore tests/core tests/sim tests/envs/test_validation.py
 
 lint: install
 	$(PY) -m ruff check .

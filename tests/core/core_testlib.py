@@ -27,17 +27,14 @@ _EXAMPLES = int(os.environ.get("RCDPR_CORE_EXAMPLES", "50"))
 HYP = settings(deadline=None, max_examples=_EXAMPLES)
 HYP_FEW = settings(deadline=None, max_examples=max(1, _EXAMPLES // 2))
 # The solvers have rare (~1 in 40 000 well-posed problems) convergence failures that are
-# pinned by deterministic xfail tests; the tension properties therefore run on a fixed,
-# derandomised example sequence so that CI is reproducible. A soak run
-# (RCDPR_CORE_EXAMPLES set) explores freshly random examples instead.
-_SOAK = "RCDPR_CORE_EXAMPLES" in os.environ
+# pinned by deterministic xfail tests; like every property here, the tension properties
+# run on the suite's derandomised example sequence (tests/conftest.py), and the
+# "explore" profile with RCDPR_CORE_EXAMPLES set is the soak run that looks for more.
 # Some tension strategies reject most draws (e.g. "a bound must be active"): that is by
 # design, so the filtering health check is off for them.
 _FILTERED = [HealthCheck.filter_too_much]
-HYP_TENSION = settings(HYP, derandomize=not _SOAK, database=None, suppress_health_check=_FILTERED)
-HYP_TENSION_FEW = settings(
-    HYP_FEW, derandomize=not _SOAK, database=None, suppress_health_check=_FILTERED
-)
+HYP_TENSION = settings(HYP, suppress_health_check=_FILTERED)
+HYP_TENSION_FEW = settings(HYP_FEW, suppress_health_check=_FILTERED)
 
 
 # --------------------------------------------------------------------- strategies

@@ -86,6 +86,17 @@ def _mujoco_free_body(body: Body) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(xml)
 
 
+def _inertial_frame_snapped(model: mujoco.MjModel, body: Body) -> bool:
+    """Whether MuJoCo runs this body's inertial frame as the body frame although the
+    given one differs from it (an offset COM, or principal axes off the body axes)."""
+    same = mujoco.mjtSameFrame(int(model.body_sameframe[1]))
+    rotated = bool(np.any(body.inertia_com != np.diag(np.diag(body.inertia_com))))
+    offset = bool(np.any(body.com_local != 0.0))
+    if same == mujoco.mjtSameFrame.mjSAMEFRAME_BODY:
+        return rotated or offset
+    return same == mujoco.mjtSameFrame.mjSAMEFRAME_BODYROT and rotated
+
+
 @HYP_FEW
 @given(
     body=bodies(),
@@ -99,13 +110,13 @@ def test_payload_acceleration_vs_mujoco_free_body(body, R, p, v, omega, wrench):
     """A MuJoCo free body with the same mass, offset COM (ipos) and full inertia, under
     the same wrench (applied at the COM via xfrc_applied: torque_c = τ_O − c × F) and
     state (qvel[3:6] is ω in the body frame) has the same qacc (linear: body origin in
-    world; angular: body frame, rotated here by R). MuJoCo's compiler snaps an inertial
-    offset within its same-frame tolerance to the body origin, so the oracle holds only
-    for a COM offset that is zero or clearly larger (a drawn offset of 6.6e-9 m was
-    compiled to 0)."""
-    offset = np.abs(body.com_local).max()
-    assume(offset == 0.0 or offset > 1e-6)
+    world; angular: body frame, rotated here by R). MuJoCo's compiler marks an inertial
+    frame within its same-frame tolerance of the body frame (``body_sameframe``) and then
+    uses the body frame itself at run time, so the oracle holds only where nothing was
+    snapped: an offset of 6.6e-9 m was compiled to 0, and principal axes 2.9e-8 rad off
+    the body axes were taken as the body axes."""
     model = _mujoco_free_body(body)
+    assume(not _inertial_frame_snapped(model, body))
     data = mujoco.MjData(model)
     x, y, z, w = Rotation.from_matrix(R).as_quat()
     data.qpos[:3] = p
