@@ -4,10 +4,14 @@ VENV      ?= .venv
 PY         = $(VENV)/bin/python
 PYTHON    ?= python3
 STAMP      = $(VENV)/.installed
+BM_VENV   ?= .venv-benchmarl
+BM_STAMP   = $(BM_VENV)/.installed
+RL_VENV   ?= .venv-rllib
+RL_STAMP   = $(RL_VENV)/.installed
 MUJOCO_GL ?= egl
 RESULTS   ?= results
 
-.PHONY: install test test-fast test-explore lint format demo bench clean distclean
+.PHONY: install install-benchmarl install-rllib test test-benchmarl test-rllib test-fast test-explore lint format demo bench clean distclean
 
 install: $(STAMP)
 
@@ -21,10 +25,37 @@ $(STAMP): pyproject.toml constraints.txt | $(PY)
 	$(PY) -m pip install -c constraints.txt -e ".[train,interop,dev]"
 	touch $@
 
+# BenchMARL pins an older TorchRL than the main venv's and needs torchvision: a venv of
+# its own (constraints-benchmarl.txt says why its torch differs).
+install-benchmarl: $(BM_STAMP)
+
+$(BM_STAMP): pyproject.toml constraints-benchmarl.txt
+	[ -x $(BM_VENV)/bin/python ] || $(PYTHON) -m venv $(BM_VENV)
+	$(BM_VENV)/bin/python -m pip install -c constraints-benchmarl.txt -e ".[benchmarl,dev]"
+	touch $@
+
+# Ray RLlib (engine: rllib) pins gymnasium==1.2.2: a venv of its own, with the main
+# venv's extras too, so that the suite also runs on gymnasium 1.2.x there.
+install-rllib: $(RL_STAMP)
+
+$(RL_STAMP): pyproject.toml constraints-rllib.txt
+	[ -x $(RL_VENV)/bin/python ] || $(PYTHON) -m venv $(RL_VENV)
+	$(RL_VENV)/bin/python -m pip install -c constraints-rllib.txt -e ".[train,interop,rllib,dev]"
+	touch $@
+
 # Full suite, slow physics runs included: CI runs exactly this.
-test: install  # the whole suite on the compiled backend (default), then on the numpy reference
+test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default) and on the numpy reference
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest
 	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest
+
+test-benchmarl: install-benchmarl
+	MUJOCO_GL=$(MUJOCO_GL) $(BM_VENV)/bin/python -m pytest tests/clients/test_benchmarl.py
+
+# The RLlib engine on a two-node Ray cluster (loopback), then the suite without the slow
+# tests on gymnasium 1.2.x (RLlib's pin).
+test-rllib: install-rllib
+	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest -m "not slow" tests/rllib
+	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest -m "not slow" --ignore=tests/rllib
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"
@@ -33,7 +64,9 @@ test-fast: install
 # more examples for the maths core: a soak run that looks for new counterexamples.
 test-explore: install
 	MUJOCO_GL=$(MUJOCO_GL) RCDPR_CORE_EXAMPLES=$${RCDPR_CORE_EXAMPLES:-500} \
-		$(PY) -m pytest -m "not slow" --hypothesis-profile=explore tests/core tests/sim tests/envs/test_validation.py
+		RCDPR_FUZZ_EXAMPLES=$${RCDPR_FUZZ_EXAMPLES:-300} $(PY) -m pytest -m "not slow" \
+		--hypothesis-profile=explore tests/core tests/sim tests/envs/test_validation.py \
+		tests/train/test_cli_fuzz.py
 
 lint: install
 	$(PY) -m ruff check .
@@ -61,4 +94,4 @@ clean:
 		-type d -name __pycache__ -exec rm -rf {} +
 
 distclean: clean
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(BM_VENV) $(RL_VENV)

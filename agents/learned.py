@@ -192,7 +192,7 @@ class LearnedPolicy:
     def load(cls, source: str | Path, device: str = "cpu") -> LearnedPolicy:
         """From a run folder or a ``.zip``; errors are one-line :class:`PolicyLoadError`."""
         path = Path(source)
-        task, overrides, norm, algo = None, {}, None, "ppo"
+        task, overrides, norm, algo, engine = None, {}, None, "ppo", "sb3"
         model_path = path
         where = "train.algo"
         if path.is_dir():
@@ -201,11 +201,13 @@ class LearnedPolicy:
                 try:
                     train = (yaml.safe_load(config.read_text()) or {}).get("train", {})
                     task, overrides = train.get("task"), dict(train.get("env") or {})
-                    algo = train.get("algo", "ppo")
+                    algo, engine = train.get("algo", "ppo"), train.get("engine", "sb3")
                 except (yaml.YAMLError, AttributeError, TypeError, ValueError) as err:
                     problem = " ".join(str(err).split())
                     raise PolicyLoadError(f"{config}: unreadable run config ({problem})") from None
                 where = f"{config}: train.algo"
+            if engine == "rllib":
+                return _load_rllib(path, task, overrides)
             model_path = path / "model.zip"
             norm = read_obs_norm(path / "obs_norm.npz")
         algorithm = algorithm_class(algo, where)
@@ -260,6 +262,18 @@ class LearnedPolicy:
             x = np.clip((x - mean) / std, -clip, clip)
         action, _ = self.model.predict(x.astype(np.float32), deterministic=True)
         return np.clip(np.asarray(action, dtype=float).reshape(m, 2), -1.0, 1.0)
+
+
+def _load_rllib(run_dir: Path, task: str | None, overrides: dict[str, Any]) -> LearnedPolicy:
+    """An RLlib run folder (``engine: rllib``) as a policy; needs Ray in this venv."""
+    try:
+        from rcdpr_agents.rllib import RllibPolicy
+    except ImportError as err:
+        raise PolicyLoadError(
+            f"{run_dir}: an RLlib run needs Ray RLlib to load ({err}); use .venv-rllib "
+            "(make install-rllib)"
+        ) from None
+    return RllibPolicy.load_run(run_dir, task, overrides)
 
 
 def read_obs_norm(path: Path) -> tuple[np.ndarray, np.ndarray, float] | None:

@@ -74,6 +74,22 @@ def remove_stale_temporaries(run_dir: Path) -> list[Path]:
     return removed
 
 
+def check_new_run_dir(run_dir: Path) -> None:
+    """Refuse a folder a new run must not use: one holding a run (resume it instead) or
+    anything else (the run's files could overwrite it), or a file."""
+    if (run_dir / "config.yaml").exists():
+        raise CheckpointError(
+            f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
+        )
+    if run_dir.is_dir() and any(run_dir.iterdir()):
+        raise CheckpointError(
+            f"{run_dir} is not empty and holds no run (its files could be overwritten); "
+            "choose a new or empty --run-dir"
+        )
+    if run_dir.exists() and not run_dir.is_dir():
+        raise CheckpointError(f"{run_dir} is a file; choose a new or empty --run-dir")
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """Atomic text file."""
     atomic_write(path, lambda p: p.write_text(text))

@@ -14,8 +14,12 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rcdpr_env.config import ConfigError
+
+if TYPE_CHECKING:
+    from rcdpr_train.config import TrainConfig
 
 
 def output_name(scenario: str) -> str:
@@ -90,6 +94,17 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def _train_rllib(cfg: TrainConfig, run_dir: Path, resuming: bool, address: str | None) -> bool:
+    """The RLlib engine (``engine: rllib``), which needs Ray in this venv."""
+    try:
+        from rcdpr_train import rllib
+    except ImportError as err:
+        raise ValueError(
+            f"engine: rllib needs Ray RLlib ({err}); `make install-rllib` sets up .venv-rllib"
+        ) from None
+    return rllib.resume(run_dir, address) if resuming else rllib.train(cfg, run_dir, address)
+
+
 USER_ERRORS: tuple[type[BaseException], ...] = (ConfigError, FileNotFoundError, ValueError)
 
 
@@ -138,11 +153,16 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         "--run-dir", type=Path, default=None, help="run folder (default: runs/<config>-<time>)"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="engine: rllib: the Ray cluster to join (default: RAY_ADDRESS, else a local Ray)",
+    )
     args = parser.parse_args(argv)
     from rcdpr_train.checkpoints import CheckpointError
 
     try:
-        from rcdpr_train.ppo import resume, train
+        from rcdpr_train.ppo import load_run_config
 
         if args.resume is not None:
             if args.override:
@@ -150,7 +170,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
                     "--override cannot be combined with --resume: a run "
                     "continues with its saved config"
                 )
-            done = resume(args.resume, progress_bar=not args.no_progress)
+            cfg = load_run_config(args.resume)
             run_dir = args.resume
         else:
             from rcdpr_train.config import load_train_config
@@ -160,7 +180,13 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
             if not (run_dir / "config.yaml").exists():  # else train() names the run it holds
                 check_writable(run_dir, "--run-dir")
-            done = train(cfg, run_dir, progress_bar=not args.no_progress)
+        if cfg.engine == "rllib":
+            done = _train_rllib(cfg, run_dir, args.resume is not None, args.address)
+        else:
+            from rcdpr_train.ppo import resume, train
+
+            progress = not args.no_progress
+            done = resume(run_dir, progress) if args.resume else train(cfg, run_dir, progress)
     except (ConfigError, FileNotFoundError, ValueError, CheckpointError) as err:
         return _fail("rcdpr-train", err)
     status = "finished" if done else "interrupted (checkpoint saved; continue with --resume)"
@@ -196,19 +222,21 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         default=[],
         metavar="KEY=VALUE",
         help="task override on top of a trained policy's own (a change to its training "
-        "configuration is noted under the table), e.g. -e num_drones=4",
+        "configuration is noted under the table), e.g. -e num_drones=4 -e goal.changes=3",
     )
     args = parser.parse_args(argv)
     if args.video:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:
-        from rcdpr_train.config import parse_overrides
+        from rcdpr_train.config import MAX_SEED, nested_overrides
         from rcdpr_train.evaluate import run_evaluation
 
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        if not 0 <= args.seed <= MAX_SEED:
+            raise ValueError(f"--seed must be in 0..{MAX_SEED}, got {args.seed}")
         check_writable(args.out, "--out")
-        env = dict(parse_overrides(args.env_override))
+        env = nested_overrides(args.env_override, "task")
         table = run_evaluation(
             args.policy, args.task, env, args.episodes, args.seed, args.out, video=args.video
         )

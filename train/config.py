@@ -9,6 +9,7 @@ wrong types raise :class:`rcdpr_env.config.ConfigError` naming the field.
 from __future__ import annotations
 
 import copy
+import inspect
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -18,7 +19,7 @@ from typing import Any
 import yaml
 
 from rcdpr_env.config import config_dir
-from rcdpr_env.validation import ConfigError, boolean, integer, number, store
+from rcdpr_env.validation import ConfigError, boolean, check_keys, choice, integer, number, store
 
 MODES = ("single", "shared")
 
@@ -85,7 +86,20 @@ VEC_ENVS = ("subproc", "dummy", "batched")
 DEVICE_PATTERN = re.compile(r"(cpu|auto|mps|cuda(:\d+)?)")
 """Devices a run may name (PyTorch's device strings)."""
 
+MAX_SEED = 2**31 - 1
+"""Largest first seed: leaves room below numpy's 2**32 - 1 for the seeds counted up from it."""
+
+ENGINES = ("sb3", "rllib")
+"""Who trains: stable-baselines3 in this process, or RLlib on a Ray cluster (local or not)."""
+
+RLLIB_KEYS = ("num_env_runners", "num_learners", "policies")
+"""Settings of the ``rllib:`` section (engine: rllib): Ray actors that step envs (0: in the
+driver), learner actors (0: in the driver), one policy ``shared`` by the drones or one
+``per_drone``."""
+RLLIB_POLICIES = ("shared", "per_drone")
+
 # Ranges of the algorithm settings: (kind, low, high, low_open); kind "int" or "float".
+
 _RANGES: dict[str, tuple[str, float, float, bool]] = {
     "learning_rate": ("float", 0.0, 1.0, True),
     "n_steps": ("int", 1, 1e9, False),
@@ -102,6 +116,16 @@ _RANGES: dict[str, tuple[str, float, float, bool]] = {
     "gradient_steps": ("int", -1, 1e9, False),
     "sde_sample_freq": ("int", -1, 1e9, False),
 }
+
+
+def _policy_keywords(section: str) -> set[str]:
+    """The keywords the section's stable-baselines3 policy class takes (``policy_kwargs``)."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    policy: type = {"ppo": ActorCriticPolicy, "sac": SACPolicy}[section]
+    given_by_sb3 = {"observation_space", "action_space", "lr_schedule"}
+    return set(inspect.signature(policy).parameters) - given_by_sb3
 
 
 def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -123,9 +147,16 @@ def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict
             out[key] = number(value, path)
             if out[key] < 0:
                 raise ConfigError(path, f"must be >= 0, got {value!r}")
-    kwargs = settings.get("policy_kwargs") or {}
+    kwargs = settings.get("policy_kwargs")
+    kwargs = {} if kwargs is None else kwargs
     if not isinstance(kwargs, Mapping):
         raise ConfigError(f"train.{section}.policy_kwargs", f"must be a mapping, got {kwargs!r}")
+    allowed = _policy_keywords(section)
+    for key in kwargs:
+        if key not in allowed:
+            raise ConfigError(
+                f"train.{section}.policy_kwargs.{key}", f"unknown key; allowed: {sorted(allowed)}"
+            )
     arch = kwargs.get("net_arch")
     if arch is not None:
         layers = arch if isinstance(arch, (list, tuple)) else None
@@ -163,18 +194,22 @@ class TrainConfig:
     ppo: Mapping[str, Any] = field(default_factory=dict)
     sac: Mapping[str, Any] = field(default_factory=dict)
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
+    engine: str = "sb3"  # sb3 | rllib (rcdpr_train.rllib)
+    rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ConfigError("train.mode", f"must be one of {MODES}, got {self.mode!r}")
-        if self.vec_env not in VEC_ENVS:
-            raise ConfigError("train.vec_env", f"must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        from rcdpr_env.envs.tasks import TASKS
+
+        choice(self.task, TASKS, "train.task")
+        choice(self.mode, MODES, "train.mode")
+        choice(self.vec_env, VEC_ENVS, "train.vec_env")
         counts = ("total_timesteps", "n_envs", "checkpoint_every", "eval_every", "torch_threads")
         for name in counts:
             store(self, name, integer(getattr(self, name), f"train.{name}", 1))
         store(self, "eval_episodes", integer(self.eval_episodes, "train.eval_episodes", 0))
-        store(self, "seed", integer(self.seed, "train.seed"))
-        store(self, "eval_seed", integer(self.eval_seed, "train.eval_seed", 0))
+        # numpy's and torch's seeds: 32-bit unsigned (envs and evaluations count up from them)
+        store(self, "seed", integer(self.seed, "train.seed", 0, MAX_SEED))
+        store(self, "eval_seed", integer(self.eval_seed, "train.eval_seed", 0, MAX_SEED))
         for name in ("normalize_obs", "normalize_reward"):
             store(self, name, boolean(getattr(self, name), f"train.{name}"))
         if not isinstance(self.device, str) or not DEVICE_PATTERN.fullmatch(self.device):
@@ -187,9 +222,8 @@ class TrainConfig:
             raise ConfigError(
                 "train.eval_baselines", f"must be a list of names, got {self.eval_baselines!r}"
             )
-        if self.algo not in ALGOS:
-            raise ConfigError("train.algo", f"must be one of {tuple(ALGOS)}, got {self.algo!r}")
-        for name in ("env", "ppo", "sac", "pretrain"):
+        choice(self.algo, tuple(ALGOS), "train.algo")
+        for name in ("env", "ppo", "sac", "pretrain", "rllib"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(
                     f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
@@ -213,20 +247,61 @@ class TrainConfig:
         from rcdpr_train.pretrain import check_pretrain
 
         check_pretrain(self.pretrain)
+        self._check_engine()
         for name in self.eval_baselines:
             if name not in BASELINES:
                 raise ConfigError("train.eval_baselines", f"{name!r} is not one of {BASELINES}")
+
+    def _check_engine(self) -> None:
+        """``engine`` and the ``rllib:`` section; what the RLlib engine supports."""
+        choice(self.engine, ENGINES, "train.engine")
+        check_keys(self.rllib, set(RLLIB_KEYS), "train.rllib")
+        if self.engine != "rllib":
+            for key in self.rllib:
+                raise ConfigError(
+                    f"train.rllib.{key}", f"a setting of engine: rllib (engine is {self.engine})"
+                )
+            return
+        rllib: dict[str, Any] = {
+            "num_env_runners": integer(
+                self.rllib.get("num_env_runners", 1), "train.rllib.num_env_runners", 0
+            ),
+            "num_learners": integer(
+                self.rllib.get("num_learners", 0), "train.rllib.num_learners", 0
+            ),
+            "policies": choice(
+                self.rllib.get("policies", "shared"), RLLIB_POLICIES, "train.rllib.policies"
+            ),
+        }
+        store(self, "rllib", rllib)
+        needs = {
+            "train.algo": (self.algo in ("ppo", "mappo"), "ppo or mappo"),
+            "train.mode": (self.mode == "shared", "shared (one agent per drone)"),
+            "train.normalize_obs": (not self.normalize_obs, "false"),
+            "train.normalize_reward": (not self.normalize_reward, "false"),
+            "train.eval_episodes": (self.eval_episodes == 0, "0 (evaluate with rcdpr-eval)"),
+            "train.pretrain": (not self.pretrain, "empty"),
+        }
+        for path, (ok, wanted) in needs.items():
+            if not ok:
+                raise ConfigError(path, f"must be {wanted} with engine: rllib")
+        runners = rllib["num_env_runners"]
+        if runners and self.n_envs % runners:
+            raise ConfigError(
+                "train.n_envs",
+                f"must be a multiple of rllib.num_env_runners ({runners}), got {self.n_envs}",
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``config.yaml``."""
         out = asdict(self)
         out["eval_baselines"] = list(self.eval_baselines)
         out["env"], out["ppo"], out["sac"] = dict(self.env), dict(self.ppo), dict(self.sac)
-        out["pretrain"] = dict(self.pretrain)
+        out["pretrain"], out["rllib"] = dict(self.pretrain), dict(self.rllib)
         return out
 
 
-def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
+def _set_dotted(data: dict[str, Any], key: str, value: Any, root: str = "train") -> None:
     parts = key.split(".")
     node = data
     for part in parts[:-1]:
@@ -234,27 +309,37 @@ def _set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
         if child is None:
             child = node[part] = {}
         if not isinstance(child, dict):
-            raise ConfigError(f"train.{key}", f"'{part}' is not a mapping")
+            raise ConfigError(f"{root}.{key}", f"'{part}' is not a mapping")
         node = child
     node[parts[-1]] = value
 
 
-def parse_overrides(overrides: Sequence[str]) -> list[tuple[str, Any]]:
-    """``["a.b=1", ...]`` into ``[("a.b", 1), ...]`` with YAML-typed values."""
+def parse_overrides(overrides: Sequence[str], root: str = "train") -> list[tuple[str, Any]]:
+    """``["a.b=1", ...]`` into ``[("a.b", 1), ...]`` with YAML-typed values; errors name
+    the field as ``ROOT.a.b``."""
     out = []
     for item in overrides:
         if "=" not in item:
-            raise ConfigError("train", f"override {item!r} must look like key=value")
+            raise ConfigError(root, f"override {item!r} must look like key=value")
         key, raw = item.split("=", 1)
         try:
             value = _yaml_load(raw)
         except yaml.YAMLError as err:
             problem = " ".join(str(err).split())
             raise ConfigError(
-                f"train.{key.strip()}", f"unreadable value {raw!r} ({problem})"
+                f"{root}.{key.strip()}", f"unreadable value {raw!r} ({problem})"
             ) from None
         out.append((key.strip(), value))
     return out
+
+
+def nested_overrides(overrides: Sequence[str], root: str) -> dict[str, Any]:
+    """``["goal.changes=3", "max_rate=0.4"]`` as ``{"goal": {"changes": 3}, "max_rate":
+    0.4}``: dotted keys reach into nested settings, as in a YAML file."""
+    data: dict[str, Any] = {}
+    for key, value in parse_overrides(overrides, root):
+        _set_dotted(data, key, value, root)
+    return data
 
 
 def resolve_path(source: str | Path) -> Path:

@@ -36,6 +36,7 @@ from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write,
     atomic_write_text,
+    check_new_run_dir,
     latest_checkpoint,
     remove_stale_temporaries,
     save_checkpoint,
@@ -179,17 +180,7 @@ def _learn(
 def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
     one holding anything else, which the run's files could overwrite)."""
-    if (run_dir / "config.yaml").exists():
-        raise CheckpointError(
-            f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
-        )
-    if run_dir.is_dir() and any(run_dir.iterdir()):
-        raise CheckpointError(
-            f"{run_dir} is not empty and holds no run (its files could be overwritten); "
-            "choose a new or empty --run-dir"
-        )
-    if run_dir.exists() and not run_dir.is_dir():
-        raise CheckpointError(f"{run_dir} is a file; choose a new or empty --run-dir")
+    check_new_run_dir(run_dir)
     return _start(cfg, run_dir, progress_bar)
 
 

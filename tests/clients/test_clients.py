@@ -1,8 +1,8 @@
 """Real short runs of the RL clients people use, on the env as shipped (no user wrapper).
 
 The client versions come from the ``interop`` extra (``pyproject.toml``), installed by
-``make test``. BenchMARL is not here: it pins ``torchrl<0.12`` and needs torchvision,
-which does not run beside this project's CPU build of torch (see the README).
+``make test``. BenchMARL, whose pins conflict with these, has a venv and a test of its
+own (``test_benchmarl.py``).
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ console scripts run.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import subprocess
@@ -118,6 +119,11 @@ def test_console_script_reports_the_same_error(tmp_path: Path) -> None:
         (["ppo.learning_rate=fast", "vec_env=dummy", "n_envs=1"], ["train.ppo", "learning_rate"]),
         (["env.nonsense=1"], ["task.nonsense", "unknown key"]),  # the task refuses it
         (["env.num_drones=2"], ["num_drones"]),
+        # found by the CLI fuzz (test_cli_fuzz.py): SB3 or numpy refused them after the
+        # config had accepted them
+        (["seed=-1"], ["train.seed", "0..2147483647"]),
+        (["ppo.policy_kwargs=0"], ["train.ppo.policy_kwargs", "mapping"]),
+        (["ppo.policy_kwargs={a: 1}"], ["train.ppo.policy_kwargs.a", "unknown key"]),
     ],
 )
 def test_more_bad_settings_in_process(overrides, needles, tmp_path: Path, capsys) -> None:
@@ -328,3 +334,23 @@ def test_an_unwritable_output_fails_before_any_work(
     result = run_cli(command, *args, blocker / "out")
     assert_one_line_error(result, f"rcdpr-{command}", option, "cannot write there", "not a folder")
     assert blocker.read_text() == "not a folder"
+
+
+NO_RAY = importlib.util.find_spec("ray") is None
+
+
+@pytest.mark.skipif(not NO_RAY, reason="Ray is installed here: tests/rllib trains with it")
+def test_the_rllib_engine_without_ray_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    """In a venv without Ray (the main one), an RLlib run is refused before anything is
+    written, and an RLlib run folder cannot be evaluated; both say where Ray is."""
+    run_dir = tmp_path / "run"
+    argv = ["--config", "balance_rllib", "--run-dir", run_dir]
+    line = assert_one_line_error(_in_process(train_main, argv, capsys), "rcdpr-train", "Ray")
+    assert "make install-rllib" in line
+    assert not run_dir.exists()
+    run_dir.mkdir()
+    config = yaml.safe_load((REPO / "configs" / "train" / "balance_rllib.yaml").read_text())
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+    argv = ["--policy", run_dir, "--episodes", 1, "--out", tmp_path / "eval"]
+    line = assert_one_line_error(_in_process(eval_main, argv, capsys), "rcdpr-eval", "RLlib")
+    assert ".venv-rllib" in line

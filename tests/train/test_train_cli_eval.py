@@ -255,6 +255,19 @@ def test_an_override_that_changes_the_training_configuration_is_reported(
     assert meta["env_differences"] == {"slow-run": {"max_rate": {"evaluated": 0.5, "trained": 0.3}}}
 
 
+def test_dotted_env_overrides_reach_nested_settings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``-e goal.changes=2`` sets one entry of the task's ``goal`` (as ``-o env.goal...``
+    does for rcdpr-train); the other goal settings keep the task's values."""
+    out = tmp_path / "eval"
+    argv = ["--policy", "zero", "--task", "formation", "-e", "goal.changes=2", "--episodes", 1]
+    code, _, stderr = _in_process([*argv, "--out", out], capsys)
+    assert code == 0, stderr
+    meta = json.loads((out / "results.json").read_text())["meta"]
+    assert meta["env_overrides"] == {"goal": {"changes": 2}}
+
+
 @pytest.mark.slow
 def test_policies_trained_in_different_configurations(
     shared_run: Run, tmp_path: Path, capsys: pytest.CaptureFixture[str]

@@ -132,6 +132,26 @@ def test_parse_overrides_values() -> None:
         (["device=foo"], "train.device", "cuda:N"),
         (["ppo.policy_kwargs={net_arch: [-1]}"], "train.ppo.policy_kwargs.net_arch", ">= 1"),
         (["eval_baselines=fixed-frame"], "train.eval_baselines", "list of names"),
+        (["algo=[1, 2]"], "train.algo", "one of"),  # found by the CLI fuzz (was a TypeError)
+        (["task=juggle"], "train.task", "'balance'"),
+        (["engine=tune"], "train.engine", "'rllib'"),
+        (["rllib.num_env_runners=2"], "train.rllib.num_env_runners", "engine is sb3"),
+        (["engine=rllib", "mode=single"], "train.mode", "shared"),
+        (["engine=rllib", "mode=shared", "algo=sac"], "train.algo", "ppo or mappo"),
+        (
+            ["engine=rllib", "mode=shared", "normalize_reward=false", "eval_episodes=3"],
+            "train.eval_episodes",
+            "0",
+        ),
+        (
+            [
+                *["engine=rllib", "mode=shared", "normalize_reward=false", "eval_episodes=0"],
+                *["n_envs=3", "rllib.num_env_runners=2"],
+            ],
+            "train.n_envs",
+            "multiple of rllib.num_env_runners (2)",
+        ),
+        (["engine=rllib", "rllib.policies=all"], "train.rllib.policies", "per_drone"),
     ],
 )
 def test_bad_overrides_name_the_field(overrides, path, message) -> None:
@@ -140,6 +160,16 @@ def test_bad_overrides_name_the_field(overrides, path, message) -> None:
     assert info.value.path == path
     assert message in str(info.value)
     assert isinstance(info.value, ValueError)  # the CLI turns it into exit status 2
+
+
+def test_shipped_rllib_configs_resolve() -> None:
+    """The RLlib configs are the MAPPO ones with engine: rllib (checked without Ray)."""
+    for task in ("balance", "formation", "gap"):
+        cfg = load_train_config(f"{task}_rllib")
+        mappo = load_train_config(f"{task}_mappo")
+        assert (cfg.engine, cfg.algo, cfg.task) == ("rllib", "mappo", task)
+        assert dict(cfg.ppo) == dict(mappo.ppo) and dict(cfg.env) == dict(mappo.env)
+        assert cfg.rllib == {"num_env_runners": 2, "num_learners": 0, "policies": "shared"}
 
 
 def test_missing_and_unreadable_config_files(tmp_path: Path) -> None:

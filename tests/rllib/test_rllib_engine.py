@@ -1,0 +1,181 @@
+"""The RLlib engine (``engine: rllib``) on a two-node Ray cluster on loopback.
+
+Runs in ``.venv-rllib`` (``make test-rllib``, part of ``make test``); the main venv, which
+has no Ray, skips it. A head node and a worker node with one CPU each start on
+127.0.0.1 (``ray.cluster_utils.Cluster``); ``rcdpr-train --address`` trains the shared
+policy with one env runner on each node for 2 iterations, a longer target then resumes
+it from its checkpoint, and ``rcdpr-eval`` evaluates it beside a baseline. Everything
+stops at the end of the module; no new socket listens beyond loopback.
+"""
+
+from __future__ import annotations
+
+import csv
+import ipaddress
+import json
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("ray", reason="RLlib runs in its own venv: make test-rllib")
+
+from ray.cluster_utils import Cluster
+
+from tests.train.train_cli_testlib import REPO, TIMEOUT_S, assert_ok, cli_command, cli_env
+
+DRONES = 4
+ENV_STEPS_PER_ITERATION = 200  # n_steps 100 x 2 envs
+SLOTS_PER_ITERATION = ENV_STEPS_PER_ITERATION * DRONES
+
+
+def _listeners() -> set[str]:
+    """Local addresses of the listening TCP sockets (``ss -ltn``)."""
+    out = subprocess.run(["ss", "-ltnH"], capture_output=True, text=True, check=True).stdout
+    return {line.split()[3] for line in out.splitlines() if line.strip()}
+
+
+def run_cli(command: str, *args: object) -> subprocess.CompletedProcess:
+    """``rcdpr_train.cli COMMAND ARGS`` as a driver of the loopback cluster: Ray replaces a
+    loopback address by the machine's own IP unless told that this host is the whole
+    cluster (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``: the local node's IP is 127.0.0.1)."""
+    env = {**cli_env(), "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+    return subprocess.run(
+        cli_command(command, *args),
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        check=False,
+    )
+
+
+def _is_loopback(address: str) -> bool:
+    """``127.0.0.1:80``, ``[::1]:80`` or ``[::ffff:127.0.0.1]:80``."""
+    ip = ipaddress.ip_address(address.rsplit(":", 1)[0].strip("[]"))
+    mapped = getattr(ip, "ipv4_mapped", None)
+    return ip.is_loopback or (mapped is not None and mapped.is_loopback)
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[Cluster]:
+    before = _listeners()
+    head = {"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False}
+    nodes = Cluster(initialize_head=True, head_node_args=head)
+    try:
+        nodes.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+        nodes.wait_for_nodes()
+        opened = _listeners() - before
+        assert opened, "the cluster opened no socket"
+        beyond = sorted(a for a in opened if not _is_loopback(a))
+        assert not beyond, f"Ray listens beyond loopback: {beyond}"
+        yield nodes
+    finally:
+        nodes.shutdown()
+
+
+def _config(tmp_path: Path, total: int, **rllib: object) -> Path:
+    train = {
+        "task": "balance",
+        "mode": "shared",
+        "algo": "mappo",
+        "engine": "rllib",
+        "env": {"num_drones": DRONES, "action_mode": "offset"},
+        "total_timesteps": total,
+        "n_envs": 2,
+        "checkpoint_every": SLOTS_PER_ITERATION,
+        "eval_episodes": 0,
+        "normalize_reward": False,
+        "rllib": {"num_env_runners": 2, **rllib},
+        "ppo": {
+            "n_steps": 100,
+            "batch_size": 200,
+            "n_epochs": 1,
+            "policy_kwargs": {"net_arch": [16]},
+        },
+    }
+    path = tmp_path / "rllib.yaml"
+    path.write_text(yaml.safe_dump({"train": train}))
+    return path
+
+
+def _progress_steps(run_dir: Path) -> list[int]:
+    with open(run_dir / "tb" / "progress.csv") as fh:
+        return [int(float(row["time/total_timesteps"])) for row in csv.DictReader(fh)]
+
+
+@pytest.fixture(scope="module")
+def trained(cluster: Cluster, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp_path = tmp_path_factory.mktemp("rllib")
+    run_dir = tmp_path / "run"
+    config = _config(tmp_path, 2 * SLOTS_PER_ITERATION)
+    result = run_cli(
+        "train", "--config", config, "--run-dir", run_dir, "--address", cluster.address
+    )
+    assert_ok(result)
+    return run_dir
+
+
+def test_two_iterations_with_env_runners_on_both_nodes(trained: Path) -> None:
+    assert _progress_steps(trained) == [SLOTS_PER_ITERATION, 2 * SLOTS_PER_ITERATION]
+    placement = json.loads((trained / "cluster.json").read_text())
+    assert len(placement["env_runner_nodes"]) == 2 and placement["nodes"] == 2
+    latest = json.loads((trained / "checkpoints" / "latest.json").read_text())
+    assert latest["step"] == 2 * SLOTS_PER_ITERATION
+    assert (trained / "checkpoints" / latest["model"] / "learner_group").is_dir()
+    tags = {p.name for p in (trained / "tb").iterdir()}
+    assert any(name.startswith("events.out.tfevents") for name in tags)
+
+
+def test_resume_continues_from_the_checkpoint(
+    cluster: Cluster, trained: Path, tmp_path: Path
+) -> None:
+    run_dir = tmp_path / "run"
+    subprocess.run(["cp", "-r", str(trained), str(run_dir)], check=True)
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config["train"]["total_timesteps"] = 3 * SLOTS_PER_ITERATION  # a longer target
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+    assert_ok(run_cli("train", "--resume", run_dir, "--address", cluster.address))
+    steps = _progress_steps(run_dir)
+    assert steps == [SLOTS_PER_ITERATION * k for k in (1, 2, 3)]
+    again = run_cli("train", "--resume", run_dir, "--address", cluster.address)
+    assert_ok(again)
+    assert '"status": "already complete"' in again.stdout
+
+
+def test_rcdpr_eval_evaluates_the_run_beside_a_baseline(trained: Path, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    result = run_cli(
+        "eval", "--policy", trained, "--policy", "fixed-frame", "--episodes", 1, "--out", out
+    )
+    assert_ok(result)
+    policies = json.loads((out / "results.json").read_text())["policies"]
+    assert list(policies) == ["run", "fixed-frame"]
+    assert policies["run"]["episodes"] == 1 and policies["run"]["steps_mean"] > 0
+
+
+def test_per_drone_policies(cluster: Cluster, tmp_path: Path) -> None:
+    """``rllib.policies: per_drone``: a module per drone, each acting for its own drone."""
+    run_dir = tmp_path / "run"
+    config = _config(tmp_path, SLOTS_PER_ITERATION, policies="per_drone")
+    assert_ok(
+        run_cli("train", "--config", config, "--run-dir", run_dir, "--address", cluster.address)
+    )
+    latest = json.loads((run_dir / "checkpoints" / "latest.json").read_text())
+    modules = run_dir / "checkpoints" / latest["model"] / "learner_group" / "learner" / "rl_module"
+    assert sorted(p.name for p in modules.iterdir() if p.is_dir()) == [
+        f"drone_{i}" for i in range(DRONES)
+    ]
+    result = run_cli("eval", "--policy", run_dir, "--episodes", 1, "--out", tmp_path / "eval")
+    assert_ok(result)
+
+
+def test_a_corrupt_checkpoint_index_is_a_one_line_error(trained: Path, tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    subprocess.run(["cp", "-r", str(trained), str(run_dir)], check=True)
+    (run_dir / "checkpoints" / "latest.json").write_text('{"step": 5, "model": "../../x"}')
+    result = run_cli("eval", "--policy", run_dir, "--episodes", 1, "--out", tmp_path / "e")
+    assert result.returncode == 2 and "corrupt checkpoint index" in result.stderr
