@@ -17,6 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.envs.core import ACTION_DIM, StepOutcome, TransportCore
 from rcdpr_env.envs.terminations import termination_reason
 
@@ -111,7 +112,7 @@ def run_episode(
     core: TransportCore,
     policy: Policy,
     seed: int | None,
-    max_steps: int = 400,
+    max_steps: int = MAX_EPISODE_STEPS,
     record: bool = False,
     on_step: StepCallback | None = None,
 ) -> EpisodeStats:

@@ -32,6 +32,7 @@ from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import formation_radius
 from rcdpr_env.envs.tasks import TaskConfig
+from rcdpr_env.sim.references import quintic_smoothstep
 
 __all__ = [
     "BASELINES",
@@ -302,8 +303,8 @@ class ShrinkBloom(_LeadMixin):
             if self.ramp == 0.0:
                 value += amp if start <= t < end else 0.0
                 continue
-            up = _smoothstep((t - start) / self.ramp)
-            down = _smoothstep((end - t) / self.ramp)
+            up = quintic_smoothstep((t - start) / self.ramp)[0]
+            down = quintic_smoothstep((end - t) / self.ramp)[0]
             value += amp * up * down
         return float(np.clip(value, -self.max_alpha, self.max_alpha))
 
@@ -335,12 +336,6 @@ SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
     "formation": {"radius_gain": 2.0},
 }
 """Keyword arguments of :meth:`ShrinkBloom.for_task` per task."""
-
-
-def _smoothstep(x: float) -> float:
-    """Quintic smoothstep on [0, 1], clipped outside."""
-    x = min(max(x, 0.0), 1.0)
-    return x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
 
 
 BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback")

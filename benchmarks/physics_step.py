@@ -124,9 +124,32 @@ def main() -> None:
         row["env_step_ms"] = env_step_ms(dt, 200)
         results[dt_ms] = row
         print(f"physics_dt {dt_ms:g} ms measured in {time.perf_counter() - start:.0f} s")
-    reference = results[min(results)]
+    print_table(results)
+
+
+def judge(key: str, value: float, ref: float) -> tuple[str, bool | None]:
+    """The table cell of one metric against the reference, and whether it passes (None:
+    reported, not judged)."""
+    change = f"{100 * (value - ref) / ref:+.1f}%" if ref else "–"
+    if key == "env_step_ms":
+        return f"{value:.2f} ({value / ref:.2f}x)", None
+    if ".greedy_" in key:  # chaotic: reported, not judged (module docstring)
+        return f"{value:.4g} ({change}) ·", None
     # Scales for metrics whose reference may be near zero: costs ~0.1, steps 400, etc.
     scales = {"cost": 0.05, "formation_m": 0.01, "drift_deg": 0.5, "rms_N": 0.01}
+    scale = next((s for suffix, s in scales.items() if key.endswith(suffix)), 0.0)
+    if key.endswith("steps"):  # the same outcome: whole episodes, or not
+        ok = (value == 400) == (ref == 400)
+    elif key.endswith("stable"):  # "stable" and "random_unstable"
+        ok = value == (0 if key.endswith("unstable") else 1)
+    else:
+        ok = within(value, ref, scale)
+    return f"{value:.4g} ({change}){'' if ok else ' ✗'}", ok
+
+
+def print_table(results: dict[float, dict[str, float]]) -> None:
+    """Every metric against the smallest step's, and which steps pass."""
+    reference = results[min(results)]
     header = ["metric", *(f"{dt:g} ms" for dt in results)]
     print("\n| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
@@ -134,24 +157,9 @@ def main() -> None:
     for key in reference:
         cells = []
         for dt, row in results.items():
-            value, ref = row[key], reference[key]
-            if key == "env_step_ms":
-                cells.append(f"{value:.2f} ({value / ref:.2f}x)")
-                continue
-            if ".greedy_" in key:  # chaotic: reported, not judged (module docstring)
-                change = f"{100 * (value - ref) / ref:+.1f}%" if ref else "–"
-                cells.append(f"{value:.4g} ({change}) ·")
-                continue
-            scale = next((s for suffix, s in scales.items() if key.endswith(suffix)), 0.0)
-            if key.endswith("steps"):  # the same outcome: whole episodes, or not
-                ok = (value == 400) == (ref == 400)
-            elif key.endswith("stable"):  # "stable" and "random_unstable"
-                ok = value == (0 if key.endswith("unstable") else 1)
-            else:
-                ok = within(value, ref, scale)
-            verdict[dt] &= ok
-            change = f"{100 * (value - ref) / ref:+.1f}%" if ref else "–"
-            cells.append(f"{value:.4g} ({change}){'' if ok else ' ✗'}")
+            cell, ok = judge(key, row[key], reference[key])
+            cells.append(cell)
+            verdict[dt] &= ok is not False
         print(f"| {key} | " + " | ".join(cells) + " |")
     print("\n✗: outside 5 % of the reference; ·: greedy, not judged")
     print("passes (every judged metric within 5 % of the 0.5 ms reference, nothing unstable):")

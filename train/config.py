@@ -128,6 +128,30 @@ def _policy_keywords(section: str) -> set[str]:
     return set(inspect.signature(policy).parameters) - given_by_sb3
 
 
+def _check_policy_kwargs(section: str, kwargs: Any) -> None:
+    """``policy_kwargs``: a mapping of the policy class's keywords, ``net_arch`` a list of
+    layer sizes >= 1 (or SB3's per-network dicts)."""
+    kwargs = {} if kwargs is None else kwargs
+    if not isinstance(kwargs, Mapping):
+        raise ConfigError(f"train.{section}.policy_kwargs", f"must be a mapping, got {kwargs!r}")
+    allowed = _policy_keywords(section)
+    for key in kwargs:
+        if key not in allowed:
+            raise ConfigError(
+                f"train.{section}.policy_kwargs.{key}", f"unknown key; allowed: {sorted(allowed)}"
+            )
+    arch = kwargs.get("net_arch")
+    if arch is None:
+        return
+    if not arch or isinstance(arch, str) or not isinstance(arch, (list, tuple)):
+        raise ConfigError(
+            f"train.{section}.policy_kwargs.net_arch", f"must be a list of sizes, got {arch!r}"
+        )
+    for size in arch:
+        if not isinstance(size, Mapping):  # per-network dicts are SB3's own format
+            integer(size, f"train.{section}.policy_kwargs.net_arch", 1)
+
+
 def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict[str, Any]:
     """The numeric settings of ``ppo:`` / ``sac:`` checked against :data:`_RANGES` and
     normalised; ``policy_kwargs.net_arch`` a list of layer sizes >= 1."""
@@ -147,26 +171,7 @@ def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict
             out[key] = number(value, path)
             if out[key] < 0:
                 raise ConfigError(path, f"must be >= 0, got {value!r}")
-    kwargs = settings.get("policy_kwargs")
-    kwargs = {} if kwargs is None else kwargs
-    if not isinstance(kwargs, Mapping):
-        raise ConfigError(f"train.{section}.policy_kwargs", f"must be a mapping, got {kwargs!r}")
-    allowed = _policy_keywords(section)
-    for key in kwargs:
-        if key not in allowed:
-            raise ConfigError(
-                f"train.{section}.policy_kwargs.{key}", f"unknown key; allowed: {sorted(allowed)}"
-            )
-    arch = kwargs.get("net_arch")
-    if arch is not None:
-        layers = arch if isinstance(arch, (list, tuple)) else None
-        if not layers or isinstance(arch, str):
-            raise ConfigError(
-                f"train.{section}.policy_kwargs.net_arch", f"must be a list of sizes, got {arch!r}"
-            )
-        for size in layers:
-            if not isinstance(size, Mapping):  # per-network dicts are SB3's own format
-                integer(size, f"train.{section}.policy_kwargs.net_arch", 1)
+    _check_policy_kwargs(section, settings.get("policy_kwargs"))
     return out
 
 
@@ -198,6 +203,13 @@ class TrainConfig:
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
     def __post_init__(self) -> None:
+        self._check_logistics()
+        self._check_algorithm()
+        self._check_engine()
+
+    def _check_logistics(self) -> None:
+        """Task, mode, counts, seeds, switches, device and evaluation baselines."""
+        from rcdpr_agents.baselines import BASELINES
         from rcdpr_env.envs.tasks import TASKS
 
         choice(self.task, TASKS, "train.task")
@@ -222,6 +234,14 @@ class TrainConfig:
             raise ConfigError(
                 "train.eval_baselines", f"must be a list of names, got {self.eval_baselines!r}"
             )
+        for name in self.eval_baselines:
+            if name not in BASELINES:
+                raise ConfigError("train.eval_baselines", f"{name!r} is not one of {BASELINES}")
+
+    def _check_algorithm(self) -> None:
+        """``algo``, the mapping sections, the algorithm settings and the warm start."""
+        from rcdpr_train.pretrain import check_pretrain
+
         choice(self.algo, tuple(ALGOS), "train.algo")
         for name in ("env", "ppo", "sac", "pretrain", "rllib"):
             if not isinstance(getattr(self, name), Mapping):
@@ -235,7 +255,6 @@ class TrainConfig:
                     raise ConfigError(
                         f"train.{section}.{key}", f"unknown key; allowed: {sorted(keys)}"
                     )
-        for section in sorted(set(SECTIONS.values())):
             store(self, section, _check_algorithm_settings(section, getattr(self, section)))
         if self.algo == "mappo" and self.mode != "shared":
             raise ConfigError(
@@ -243,14 +262,7 @@ class TrainConfig:
             )
         if self.pretrain and self.algo != "ppo":
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
-        from rcdpr_agents.baselines import BASELINES
-        from rcdpr_train.pretrain import check_pretrain
-
         check_pretrain(self.pretrain)
-        self._check_engine()
-        for name in self.eval_baselines:
-            if name not in BASELINES:
-                raise ConfigError("train.eval_baselines", f"{name!r} is not one of {BASELINES}")
 
     def _check_engine(self) -> None:
         """``engine`` and the ``rllib:`` section; what the RLlib engine supports."""

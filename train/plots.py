@@ -40,6 +40,8 @@ import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from rcdpr_env.core.geometry import quat_to_rotation
+
 __all__ = ["EPISODE_KEYS", "PAPER_KEYS", "plot_episode", "plot_paper_figures", "quat_to_rpy"]
 
 DPI = 120
@@ -94,30 +96,12 @@ def quat_to_rpy(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape[-1] != 4:
         raise ValueError(f"quaternions must have a last axis of size 4, got shape {q.shape}")
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r10 = 2.0 * (x * y + w * z)
-    r20 = 2.0 * (x * z - w * y)
-    r21 = 2.0 * (y * z + w * x)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
+    R = quat_to_rotation(q)
+    r00, r10, r20, r21, r22 = R[..., 0, 0], R[..., 1, 0], R[..., 2, 0], R[..., 2, 1], R[..., 2, 2]
     roll = np.arctan2(r21, r22)
     pitch = -np.arcsin(np.clip(r20, -1.0, 1.0))
     yaw = np.arctan2(r10, r00)
     return np.stack([roll, pitch, yaw], axis=-1)
-
-
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` of w-x-y-z quaternions ``(..., 4)``."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    rows = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
 
 
 def _rotation_error(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
@@ -408,7 +392,7 @@ def plot_paper_figures(ts: Mapping[str, np.ndarray], out_dir: Path, scenario: st
         ax.plot(*p.T, color="k", lw=1.6, label="payload")
         ax.plot(*p_ref.T, color="k", lw=1.0, ls="--", alpha=0.8)
         ax.plot([], [], color="0.4", ls="--", label="references")
-        R = _quat_to_matrix(q[[0, -1]])
+        R = quat_to_rotation(q[[0, -1]])
         for j, k in enumerate((0, T - 1)):
             b = p[k] + attach @ R[j].T  # attachment points in the world frame
             for i in range(m):

@@ -6,31 +6,22 @@ Used by the ``rcdpr-reproduce`` console script and by ``make demo``.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
 
 import numpy as np
 
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.scenario import load_scenario, run_scenario, scenario_metrics
+from rcdpr_train.checkpoints import atomic_write, atomic_write_text
 
 VIDEO_FPS = 25.0
 
 
-def atomic_write(path: Path, write: Callable[[BinaryIO], object]) -> None:
-    """Write through a temporary file in the same folder, then rename (no torn files)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+def _save_npz(path: Path, arrays: dict[str, Array]) -> None:
+    """``np.savez_compressed`` into ``path`` itself (given a name, numpy adds ``.npz``)."""
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
 
 
 def reproduce(
@@ -65,11 +56,8 @@ def reproduce(
 
     ts = run_scenario(scenario, on_tick)
     metrics = scenario_metrics(ts)
-    atomic_write(out_dir / "timeseries.npz", lambda fh: np.savez_compressed(fh, **ts))  # type: ignore[arg-type]
-    atomic_write(
-        out_dir / "metrics.json",
-        lambda fh: fh.write((json.dumps(metrics, indent=2) + "\n").encode()),
-    )
+    atomic_write(out_dir / "timeseries.npz", lambda path: _save_npz(path, ts))
+    atomic_write_text(out_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     plot_paper_figures(ts, out_dir, scenario.name)
     if video and frames:
         from rcdpr_env.sim.render import write_video

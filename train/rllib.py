@@ -271,6 +271,9 @@ def _train_loop(
         completed = False
     finally:
         writer.close()
+    # Interrupted inside an iteration, the algorithm may have sampled more than the last
+    # row says: the checkpoint is labelled with its own count, which a resume checks.
+    step = _env_steps(algo) * num_drones
     if step != saved or not (run_dir / "checkpoints" / "latest.json").exists():
         save(run_dir, algo, step)
     return completed

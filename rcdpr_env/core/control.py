@@ -3,7 +3,7 @@
 * :func:`task_space_wrench` — eq. (23), closed-loop inverse dynamics of the payload
   with a rotation-error vector in place of the roll-pitch-yaw difference.
 * :func:`drone_force` — the force each quadrotor must produce, eq. (27)'s outer loop
-  with the sign of MODEL_NOTES: ``F_i = m_i (ÿ_i + g e3) + t_di n_i``.
+  with the sign of docs/model.md §8: ``F_i = m_i (ÿ_i + g e3) + t_di n_i``.
 * :func:`geometric_attitude` — thrust and torques from F_i by the SE(3) controller of
   Lee, Leok and McClamroch (2010).
 * :func:`near_hover_attitude` — the paper's near-hover law (eqs. 27–28).

@@ -1,4 +1,4 @@
-"""Payload and quadrotor dynamics (paper Sec. IV, eqs. 15–22, signs per MODEL_NOTES).
+"""Payload and quadrotor dynamics (paper Sec. IV, eqs. 15–22, signs per docs/model.md §8).
 
 The payload equation is written about the frame origin O_L (not the centre of
 mass): ``B_L ẍ + C_L ẋ − g_L = J_Rᵀ t`` with ``ẍ = (p̈, ω̇)`` in the world frame.

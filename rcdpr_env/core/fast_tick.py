@@ -1,7 +1,7 @@
 """Compiled fast path of one control tick (numba), mirroring the numpy core exactly.
 
 :func:`control_tick` is a single ``numba.njit`` function that does, for plain float64
-arrays, what ``ClosedLoop._control`` does with the numpy core: reference anchors
+arrays, what ``ClosedLoop.control`` does with the numpy core: reference anchors
 (:mod:`rcdpr_env.core.kinematics`), the task-space wrench
 (:func:`rcdpr_env.core.control.task_space_wrench`), the tension distribution (the same
 exact dual semismooth Newton as :func:`rcdpr_env.core.tension.dual_newton`, warm start,
@@ -359,7 +359,7 @@ def control_tick(
     lam0: Array,
     t_relax0: Array,
 ):
-    """One controller tick (``ClosedLoop._control`` with the geometric attitude law).
+    """One controller tick (``ClosedLoop.control`` with the geometric attitude law).
 
     Returns ``(anchor_pos, anchor_vel, anchor_acc, cable_dirs, cable_dists, wrench_d, A, f,
     tensions, feasible, rank_deficient, iterations, tension_no_td, force, thrust, torque,
@@ -560,7 +560,7 @@ def control_tick(
 
 @numba.njit(cache=True)
 def _quat_rotation(q: Array) -> Array:
-    """Rotation of a unit quaternion (w, x, y, z), as ``simulator._quat_rotations``."""
+    """Rotation of a unit quaternion (w, x, y, z), as ``geometry.quat_to_rotation(q, False)``."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     R = np.empty((3, 3))
     R[0, 0] = 1 - 2 * (y * y + z * z)
@@ -675,9 +675,6 @@ def tick_from_state(
     )
     n_next, n_dot_next = rotate_directions(n_ref, omega_n, dt)
     return state + control + (n_next, n_dot_next)
-
-
-NUM_TICK_OUTPUTS = 27
 
 
 @numba.njit(cache=True)

@@ -91,21 +91,25 @@ def rotation_error(R_desired: Array, R: Array) -> Array:
     """World-frame rotation error ``log(R_d Rᵀ)``: rotating R by it gives R_d.
 
     Used in place of the paper's roll-pitch-yaw difference in eq. (23), whose
-    velocity counterpart is ω (see MODEL_NOTES).
+    velocity counterpart is ω (see docs/model.md §1).
     """
     return log_so3(R_desired @ R.T)
 
 
-def quat_to_rotation(q: Array) -> Array:
-    """Rotation matrix of a unit quaternion ``(w, x, y, z)``."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
+def quat_to_rotation(q: Array, renormalize: bool = True) -> Array:
+    """Rotation matrices ``(..., 3, 3)`` of quaternions ``(..., 4)`` ordered ``(w, x, y, z)``,
+    made unit first unless ``renormalize=False`` (MuJoCo's are unit already: the simulator
+    reads them as they are, as the compiled tick does)."""
+    q = np.asarray(q, dtype=float)
+    if renormalize:
+        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    rows = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
     )
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
 def rotation_to_quat(R: Array) -> Array:

@@ -30,7 +30,7 @@ def attachment_kinematics(
     """ξ_i, ξ̇_i, ξ̈_i of the attachment points B_i from the payload motion.
 
     ``twist = (ṗ, ω)`` and ``accel = (p̈, ω̇)`` are world-frame 6-vectors; the
-    centripetal term ``ω × (ω × b_i)`` is included (MODEL_NOTES erratum on eq. 9).
+    centripetal term ``ω × (ω × b_i)`` is included (docs/model.md §8, erratum on eq. 9).
     """
     b = attach_local @ rotation.T
     omega, omega_dot = twist[3:], accel[3:]

@@ -13,7 +13,7 @@ solver here falls back to the *relaxed* problem::
     minimise ½‖t − t_m‖² + (w/2)‖A t − f‖²   subject to   t_min ≤ t ≤ t_max,
 
 which always has a unique solution, keeps the tensions inside their bounds and
-degrades tracking gracefully (MODEL_NOTES: raw infeasible output wrecked tracking).
+degrades tracking gracefully (docs/model.md §5.2: raw infeasible output wrecked tracking).
 
 Two solvers give the same answer: :class:`OsqpTensionSolver` (the reference, set up
 once and only ``update``-d and warm-started afterwards) and

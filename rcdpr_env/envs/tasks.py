@@ -15,6 +15,7 @@ from typing import Any
 
 import yaml
 
+from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.config import config_dir
 from rcdpr_env.envs.rewards import TERMS
 from rcdpr_env.validation import (
@@ -127,7 +128,7 @@ class TaskConfig:
         store(
             self,
             "action_delay_steps",
-            integer(self.action_delay_steps, "task.action_delay_steps", 0, 400),
+            integer(self.action_delay_steps, "task.action_delay_steps", 0, MAX_EPISODE_STEPS),
         )
         for name in ("reference", "goal", "reward_weights", "randomize"):
             if not isinstance(getattr(self, name), Mapping):

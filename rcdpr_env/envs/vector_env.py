@@ -4,7 +4,7 @@
 vectorization_mode="vector_entry_point", task=..., **overrides)`` builds this class.
 It runs K :class:`~rcdpr_env.envs.core.TransportCore` (one MuJoCo model each); every
 control tick of the K teams is one batched controller call and one threaded round of
-physics (:func:`rcdpr_env.sim.batch.tick_loops`). Env k is the single env
+physics (:func:`rcdpr_env.sim.batch.run_ticks`). Env k is the single env
 ``gymnasium.make(..., **same overrides)`` reset with seed ``seed + k``: the same
 observations, rewards, terminations and infos bit for bit (tested against
 :class:`gymnasium.vector.SyncVectorEnv`).

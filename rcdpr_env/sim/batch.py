@@ -1,6 +1,6 @@
 """K closed loops of one system design ticked together: batched controller, threaded physics.
 
-:func:`tick_loops` runs one control tick of every loop. With the compiled backend the
+:func:`run_ticks` runs the control ticks of every loop. With the compiled backend the
 controller of all K loops is one call (:func:`rcdpr_env.core.fast_tick.tick_batch`);
 the physics steps of the K ``MjData`` are spread over a :class:`PhysicsPool` of
 threads (``mj_step`` releases the GIL). Each loop's arithmetic and its sequence of

@@ -27,7 +27,7 @@ from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.geometry import Array
 
 CABLE_SOLREF = (0.004, 1.0)
-"""Limit stiffness of the cables: about 0.02 mm stretch under load (MODEL_NOTES)."""
+"""Limit stiffness of the cables: about 0.02 mm stretch under load (docs/model.md §7)."""
 
 
 class GeometryError(ValueError):

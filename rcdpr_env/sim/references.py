@@ -32,11 +32,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numba
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from rcdpr_env.core.geometry import rotation_from_rpy
+from rcdpr_env.core.geometry import Array, rotation_from_rpy
 
-Array = NDArray[np.float64]
 _Vec3 = tuple[float, float, float]
 
 __all__ = [

@@ -3,7 +3,7 @@
 States are read from ``qpos``/``qvel`` (exact for the current instant). Measured
 tensions come from the ``tendonlimitfrc`` sensors (or the rigid-link equality
 forces), which MuJoCo computes inside ``mj_step`` for the state *before* that step's
-integration: they lag the state by one physics step (MODEL_NOTES).
+integration: they lag the state by one physics step (docs/model.md §7).
 """
 
 from __future__ import annotations
@@ -15,24 +15,11 @@ import numpy as np
 
 from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.control import DroneCommand, DroneStates, PayloadState
-from rcdpr_env.core.geometry import Array
+from rcdpr_env.core.geometry import Array, quat_to_rotation
 from rcdpr_env.sim.model import ModelIndex, SpecHook, build_model
 
 MAX_SPEED = 50.0
 """Any linear (m/s) or angular (rad/s) speed above this counts as a blow-up."""
-
-
-def _quat_rotations(q: Array) -> Array:
-    """Rotation matrices of ``(k, 4)`` unit quaternions (w, x, y, z)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=-2,
-    )
 
 
 class Simulator:
@@ -67,7 +54,7 @@ class Simulator:
         """Pose of O_L and its world-frame twist ``(ṗ, ω)``."""
         q = self.data.qpos[self._payload_q]
         v = self.data.qvel[self._payload_v]
-        R = _quat_rotations(q[None, 3:])[0]
+        R = quat_to_rotation(q[3:], renormalize=False)
         return PayloadState(q[:3].copy(), R, np.concatenate([v[:3], R @ v[3:]]))
 
     def payload_quat(self) -> Array:
@@ -79,7 +66,10 @@ class Simulator:
         q = self.data.qpos[self._drone_q]
         v = self.data.qvel[self._drone_v]
         return DroneStates(
-            q[:, :3].copy(), v[:, :3].copy(), _quat_rotations(q[:, 3:]), v[:, 3:].copy()
+            q[:, :3].copy(),
+            v[:, :3].copy(),
+            quat_to_rotation(q[:, 3:], renormalize=False),
+            v[:, 3:].copy(),
         )
 
     def attachment_points(self, payload: PayloadState) -> Array:

@@ -1,4 +1,4 @@
-"""Tests for rcdpr_env.core.control (paper Sec. V, eqs. 23, 27–28, signs per MODEL_NOTES).
+"""Tests for rcdpr_env.core.control (paper Sec. V, eqs. 23, 27–28, signs per docs/model.md §8).
 
 Oracles: Newton–Euler inverse dynamics written here (core_testlib), force balance of
 each drone summed by hand, the desired attitude built independently from F and the

@@ -1,4 +1,4 @@
-"""Tests for rcdpr_env.core.dynamics (paper Sec. IV, eqs. 15–22, signs per MODEL_NOTES).
+"""Tests for rcdpr_env.core.dynamics (paper Sec. IV, eqs. 15–22, signs per docs/model.md §8).
 
 Oracles: Newton–Euler about the centre of mass written here, a MuJoCo free body with
 an offset centre of mass and a full inertia, the kinetic energy ½ẋᵀB ẋ of a rigid body,

@@ -1,4 +1,4 @@
-"""Tests for rcdpr_env.core.internal_motion (paper eqs. 29–30, dots per MODEL_NOTES).
+"""Tests for rcdpr_env.core.internal_motion (paper eqs. 29–30, dots per docs/model.md §6).
 
 Oracles: the payload rotation exp(t[ω]x) R0 from scipy (cables fixed in L), the
 closed-form shrink/bloom trajectory tan(θ(t)/2) = tan(θ0/2) e^{−∫α} at fixed azimuth
@@ -74,7 +74,7 @@ def test_fixed_in_payload_frame_keeps_cables_fixed_in_L(R0, omega, nl, dt, steps
 @HYP
 @given(nl=polars, alpha=finite(-2.0, 2.0), alpha_dot=finite(-2.0, 2.0), data=st.data())
 def test_shrink_bloom_velocity_formula(nl, alpha, alpha_dot, data):
-    """ω_ni = α(n_i × e3) gives ṅ_i = α(e3 − (n_i·e3) n_i) (MODEL_NOTES), ω_ni ⊥ n_i, and
+    """ω_ni = α(n_i × e3) gives ṅ_i = α(e3 − (n_i·e3) n_i) (docs/model.md §6), ω_ni ⊥ n_i, and
     ω̇_ni = α̇(n_i × e3) + α(ṅ_i × e3)."""
     n = spherical(*nl)
     n_dot_prev = data.draw(vectors(n.shape, 1.0))

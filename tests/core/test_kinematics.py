@@ -1,4 +1,4 @@
-"""Tests for rcdpr_env.core.kinematics (paper Sec. III, with the MODEL_NOTES erratum).
+"""Tests for rcdpr_env.core.kinematics (paper Sec. III, with the erratum of docs/model.md §8).
 
 Oracles: explicit loops with np.cross and the paper's block matrices built here,
 Lemma 1 and Proposition 1 as identities, and central finite differences of anchor
@@ -155,7 +155,7 @@ def test_lemma1(cfg):
     xi_d, chi_d = att.velocity.reshape(-1), anc.velocity.reshape(-1)
     np.testing.assert_allclose(N.T @ Nd @ cfg.lengths, 0.0, atol=ATOL)
     np.testing.assert_allclose(N.T @ Ndd @ cfg.lengths, Nd.T @ (xi_d - chi_d), atol=ATOL)
-    # N Ṅᵀ(ξ̇ − χ̇) is the centripetal pull −ρ_i |ṅ_i|² n_i (MODEL_NOTES).
+    # N Ṅᵀ(ξ̇ − χ̇) is the centripetal pull −ρ_i |ṅ_i|² n_i (docs/model.md §3).
     pull = -(cfg.lengths * np.sum(n_dot**2, axis=1))[:, None] * cfg.n
     np.testing.assert_allclose(N @ Nd.T @ (xi_d - chi_d), pull.reshape(-1), atol=ATOL)
 

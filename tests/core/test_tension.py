@@ -246,7 +246,7 @@ def _box_corners(twist_deg: float):
 
 
 def test_radial_cables_cannot_make_yaw_torque():
-    """MODEL_NOTES: purely radial cables give (b_i × n_i)_z = 0, rank 5 for the full
+    """docs/model.md §8: purely radial cables give (b_i × n_i)_z = 0, rank 5 for the full
     6-DoF task: flagged rank_deficient (and relaxed, BVLS-optimal); a ±10° twist restores
     rank 6 and a hover wrench becomes exactly feasible."""
     m, t_min, t_max = 8, 0.1, 10.0

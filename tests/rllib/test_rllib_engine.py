@@ -13,7 +13,9 @@ from __future__ import annotations
 import csv
 import ipaddress
 import json
+import signal
 import subprocess
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -179,3 +181,35 @@ def test_a_corrupt_checkpoint_index_is_a_one_line_error(trained: Path, tmp_path:
     (run_dir / "checkpoints" / "latest.json").write_text('{"step": 5, "model": "../../x"}')
     result = run_cli("eval", "--policy", run_dir, "--episodes", 1, "--out", tmp_path / "e")
     assert result.returncode == 2 and "corrupt checkpoint index" in result.stderr
+
+
+def test_ctrl_c_saves_a_checkpoint_and_resume_finishes(cluster: Cluster, tmp_path: Path) -> None:
+    """SIGINT (Ctrl-C) after the first checkpoint: exit 130 with a checkpoint at the step
+    reached; ``--resume`` then trains to the target."""
+    run_dir = tmp_path / "run"
+    config = _config(tmp_path, 50 * SLOTS_PER_ITERATION)
+    command = cli_command(
+        "train", "--config", config, "--run-dir", run_dir, "--address", cluster.address
+    )
+    env = {**cli_env(), "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+    proc = subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while not (run_dir / "checkpoints" / "latest.json").exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint"
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        stdout, _ = proc.communicate(timeout=TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stdout
+    assert "interrupted (checkpoint saved; continue with --resume)" in stdout
+    step = json.loads((run_dir / "checkpoints" / "latest.json").read_text())["step"]
+    assert SLOTS_PER_ITERATION <= step < 50 * SLOTS_PER_ITERATION
+    assert _progress_steps(run_dir)[-1] <= step  # the last row: the last whole iteration
+    config_data = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config_data["train"]["total_timesteps"] = step + SLOTS_PER_ITERATION  # finish soon
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config_data))
+    assert_ok(run_cli("train", "--resume", run_dir, "--address", cluster.address))
+    assert _progress_steps(run_dir)[-1] >= step + SLOTS_PER_ITERATION
