@@ -76,11 +76,14 @@ def remove_stale_temporaries(run_dir: Path) -> list[Path]:
 
 def check_new_run_dir(run_dir: Path) -> None:
     """Refuse a folder a new run must not use: one holding a run (resume it instead) or
-    anything else (the run's files could overwrite it), or a file."""
+    anything else (the run's files could overwrite it), or a file. Temporaries of this
+    package's own killed writes do not count (they are removed)."""
     if (run_dir / "config.yaml").exists():
         raise CheckpointError(
             f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
         )
+    if run_dir.is_dir():  # a run killed while writing its config left only a temporary
+        remove_stale_temporaries(run_dir)
     if run_dir.is_dir() and any(run_dir.iterdir()):
         raise CheckpointError(
             f"{run_dir} is not empty and holds no run (its files could be overwritten); "

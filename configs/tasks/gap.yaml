@@ -2,7 +2,7 @@
 # (half width 0.8-0.95 m against a resting half extent of about 1.13 m): the team must shrink
 # to pass and may bloom afterwards (paper, Remark 4). Touching a wall ends the episode.
 # Every episode draws the window and the path from the [low, high] ranges below (see
-# rcdpr_env/envs/scenes.py); a number instead of a pair is a fixed value.
+# rcdpr_env/envs/scenes/gap.py); a number instead of a pair is a fixed value.
 task:
   system: default
   system_overrides: ["initial_position=[-1.6, 0.0, 1.0]"]   # start 1.3-1.9 m before the window

@@ -24,11 +24,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rcdpr_env.config import ConfigError, SystemConfig, load_system_config
+from rcdpr_env.config import ConfigError, SystemConfig, load_system_config, parse_override
 from rcdpr_env.core.geometry import Array, cross, rotation_error, segment_distances, tangent_basis
 from rcdpr_env.envs.observations import ObservationInputs, build_observations, observation_size
 from rcdpr_env.envs.rewards import TERMS, RewardInputs, agent_rewards, info_key, reward_terms
-from rcdpr_env.envs.scenes import Scene, formation_radius
+from rcdpr_env.envs.scenes import formation_radius, make_scene
 from rcdpr_env.envs.tasks import TaskConfig, make_task_config
 from rcdpr_env.envs.terminations import termination_code
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
@@ -88,13 +88,18 @@ def _fits(cfg: SystemConfig) -> bool:
 
 
 def _system_for(task: TaskConfig) -> SystemConfig:
-    overrides = list(task.system_overrides)
+    # Parsed once, keys without the optional "system." prefix, so that what the user set
+    # is recognised however it was spelled.
+    overrides: dict[str, object] = {}
+    for text in task.system_overrides:
+        key, value = parse_override(text)
+        overrides[key.removeprefix("system.")] = value
     if task.num_drones is None:
         return load_system_config(task.system, overrides)
-    overrides.append(f"team.num_drones={int(task.num_drones)}")
-    given = {o.split("=", 1)[0].strip() for o in overrides}
+    given = set(overrides)
+    overrides["team.num_drones"] = int(task.num_drones)
     if int(task.num_drones) < 6 and "task_dofs" not in given:
-        overrides.append("task_dofs=[x, y, z]")  # 6 DoF need at least 6 cables
+        overrides["task_dofs"] = ["x", "y", "z"]  # 6 DoF need at least 6 cables
     cfg = load_system_config(task.system, overrides)
     if "team.cable_twist_deg" in given or _fits(cfg):
         return cfg
@@ -105,7 +110,7 @@ def _system_for(task: TaskConfig) -> SystemConfig:
     for twist in _FALLBACK_TWISTS_DEG:
         try:
             candidate = load_system_config(
-                task.system, [*overrides, f"team.cable_twist_deg={twist}"]
+                task.system, {**overrides, "team.cable_twist_deg": twist}
             )
         except ConfigError:  # e.g. an explicit layout, which has no twist
             break
@@ -136,7 +141,7 @@ class TransportCore:
         attach = np.asarray(sys_cfg.attach_points)
         start = np.asarray(sys_cfg.initial_position)
         rest_anchor = attach + np.asarray(sys_cfg.cable_lengths)[:, None] * sys_cfg.cable_dirs
-        self.scene = Scene(
+        self.scene = make_scene(
             self.task.name,
             self.task.reference,
             self.task.goal,

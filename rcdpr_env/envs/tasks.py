@@ -18,6 +18,7 @@ import yaml
 from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.config import config_dir
 from rcdpr_env.envs.rewards import TERMS
+from rcdpr_env.envs.scenes import SCENES
 from rcdpr_env.validation import (
     ConfigError,
     check_keys,
@@ -28,7 +29,8 @@ from rcdpr_env.validation import (
     store,
 )
 
-TASKS = ("balance", "formation", "gap")
+TASKS = tuple(SCENES)
+"""The task names: the scene registry's (:data:`rcdpr_env.envs.scenes.SCENES`)."""
 
 ACTION_MODES = ("rate", "offset")
 """``action_mode``: the action is the cable's rotation rate, or its target deviation from

@@ -26,7 +26,7 @@ from tests.train.train_cli_testlib import (
     cli_command,
     cli_env,
     latest,
-    run_cli,
+    run_in_repo,
 )
 
 TARGET = 1024  # drone slots: 128 env steps of 8 drones
@@ -64,6 +64,11 @@ def _kill_at_first_save(argv: list[str], run_dir: Path) -> bool:
         proc.communicate()
 
 
+def _next(start: list[str], resume: list[str], run_dir: Path) -> list[str]:
+    """``--resume`` once the run's config exists, else the starting command again."""
+    return resume if (run_dir / "config.yaml").is_file() else start
+
+
 @pytest.mark.slow
 def test_sigkill_during_saves_then_resume_completes(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
@@ -82,13 +87,13 @@ def test_sigkill_during_saves_then_resume_completes(tmp_path: Path) -> None:
     )
     resume = cli_command("train", "--resume", run_dir, "--no-progress")
     kills = 0
-    argv = start
-    while kills < KILLS and _kill_at_first_save(argv, run_dir):
+    # A kill while the config itself is written leaves no run to resume: the same command
+    # starts it again (the run folder's temporaries do not block it), as the CLI says.
+    while kills < KILLS and _kill_at_first_save(_next(start, resume, run_dir), run_dir):
         kills += 1
-        argv = resume
     assert kills == KILLS, f"only {kills} saves interrupted before the run ended"
 
-    assert_ok(run_cli("train", "--resume", run_dir, "--no-progress"))
+    assert_ok(run_in_repo(_next(start, resume, run_dir)))
     assert latest(run_dir)["step"] == TARGET
     assert not _temporaries(run_dir), "temporary files left behind"
     policy = LearnedPolicy.load(run_dir)

@@ -37,6 +37,22 @@ def test_a_new_run_refuses_a_folder_of_other_files(tmp_path: Path) -> None:
     assert snapshot(folder) == before
 
 
+def test_a_new_run_takes_a_folder_left_by_a_kill_while_writing_its_config(
+    tmp_path: Path,
+) -> None:
+    """A kill during the very first write leaves only the config's temporary: no run to
+    resume, so the same command must be able to start it again (found by the kill test)."""
+    folder = tmp_path / "killed"
+    folder.mkdir()
+    (folder / ".config.yaml.k1ll3d.yaml").write_text("train: {tas")
+    result = run_cli(
+        "train", "--config", "demo", *TINY, "-o", "total_timesteps=64", "--run-dir", folder
+    )
+    assert_ok(result)
+    assert (folder / "config.yaml").is_file() and (folder / "model.zip").is_file()
+    assert not list(folder.glob(".config.yaml.*"))
+
+
 def test_resume_of_a_run_that_failed_before_its_first_checkpoint_starts_over(
     tmp_path: Path,
 ) -> None:

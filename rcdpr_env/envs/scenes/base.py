@@ -1,0 +1,109 @@
+"""What every task's scene is: the :class:`Scene` interface and the parsing it shares.
+
+A scene puts a task around the team for one episode at a time: the payload reference,
+the goal the agents observe (3 entries), the distance from the goal shape, and the
+obstacles. Each task is one module of this package with its parameter records, parsed
+and checked when the env is made (an unknown or bad key names its field); the task's
+values live in its YAML (``configs/tasks/<task>.yaml``) and nowhere else.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from rcdpr_env.core.geometry import Array
+from rcdpr_env.sim.references import ReferenceSource
+from rcdpr_env.validation import ConfigError, number
+
+
+def formation_radius(payload_pos: Array, drone_pos: Array) -> float:
+    """Mean horizontal distance of the drones from the payload origin (m)."""
+    return float(np.linalg.norm(drone_pos[:, :2] - payload_pos[:2], axis=1).mean())
+
+
+def required(spec: Mapping[str, Any], key: str, path: str) -> Any:
+    """``spec[key]``, which the task's YAML must give."""
+    value = spec.get(key)
+    if value is None:
+        raise ConfigError(f"{path}.{key}", "missing (the task's YAML gives every setting)")
+    return value
+
+
+def read_range(spec: Mapping[str, Any], key: str, path: str) -> tuple[float, float]:
+    """A ``[low, high]`` pair, or a scalar as the pair ``(value, value)``."""
+    value = required(spec, key, path)
+    pair = value if isinstance(value, (list, tuple)) else (value, value)
+    if len(pair) != 2:
+        raise ConfigError(f"{path}.{key}", f"must be a number or a [low, high] pair, got {value!r}")
+    low, high = (number(v, f"{path}.{key}") for v in pair)
+    if not low <= high:
+        raise ConfigError(f"{path}.{key}", f"must be finite with low <= high, got {value!r}")
+    return low, high
+
+
+def read_vector(
+    spec: Mapping[str, Any], key: str, size: int, path: str, low: float, ordered: bool = False
+) -> Array:
+    """``size`` finite numbers >= ``low`` (non-decreasing with ``ordered``)."""
+    value = required(spec, key, path)
+    where = f"{path}.{key}"
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise ConfigError(where, f"must be a list of {size} numbers, got {value!r}")
+    out = np.array([number(v, where) for v in value])
+    if np.any(out < low):
+        raise ConfigError(where, f"entries must be >= {low:g}, got {value!r}")
+    if ordered and np.any(np.diff(out) < 0):
+        raise ConfigError(where, f"must be [low, high] with low <= high, got {value!r}")
+    return out
+
+
+class Scene:
+    """A task's reference, goal and obstacles, re-drawn at every reset.
+
+    Subclasses (one per task module) parse their ``reference`` and ``goal`` mappings in
+    ``__init__`` and implement :meth:`new_episode`, :meth:`goal_vector` and
+    :meth:`formation_error`; a task without obstacles keeps the methods below.
+    """
+
+    task = ""  # the task's name, as registered in rcdpr_env.envs.scenes.SCENES
+
+    def __init__(self, start: Array, rest_radius: float, drone_radius: float) -> None:
+        self.start = np.asarray(start, dtype=float)
+        self.rest_radius = rest_radius
+        self.drone_radius = drone_radius
+        self.targets = np.array([rest_radius])
+
+    def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
+        """Draw this episode's reference (and goal schedule, obstacles)."""
+        raise NotImplementedError
+
+    def target_radius(self, t: float) -> float:
+        """Formation radius the team should have at time t (the resting one)."""
+        return self.rest_radius
+
+    def goal_vector(self, t: float, payload_pos: Array, drone_pos: Array) -> Array:
+        """The 3 goal entries every agent observes."""
+        raise NotImplementedError
+
+    def formation_error(self, t: float, payload_pos: Array, drone_pos: Array) -> float:
+        """Distance from the goal shape (m)."""
+        raise NotImplementedError
+
+    def wall_hits(self, drone_pos: Array, margin: float = 0.0) -> NDArray[np.bool_]:
+        """Which drones touch an obstacle: bools over ``drone_pos[..., :]``'s leading axes."""
+        return np.zeros(np.asarray(drone_pos).shape[:-1], dtype=bool)
+
+    def wall_collision(self, drone_pos: Array) -> bool:
+        """True when a drone touches an obstacle."""
+        return bool(np.any(self.wall_hits(drone_pos)))
+
+    def add_obstacles(self, spec: mujoco.MjSpec) -> None:
+        """Add the obstacles' geoms to the model being built (none by default)."""
+
+    def place_obstacles(self, model: mujoco.MjModel) -> None:
+        """Move the obstacles of ``model`` to this episode's places (none by default)."""

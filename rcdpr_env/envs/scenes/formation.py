@@ -1,0 +1,64 @@
+"""``formation``: a gentle smooth trajectory (``balance``'s) and a target formation radius
+that jumps to a new random value every ``change_every`` seconds, observed as the goal.
+
+``configs/tasks/formation.yaml`` gives the reference (as ``balance``) and the goal
+(:class:`FormationGoalParams`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rcdpr_env.core.geometry import Array
+from rcdpr_env.envs.scenes.balance import BalanceScene
+from rcdpr_env.envs.scenes.base import read_vector, required
+from rcdpr_env.validation import check_keys, integer, positive
+
+
+@dataclass(frozen=True)
+class FormationGoalParams:
+    """The target radii (``task.goal``): ``changes`` targets drawn from ``radius_range``,
+    each held ``change_every`` s (the last one to the end of the episode)."""
+
+    radius_range: Array  # m, [low, high]
+    changes: int
+    change_every: float  # s
+
+    @classmethod
+    def parse(cls, spec: Mapping[str, Any], path: str = "task.goal") -> FormationGoalParams:
+        check_keys(spec, ("radius_range", "changes", "change_every"), path)
+        return cls(
+            radius_range=read_vector(spec, "radius_range", 2, path, low=1e-3, ordered=True),
+            changes=integer(required(spec, "changes", path), f"{path}.changes", 1),
+            change_every=positive(required(spec, "change_every", path), f"{path}.change_every"),
+        )
+
+
+class FormationScene(BalanceScene):
+    """``formation``: ``balance``'s trajectory with a schedule of target radii."""
+
+    task = "formation"
+
+    def __init__(
+        self,
+        reference: Mapping[str, Any],
+        goal: Mapping[str, Any],
+        start: Array,
+        rest_radius: float,
+        drone_radius: float,
+    ) -> None:
+        super().__init__(reference, {}, start, rest_radius, drone_radius)
+        self.goal = FormationGoalParams.parse(goal)
+
+    def draw_goal(self, rng: np.random.Generator) -> None:
+        low, high = self.goal.radius_range
+        self.targets = rng.uniform(low, high, self.goal.changes)
+
+    def target_radius(self, t: float) -> float:
+        """The target of the current ``change_every`` interval."""
+        index = min(int(t // self.goal.change_every), len(self.targets) - 1)
+        return float(self.targets[index])
