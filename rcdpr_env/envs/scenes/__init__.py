@@ -22,7 +22,7 @@ from rcdpr_env.envs.scenes.base import Scene, formation_radius
 from rcdpr_env.envs.scenes.formation import FormationScene
 from rcdpr_env.envs.scenes.gap import GAP_LOOKAHEAD, WALL_NAMES, GapPath, GapScene
 
-SCENES: dict[str, type[BalanceScene] | type[GapScene]] = {
+SCENES: dict[str, type[Scene]] = {
     "balance": BalanceScene,
     "formation": FormationScene,
     "gap": GapScene,

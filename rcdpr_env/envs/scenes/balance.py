@@ -48,15 +48,7 @@ class BalanceScene(Scene):
     task = "balance"
     GOAL_KEYS: tuple[str, ...] = ()
 
-    def __init__(
-        self,
-        reference: Mapping[str, Any],
-        goal: Mapping[str, Any],
-        start: Array,
-        rest_radius: float,
-        drone_radius: float,
-    ) -> None:
-        super().__init__(start, rest_radius, drone_radius)
+    def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         self.reference = SmoothReferenceParams.parse(reference)
         check_keys(goal, self.GOAL_KEYS, "task.goal")
 

@@ -66,17 +66,29 @@ class Scene:
     """A task's reference, goal and obstacles, re-drawn at every reset.
 
     Subclasses (one per task module) parse their ``reference`` and ``goal`` mappings in
-    ``__init__`` and implement :meth:`new_episode`, :meth:`goal_vector` and
+    :meth:`parse` and implement :meth:`new_episode`, :meth:`goal_vector` and
     :meth:`formation_error`; a task without obstacles keeps the methods below.
     """
 
     task = ""  # the task's name, as registered in rcdpr_env.envs.scenes.SCENES
 
-    def __init__(self, start: Array, rest_radius: float, drone_radius: float) -> None:
+    def __init__(
+        self,
+        reference: Mapping[str, Any],
+        goal: Mapping[str, Any],
+        start: Array,
+        rest_radius: float,
+        drone_radius: float,
+    ) -> None:
         self.start = np.asarray(start, dtype=float)
         self.rest_radius = rest_radius
         self.drone_radius = drone_radius
         self.targets = np.array([rest_radius])
+        self.parse(reference, goal)
+
+    def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
+        """Read and check the task's settings (``task.reference``, ``task.goal``)."""
+        raise NotImplementedError
 
     def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
         """Draw this episode's reference (and goal schedule, obstacles)."""

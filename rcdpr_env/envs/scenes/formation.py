@@ -43,15 +43,8 @@ class FormationScene(BalanceScene):
 
     task = "formation"
 
-    def __init__(
-        self,
-        reference: Mapping[str, Any],
-        goal: Mapping[str, Any],
-        start: Array,
-        rest_radius: float,
-        drone_radius: float,
-    ) -> None:
-        super().__init__(reference, {}, start, rest_radius, drone_radius)
+    def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
+        super().parse(reference, {})
         self.goal = FormationGoalParams.parse(goal)
 
     def draw_goal(self, rng: np.random.Generator) -> None:

@@ -134,15 +134,7 @@ class GapScene(Scene):
 
     task = "gap"
 
-    def __init__(
-        self,
-        reference: Mapping[str, Any],
-        goal: Mapping[str, Any],
-        start: Array,
-        rest_radius: float,
-        drone_radius: float,
-    ) -> None:
-        super().__init__(start, rest_radius, drone_radius)
+    def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         check_keys(goal, GOAL_KEYS, "task.goal")
         check_keys(reference, REFERENCE_KEYS, "task.reference")
         self.ranges: dict[str, tuple[float, float]] = {}
