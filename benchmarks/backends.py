@@ -22,8 +22,8 @@ import mujoco
 import numpy as np
 
 from rcdpr_env.config import load_system_config
-from rcdpr_env.core.fast_tick import solve_tensions
 from rcdpr_env.core.tension import OsqpTensionSolver
+from rcdpr_env.core.tension_kernels import solve_tensions
 from rcdpr_env.sim.loop import ClosedLoop, TickPlan
 from rcdpr_env.sim.references import HoldReference
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
@@ -125,7 +125,7 @@ def _problem(loop: ClosedLoop) -> tuple[np.ndarray, np.ndarray]:
     t = loop.sim.time
     zeros = np.zeros_like(loop.n_ref)
     out = loop._fast_call(TickPlan(t, loop.reference.sample(t), zeros, zeros))
-    return out[13], out[14]
+    return out.wrench_map, out.wrench_target
 
 
 def compile_times() -> None:

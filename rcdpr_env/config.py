@@ -342,7 +342,7 @@ class SystemConfig(_ArrayFieldsEq):
     initial_position: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     td_relax_weight: float = 1e4  # weight of the tension-distribution slack variables
     drone_yaw: DroneYaw = "fixed"  # desired drone yaw is held at 0
-    # Control-tick implementation: one compiled numba function (rcdpr_env.core.fast_tick,
+    # Control-tick implementation: one compiled numba call (rcdpr_env.sim.compiled_tick,
     # the default: same maths, compiled dual-Newton tension solver) or the numpy core
     # (the readable reference, with tension.solver choosing OSQP or dual Newton). When a
     # config does not set it, the RCDPR_BACKEND environment variable may (default numba).

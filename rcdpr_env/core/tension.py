@@ -38,6 +38,12 @@ STALL_ACCEPT = 1e3
 
 RANK_TOL = 1e-6
 """Singular values below ``RANK_TOL × σ_max`` of ``A`` count as a lost wrench direction."""
+DUAL_MAX_ITER = 40
+"""Newton iterations of :func:`dual_newton` (it converges in a handful from a warm start)."""
+DUAL_TOL = 1e-11
+"""Gradient tolerance of :func:`dual_newton`, relative to the problem's scale."""
+BOX_MAX_ITER = 200
+"""Active-set iterations of :func:`box_qp` (at most one per bound change)."""
 
 
 @dataclass(frozen=True)
@@ -308,8 +314,8 @@ def dual_newton(
     t_hi: Array,
     lam: Array,
     reg: float,
-    max_iter: int = 40,
-    tol: float = 1e-11,
+    max_iter: int = DUAL_MAX_ITER,
+    tol: float = DUAL_TOL,
 ) -> tuple[Array, Array, bool, int]:
     """Semismooth Newton on the dual of the least-distance problem with box bounds.
 
@@ -382,7 +388,7 @@ def dual_newton(
 
 
 def box_qp(
-    H: Array, q: Array, t_lo: Array, t_hi: Array, t0: Array, max_iter: int = 200
+    H: Array, q: Array, t_lo: Array, t_hi: Array, t0: Array, max_iter: int = BOX_MAX_ITER
 ) -> tuple[Array, int]:
     """Exact primal active-set method for ``min ½ tᵀHt + qᵀt`` with box bounds, H ≻ 0.
 
@@ -441,6 +447,12 @@ class DualNewtonTensionSolver(_BoundedProblem):
         super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
         self._lam = np.zeros(self.n)
         self._t_relaxed = self.t_mid.copy()
+
+    @property
+    def warm_start(self) -> tuple[Array, Array]:
+        """``(λ, t_relaxed)`` the next solve starts from: the last exact multipliers and
+        the last relaxed solution (copies)."""
+        return self._lam.copy(), self._t_relaxed.copy()
 
     def solve(self, A: Array, f: Array) -> TensionResult:
         """Solve for one ``(A, f)``; falls back to the relaxed problem when infeasible."""

@@ -1,7 +1,7 @@
 """K closed loops of one system design ticked together: batched controller, threaded physics.
 
 :func:`run_ticks` runs the control ticks of every loop. With the compiled backend the
-controller of all K loops is one call (:func:`rcdpr_env.core.fast_tick.tick_batch`);
+controller of all K loops is one call (:func:`rcdpr_env.sim.compiled_tick.tick_batch`);
 the physics steps of the K ``MjData`` are spread over a :class:`PhysicsPool` of
 threads (``mj_step`` releases the GIL). Each loop's arithmetic and its sequence of
 ``mj_step`` calls are exactly those of :meth:`ClosedLoop.tick`, so the result is the
@@ -74,23 +74,22 @@ def _control_and_actuate(
     plans = [loop.begin_tick() for loop in loops]
     first = loops[0]
     if first.cfg.backend == "numba":
+        from rcdpr_env.sim.compiled_tick import PER_SYSTEM_INPUTS  # numba: compiled backend only
+
         fast = first.fast
         per_loop = [loop.fast_inputs(plan) for loop, plan in zip(loops, plans, strict=True)]
-        qpos = np.stack([p[0] for p in per_loop])
-        qvel = np.stack([p[1] for p in per_loop])
-        stacked = [np.stack([p[j] for p in per_loop]) for j in range(5, 12)]
+        inputs = per_loop[0]._replace(  # one design: only the per-system inputs are stacked
+            **{name: np.stack([getattr(p, name) for p in per_loop]) for name in PER_SYSTEM_INPUTS}
+        )
+        warm = [loop.td_warm_start for loop in loops]
         outputs = fast.batch(
-            qpos,
-            qvel,
-            *per_loop[0][2:5],  # state addresses, shared by one design
-            *stacked,
-            per_loop[0][12],  # control_dt
+            *inputs,
             fast.constants,
-            np.stack([loop._fast_lam for loop in loops]),
-            np.stack([loop._fast_t_relaxed for loop in loops]),
+            np.stack([lam for lam, _ in warm]),
+            np.stack([t_relaxed for _, t_relaxed in warm]),
         )
         outs = [
-            loop.wrap_fast(plan, [o[k] for o in outputs], measure=False)
+            loop.wrap_fast(plan, fast.result._make([o[k] for o in outputs]), measure=False)
             for k, (loop, plan) in enumerate(zip(loops, plans, strict=True))
         ]
     else:

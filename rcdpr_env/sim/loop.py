@@ -10,7 +10,7 @@ The reference cable directions ``N_d`` are integrated on the sphere with the cho
 attitude, since those are the directions along which the cables actually pull.
 
 ``system.backend`` picks how the controller part of a tick runs: ``numpy`` (the readable
-core, the reference) or ``numba`` (one compiled function, :mod:`rcdpr_env.core.fast_tick`,
+core, the reference) or ``numba`` (one compiled function, :mod:`rcdpr_env.sim.compiled_tick`,
 with the exact dual-Newton tension solver whatever ``tension.solver`` says; outputs are
 wrapped into the same :class:`TickOutput`). The compiled path has only the geometric
 attitude law: with ``drone_controller: near_hover`` the attitude step runs in numpy.
@@ -19,7 +19,6 @@ attitude law: with ``drone_controller: near_hover`` the attitude step runs in nu
 from __future__ import annotations
 
 import importlib
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -98,10 +97,12 @@ class TickPlan:
 class FastTick:
     """The compiled tick (one system, and K stacked), its design constants, its bounds."""
 
-    tick: Any  # fast_tick.tick_from_state
-    batch: Any  # fast_tick.tick_batch
+    tick: Any  # compiled_tick.tick_from_state
+    batch: Any  # compiled_tick.tick_batch
     constants: tuple[Array, ...]
     bounds: _BoundedProblem
+    inputs: Any  # compiled_tick.TickInputs: what tick takes before the constants, by name
+    result: Any  # compiled_tick.TickResult: what it returns, by name
 
 
 def drone_attitude_for_force(force: Array, yaw: float = 0.0) -> Array:
@@ -262,28 +263,29 @@ class ClosedLoop:
     def _fast_setup(self) -> None:
         """Import the compiled tick and pack the constant inputs (clear error without numba)."""
         try:
-            fast_tick = importlib.import_module("rcdpr_env.core.fast_tick")
+            kernels = importlib.import_module("rcdpr_env.core.control_kernels")
+            compiled = importlib.import_module("rcdpr_env.sim.compiled_tick")
         except ImportError as exc:  # numba missing or broken
             raise ImportError(
                 f"system.backend = 'numba' needs the numba package, which failed to import "
                 f"({exc}); install numba or set system.backend: numpy"
             ) from exc
         cfg = self.cfg
-        scalars = np.zeros(fast_tick.NUM_SCALARS)
-        scalars[fast_tick.S_MASS] = cfg.payload.mass
-        scalars[fast_tick.S_GRAVITY] = cfg.gravity
-        scalars[fast_tick.S_DRONE_KP] = cfg.gains.drone_kp
-        scalars[fast_tick.S_DRONE_KD] = cfg.gains.drone_kd
-        scalars[fast_tick.S_ATT_KR] = cfg.gains.att_kR
-        scalars[fast_tick.S_ATT_KOMEGA] = cfg.gains.att_kOmega
-        scalars[fast_tick.S_MAX_THRUST] = cfg.drone.max_thrust
-        scalars[fast_tick.S_T_MIN] = cfg.tension.t_min
-        scalars[fast_tick.S_T_MAX] = cfg.tension.t_max
-        scalars[fast_tick.S_RELAX_WEIGHT] = cfg.td_relax_weight
+        scalars = np.zeros(kernels.NUM_SCALARS)
+        scalars[kernels.S_MASS] = cfg.payload.mass
+        scalars[kernels.S_GRAVITY] = cfg.gravity
+        scalars[kernels.S_DRONE_KP] = cfg.gains.drone_kp
+        scalars[kernels.S_DRONE_KD] = cfg.gains.drone_kd
+        scalars[kernels.S_ATT_KR] = cfg.gains.att_kR
+        scalars[kernels.S_ATT_KOMEGA] = cfg.gains.att_kOmega
+        scalars[kernels.S_MAX_THRUST] = cfg.drone.max_thrust
+        scalars[kernels.S_T_MIN] = cfg.tension.t_min
+        scalars[kernels.S_T_MAX] = cfg.tension.t_max
+        scalars[kernels.S_RELAX_WEIGHT] = cfg.td_relax_weight
         f64 = np.ascontiguousarray
         self._fast = FastTick(
-            fast_tick.tick_from_state,
-            fast_tick.tick_batch,
+            compiled.tick_from_state,
+            compiled.tick_batch,
             (
                 f64(self.attach_local, dtype=float),
                 f64(self.lengths, dtype=float),
@@ -305,6 +307,8 @@ class ClosedLoop:
                 cfg.tension.t_max,
                 cfg.td_relax_weight,
             ),
+            compiled.TickInputs,
+            compiled.TickResult,
         )
 
     @property
@@ -321,11 +325,11 @@ class ClosedLoop:
         payload = np.array([idx.payload_qpos, idx.payload_qvel], dtype=np.int64)
         return payload, idx.drone_qpos.astype(np.int64), idx.drone_qvel.astype(np.int64)
 
-    def fast_inputs(self, plan: TickPlan) -> tuple[Any, ...]:
-        """Per-tick inputs of the compiled tick, in its argument order (before the design)."""
+    def fast_inputs(self, plan: TickPlan) -> Any:
+        """Per-tick inputs of the compiled tick (``compiled_tick.TickInputs``)."""
         f64 = np.ascontiguousarray
         ref = plan.reference
-        return (
+        return self.fast.inputs(
             self.sim.data.qpos,
             self.sim.data.qvel,
             *self._state_index,
@@ -339,38 +343,60 @@ class ClosedLoop:
             self.cfg.timing.control_dt,
         )
 
-    def _fast_call(self, plan: TickPlan) -> tuple[Any, ...]:
+    @property
+    def td_warm_start(self) -> tuple[Array, Array]:
+        """``(λ, t_relaxed)`` the compiled tension solver starts the next tick from."""
+        return self._fast_lam, self._fast_t_relaxed
+
+    @td_warm_start.setter
+    def td_warm_start(self, value: tuple[Array, Array]) -> None:
+        lam, t_relaxed = value
+        self._fast_lam, self._fast_t_relaxed = np.array(lam, float), np.array(t_relaxed, float)
+
+    def _fast_call(self, plan: TickPlan) -> Any:
+        """One compiled tick from the current state: a ``compiled_tick.TickResult``."""
         fast = self.fast
-        return fast.tick(
+        raw = fast.tick(
             *self.fast_inputs(plan), fast.constants, self._fast_lam, self._fast_t_relaxed
         )
+        return fast.result._make(raw)
 
-    def wrap_fast(self, plan: TickPlan, o: Sequence[Any], measure: bool = True) -> TickOutput:
-        """The compiled tick's 27 outputs ``o`` as a :class:`TickOutput`; keeps its warm
-        starts and its ``N_d`` for the next tick (taken by :meth:`end_tick`)."""
-        self._fast_lam, self._fast_t_relaxed = o[23], o[24]
-        self._next_dirs = (o[25], o[26])
-        payload = PayloadState(o[0], o[1], o[2])
-        drones = DroneStates(o[3], o[4], o[5], o[6])
+    def wrap_fast(self, plan: TickPlan, o: Any, measure: bool = True) -> TickOutput:
+        """The compiled tick's outputs ``o`` (a ``compiled_tick.TickResult``) as a
+        :class:`TickOutput`; keeps its warm starts and its ``N_d`` for the next tick
+        (taken by :meth:`end_tick`)."""
+        self._fast_lam, self._fast_t_relaxed = o.lam, o.t_relaxed
+        self._next_dirs = (o.n_next, o.n_dot_next)
+        payload = PayloadState(o.payload_position, o.payload_rotation, o.payload_twist)
+        drones = DroneStates(
+            o.drone_position, o.drone_velocity, o.drone_rotation, o.drone_body_rate
+        )
         tension = self.fast.bounds._result(
-            o[13], o[14], o[15], bool(o[16]), bool(o[17]), int(o[18])
+            o.wrench_map,
+            o.wrench_target,
+            o.tensions,
+            bool(o.feasible),
+            bool(o.rank_deficient),
+            int(o.iterations),
         )
         if self.cfg.drone_controller == "geometric":
-            command = DroneCommand(o[21], o[22])
+            command = DroneCommand(o.thrust, o.torque)
         else:  # near-hover law: not compiled, numpy on the compiled forces
-            command = self._attitude(o[20], drones)
+            command = self._attitude(o.force, drones)
         return TickOutput(
             time=plan.time,
             reference=plan.reference,
             payload=payload,
             drones=drones,
             cable_dirs_ref=self.n_ref,
-            cable_dirs=o[10],
-            cable_dists=o[11],
-            anchors_ref=PointKinematics(o[7], o[8], o[9]),
-            wrench_d=o[12],
+            cable_dirs=o.cable_dirs,
+            cable_dists=o.cable_dists,
+            anchors_ref=PointKinematics(
+                o.anchor_position, o.anchor_velocity, o.anchor_acceleration
+            ),
+            wrench_d=o.wrench_d,
             tension=tension,
-            tension_no_td=o[19],
+            tension_no_td=o.tension_no_td,
             command=command,
             tension_meas=self.sim.measured_tensions() if measure else _NOT_MEASURED,
             stable=self.sim.is_stable() if measure else True,

@@ -1,5 +1,6 @@
-"""The compiled tick (rcdpr_env.core.fast_tick) against the numpy core: recorded ticks of
-paper_sim1 to 1e-9 relative, and its tension distribution against OSQP."""
+"""The compiled tick (rcdpr_env.core.*_kernels, rcdpr_env.sim.compiled_tick) against the
+numpy core: recorded ticks of paper_sim1 to 1e-9 relative, and its tension distribution
+against OSQP."""
 
 from __future__ import annotations
 
@@ -10,9 +11,9 @@ from hypothesis import strategies as st
 
 pytest.importorskip("numba")
 
-from rcdpr_env.core.fast_tick import solve_tensions
 from rcdpr_env.core.kinematics import integrate_directions
 from rcdpr_env.core.tension import OsqpTensionSolver
+from rcdpr_env.core.tension_kernels import solve_tensions
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.scenario import load_scenario
 
@@ -37,8 +38,7 @@ def _outputs(out: TickOutput) -> dict[str, np.ndarray]:
 def _compare_tick(loop: ClosedLoop) -> None:
     """Feed the loop's current state to both paths, from the same warm start."""
     plan = loop.begin_tick()
-    loop._fast_lam = loop.solver._lam.copy()  # type: ignore[attr-defined]
-    loop._fast_t_relaxed = loop.solver._t_relaxed.copy()  # type: ignore[attr-defined]
+    loop.td_warm_start = loop.solver.warm_start  # type: ignore[attr-defined]
     compiled = loop._fast_call(plan)
     fast = loop.wrap_fast(plan, compiled)
     slow = loop._control_numpy(plan, measure=True)
@@ -57,7 +57,8 @@ def _compare_tick(loop: ClosedLoop) -> None:
     np.testing.assert_array_equal(a.active_lower, b.active_lower)
     np.testing.assert_array_equal(a.active_upper, b.active_upper)
     assert a.wrench_residual == pytest.approx(b.wrench_residual, abs=1e-9)
-    np.testing.assert_allclose(loop._fast_lam, loop.solver._lam, rtol=RTOL, atol=1e-12)  # type: ignore[attr-defined]
+    lam, _ = loop.solver.warm_start  # type: ignore[attr-defined]
+    np.testing.assert_allclose(loop.td_warm_start[0], lam, rtol=RTOL, atol=1e-12)
     # The compiled state readout and the N_d integration against the simulator / kinematics.
     for got, expected in (
         (fast.payload.rotation, slow.payload.rotation),

@@ -39,7 +39,8 @@ def test_numba_backend_without_numba_fails_at_construction(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError
-    monkeypatch.delitem(sys.modules, "rcdpr_env.core.fast_tick", raising=False)
+    for module in ("core.tension_kernels", "core.control_kernels", "sim.compiled_tick"):
+        monkeypatch.delitem(sys.modules, f"rcdpr_env.{module}", raising=False)
     scenario = load_scenario("paper_sim1", ["backend=numba"], duration=0.1)
     with pytest.raises(ImportError, match=r"system\.backend = 'numba' needs the numba package"):
         scenario.build_loop()
