@@ -35,6 +35,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rcdpr_env.core.geometry import Array, rotation_from_rpy
+from rcdpr_env.validation import number
+from rcdpr_env.validation import positive as check_positive
 
 _Vec3 = tuple[float, float, float]
 
@@ -121,19 +123,13 @@ def _as_float(
     nonnegative: bool = False,
     allow_inf: bool = False,
 ) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a number, got {value!r}") from exc
-    if math.isnan(x) or (math.isinf(x) and not allow_inf):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and not x > 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    if nonnegative and not x >= 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return x
+    """A finite number (or +inf with ``allow_inf``), > 0 or >= 0 as asked: the checks of
+    :mod:`rcdpr_env.validation` (a :class:`ConfigError` naming ``name``)."""
+    if allow_inf and isinstance(value, (int, float)) and value == math.inf:
+        return math.inf
+    if positive or nonnegative:
+        return check_positive(value, name, allow_zero=nonnegative and not positive)
+    return number(value, name)
 
 
 def _as_rotation(value: Any, name: str) -> Array:
