@@ -18,7 +18,6 @@ attitude law: with ``drone_controller: near_hover`` the attitude step runs in nu
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -261,15 +260,11 @@ class ClosedLoop:
         return self._control_numpy(plan, measure)
 
     def _fast_setup(self) -> None:
-        """Import the compiled tick and pack the constant inputs (clear error without numba)."""
-        try:
-            kernels = importlib.import_module("rcdpr_env.core.control_kernels")
-            compiled = importlib.import_module("rcdpr_env.sim.compiled_tick")
-        except ImportError as exc:  # numba missing or broken
-            raise ImportError(
-                f"system.backend = 'numba' needs the numba package, which failed to import "
-                f"({exc}); install numba or set system.backend: numpy"
-            ) from exc
+        """Import the compiled tick (on first use: the numpy backend never loads it) and
+        pack the constant inputs."""
+        from rcdpr_env.core import control_kernels as kernels
+        from rcdpr_env.sim import compiled_tick as compiled
+
         cfg = self.cfg
         scalars = np.zeros(kernels.NUM_SCALARS)
         scalars[kernels.S_MASS] = cfg.payload.mass

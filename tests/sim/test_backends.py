@@ -1,16 +1,11 @@
-"""system.backend: the numba control tick gives the numpy closed loop back, and fails
-clearly when numba is missing."""
+"""system.backend: the numba control tick gives the numpy closed loop back (numba is a
+dependency of the package: the whole core imports it)."""
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
-import pytest
 
 from rcdpr_env.sim.scenario import load_scenario, run_scenario
-
-pytest.importorskip("numba")
 
 
 def _run(overrides: list[str], duration: float) -> dict[str, np.ndarray]:
@@ -33,14 +28,3 @@ def test_numba_backend_with_near_hover_uses_numpy_attitude() -> None:
     slow = _run([*overrides, "backend=numpy"], 1.0)
     fast = _run([*overrides, "backend=numba"], 1.0)
     np.testing.assert_allclose(fast["payload_pos"], slow["payload_pos"], rtol=0, atol=1e-8)
-
-
-def test_numba_backend_without_numba_fails_at_construction(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError
-    for module in ("core.tension_kernels", "core.control_kernels", "sim.compiled_tick"):
-        monkeypatch.delitem(sys.modules, f"rcdpr_env.{module}", raising=False)
-    scenario = load_scenario("paper_sim1", ["backend=numba"], duration=0.1)
-    with pytest.raises(ImportError, match=r"system\.backend = 'numba' needs the numba package"):
-        scenario.build_loop()
