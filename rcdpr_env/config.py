@@ -25,7 +25,7 @@ from typing import Any, ClassVar, Literal, get_args
 import numpy as np
 import yaml
 
-from rcdpr_env.validation import ConfigError, UnknownKeyError, check_keys, store
+from rcdpr_env.validation import ConfigError, UnknownKeyError, check_keys, load_yaml, store
 from rcdpr_env.validation import choice as _choice
 from rcdpr_env.validation import number as _number
 from rcdpr_env.validation import positive as _positive
@@ -656,7 +656,7 @@ def _read_source(source: str | Path | Mapping[str, Any]) -> Any:
             raise ConfigError("system", f"no system config named {source!r}; shipped: {names}")
     with path.open(encoding="utf-8") as stream:
         try:
-            return yaml.safe_load(stream)
+            return load_yaml(stream)
         except yaml.YAMLError as exc:
             raise ConfigError("system", f"{path} is not valid YAML: {exc}") from None
 
@@ -692,7 +692,7 @@ def parse_override(text: object) -> tuple[str, object]:
     if not sep or not key.strip():
         raise ConfigError("system", f"override {text!r} must look like 'dotted.key=value'")
     try:
-        value = yaml.safe_load(value_text)
+        value = load_yaml(value_text)
     except yaml.YAMLError as err:
         problem = " ".join(str(err).split())
         where = f"system.{key.strip()}"
@@ -706,8 +706,9 @@ def load_system_config(
 ) -> SystemConfig:
     """Load a SystemConfig from a YAML path, a shipped name ("paper_sim") or a dict.
 
-    ``overrides`` are ``"dotted.key=value"`` strings (value parsed by ``yaml.safe_load``) or a
-    mapping of dotted keys to values, applied to the raw data before validation.
+    ``overrides`` are ``"dotted.key=value"`` strings (the value read as YAML by
+    :func:`rcdpr_env.validation.load_yaml`) or a mapping of dotted keys to values, applied
+    to the raw data before validation.
     """
     raw = dict(_unwrap(_read_source(source)))
     if isinstance(overrides, str):

@@ -11,10 +11,29 @@ validation fails later.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+import yaml
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 safe loading, plus YAML 1.2 floats: ``1e-4`` is a float, not a string."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str | Any) -> Any:
+    """Safe YAML (a string or a stream) with YAML 1.2's floats: every config file and
+    every ``key=value`` override is read by this one loader."""
+    return yaml.load(text, Loader=_Loader)
 
 
 class ConfigError(ValueError):

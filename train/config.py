@@ -19,24 +19,18 @@ from typing import Any
 import yaml
 
 from rcdpr_env.config import config_dir
-from rcdpr_env.validation import ConfigError, boolean, check_keys, choice, integer, number, store
-
-MODES = ("single", "shared")
-
-
-class _Loader(yaml.SafeLoader):
-    """YAML 1.1 safe loading, plus YAML 1.2 floats: ``1e-4`` is a float, not a string."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
+from rcdpr_env.validation import (
+    ConfigError,
+    boolean,
+    check_keys,
+    choice,
+    integer,
+    load_yaml,
+    number,
+    store,
 )
 
-
-def _yaml_load(text: str) -> Any:
-    return yaml.load(text, Loader=_Loader)
+MODES = ("single", "shared")
 
 
 PPO_KEYS = {
@@ -335,7 +329,7 @@ def parse_overrides(overrides: Sequence[str], root: str = "train") -> list[tuple
             raise ConfigError(root, f"override {item!r} must look like key=value")
         key, raw = item.split("=", 1)
         try:
-            value = _yaml_load(raw)
+            value = load_yaml(raw)
         except yaml.YAMLError as err:
             problem = " ".join(str(err).split())
             raise ConfigError(
@@ -393,7 +387,7 @@ def load_train_config(
         path = resolve_path(source)
         where = str(path)
         try:
-            loaded = _yaml_load(path.read_text()) or {}
+            loaded = load_yaml(path.read_text()) or {}
         except yaml.YAMLError as err:
             problem = " ".join(str(err).split())
             raise ConfigError(where, f"unreadable YAML ({problem})") from None

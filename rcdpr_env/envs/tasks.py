@@ -13,8 +13,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-import yaml
-
 from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.config import config_dir
 from rcdpr_env.envs.rewards import TERMS
@@ -24,6 +22,7 @@ from rcdpr_env.validation import (
     check_keys,
     choice,
     integer,
+    load_yaml,
     number,
     positive,
     store,
@@ -172,7 +171,7 @@ def default_task_dict(task: str) -> dict[str, Any]:
     """The raw defaults of ``task`` from ``configs/tasks/TASK.yaml``."""
     if task not in TASKS:
         raise ConfigError("task", f"must be one of {TASKS}, got {task!r}")
-    data = yaml.safe_load((config_dir() / "tasks" / f"{task}.yaml").read_text())
+    data = load_yaml((config_dir() / "tasks" / f"{task}.yaml").read_text())
     return dict(data.get("task", data))
 
 

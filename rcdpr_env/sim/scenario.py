@@ -31,6 +31,7 @@ from rcdpr_env.core.tension import TensionResult
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.references import make_reference
 from rcdpr_env.sim.strategies import make_strategy
+from rcdpr_env.validation import load_yaml
 
 SETTLE_TIME = 1.0
 """s at the start of a run that the metrics leave out (the controller settles)."""
@@ -71,7 +72,7 @@ def load_scenario(
         available = sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
         raise FileNotFoundError(f"scenario {str(source)!r} not found; available: {available}")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = load_yaml(path.read_text())
     except yaml.YAMLError as err:
         raise ValueError(f"{path}: unreadable YAML ({' '.join(str(err).split())})") from None
     data = raw.get("scenario", raw) if isinstance(raw, dict) else None
