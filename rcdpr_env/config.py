@@ -25,7 +25,14 @@ from typing import Any, ClassVar, Literal, get_args
 import numpy as np
 import yaml
 
-from rcdpr_env.validation import ConfigError, UnknownKeyError, check_keys, load_yaml, store
+from rcdpr_env.validation import (
+    ConfigError,
+    UnknownKeyError,
+    check_keys,
+    load_yaml,
+    parse_override,
+    store,
+)
 from rcdpr_env.validation import choice as _choice
 from rcdpr_env.validation import number as _number
 from rcdpr_env.validation import positive as _positive
@@ -682,22 +689,6 @@ def _apply_override(raw: dict[str, Any], key: str, value: object) -> None:
         if not isinstance(child, dict):
             raise ConfigError(f"{where}.{part}", f"must be a mapping, got {type(child).__name__}")
         node, section = child, part
-
-
-def parse_override(text: object) -> tuple[str, object]:
-    """``"dotted.key=value"`` as ``(key, value)``, the value read as YAML (``[x, y]``, ``5e-1``)."""
-    if not isinstance(text, str):
-        raise ConfigError("system", f"override {text!r} must be a 'dotted.key=value' string")
-    key, sep, value_text = text.partition("=")
-    if not sep or not key.strip():
-        raise ConfigError("system", f"override {text!r} must look like 'dotted.key=value'")
-    try:
-        value = load_yaml(value_text)
-    except yaml.YAMLError as err:
-        problem = " ".join(str(err).split())
-        where = f"system.{key.strip()}"
-        raise ConfigError(where, f"unreadable value {value_text!r} ({problem})") from None
-    return key.strip(), value
 
 
 def load_system_config(

@@ -153,3 +153,22 @@ def check_keys(
 def store(obj: object, name: str, value: object) -> None:
     """Keep a normalised value on a frozen dataclass (in its ``__post_init__``)."""
     object.__setattr__(obj, name, value)
+
+
+def parse_override(text: object, root: str = "system") -> tuple[str, Any]:
+    """``"dotted.key=value"`` as ``(key, value)``, the value read by :func:`load_yaml`
+    (``[x, y]``, ``5e-1``); errors name the field as ``ROOT.dotted.key``. Every CLI and
+    config override is parsed here."""
+    if not isinstance(text, str):
+        raise ConfigError(root, f"override {text!r} must be a 'dotted.key=value' string")
+    key, sep, value_text = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(root, f"override {text!r} must look like 'dotted.key=value'")
+    try:
+        value = load_yaml(value_text)
+    except yaml.YAMLError as err:
+        problem = " ".join(str(err).split())
+        raise ConfigError(
+            f"{root}.{key.strip()}", f"unreadable value {value_text!r} ({problem})"
+        ) from None
+    return key.strip(), value

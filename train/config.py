@@ -27,6 +27,7 @@ from rcdpr_env.validation import (
     integer,
     load_yaml,
     number,
+    parse_override,
     store,
 )
 
@@ -323,20 +324,7 @@ def _set_dotted(data: dict[str, Any], key: str, value: Any, root: str = "train")
 def parse_overrides(overrides: Sequence[str], root: str = "train") -> list[tuple[str, Any]]:
     """``["a.b=1", ...]`` into ``[("a.b", 1), ...]`` with YAML-typed values; errors name
     the field as ``ROOT.a.b``."""
-    out = []
-    for item in overrides:
-        if "=" not in item:
-            raise ConfigError(root, f"override {item!r} must look like key=value")
-        key, raw = item.split("=", 1)
-        try:
-            value = load_yaml(raw)
-        except yaml.YAMLError as err:
-            problem = " ".join(str(err).split())
-            raise ConfigError(
-                f"{root}.{key.strip()}", f"unreadable value {raw!r} ({problem})"
-            ) from None
-        out.append((key.strip(), value))
-    return out
+    return [parse_override(item, root) for item in overrides]
 
 
 def nested_overrides(overrides: Sequence[str], root: str) -> dict[str, Any]:
