@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -257,206 +258,264 @@ def _cube_limits(ax: Any, points: np.ndarray) -> None:
 # ----------------------------------------------------------------------------- figures
 
 
-def plot_paper_figures(ts: Mapping[str, np.ndarray], out_dir: Path, scenario: str) -> list[Path]:
-    """Write PNGs mirroring the panels of Figs. 3, 4, 6 into ``out_dir``; return their paths.
+@dataclass(frozen=True)
+class PaperSeries:
+    """The time series the paper's figures read, checked for shape (``T`` samples, ``m``
+    drones), with the scenario's name and its controlled DoF for the titles."""
 
-    Always: ``payload_position``, ``payload_orientation``, ``tracking_error``,
-    ``tensions_td``, ``tensions_no_td``, ``drone_paths``, ``drone_tracking_error``; plus
-    ``formation_radius`` when ``ts`` has it, and ``payload_xy`` for scenarios whose name
-    contains "experiment". Raises ``KeyError`` naming a missing key of :data:`PAPER_KEYS`.
-    """
-    _require(ts, PAPER_KEYS)
-    t = _arr(ts, "t", (None,))
-    T = t.shape[0]
-    p = _arr(ts, "payload_pos", (T, 3))
-    p_ref = _arr(ts, "payload_pos_ref", (T, 3))
-    q = _arr(ts, "payload_quat", (T, 4))
-    q_ref = _arr(ts, "payload_quat_ref", (T, 4))
-    d = _arr(ts, "drone_pos", (T, None, 3))
-    m = d.shape[1]
-    d_ref = _arr(ts, "drone_pos_ref", (T, m, 3))
-    t_cmd = _arr(ts, "tension_cmd", (T, m))
-    t_meas = _arr(ts, "tension_meas", (T, m))
-    t_no_td = _arr(ts, "tension_cmd_no_td", (T, m))
-    attach = _arr(ts, "attach_points", (m, 3))
-    _arr(ts, "cable_length", (m,))
-    t_min, t_max = _scalar(ts, "t_min"), _scalar(ts, "t_max")
-    radius = _arr(ts, "formation_radius", (T,)) if "formation_radius" in ts else None
-    dofs = _task_dofs(ts)
+    t: np.ndarray
+    p: np.ndarray
+    p_ref: np.ndarray
+    q: np.ndarray
+    q_ref: np.ndarray
+    d: np.ndarray
+    d_ref: np.ndarray
+    t_cmd: np.ndarray
+    t_meas: np.ndarray
+    t_no_td: np.ndarray
+    attach: np.ndarray
+    t_min: float
+    t_max: float
+    radius: np.ndarray | None
+    dofs: tuple[str, ...] | None
+    scenario: str
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    dof_note = f"controlled DoF: {', '.join(dofs)}" if dofs is not None else None
+    @classmethod
+    def read(cls, ts: Mapping[str, np.ndarray], scenario: str) -> PaperSeries:
+        """From a ``timeseries.npz`` mapping; ``KeyError`` names a missing key."""
+        _require(ts, PAPER_KEYS)
+        t = _arr(ts, "t", (None,))
+        T = t.shape[0]
+        d = _arr(ts, "drone_pos", (T, None, 3))
+        m = d.shape[1]
+        _arr(ts, "cable_length", (m,))
+        return cls(
+            t=t,
+            p=_arr(ts, "payload_pos", (T, 3)),
+            p_ref=_arr(ts, "payload_pos_ref", (T, 3)),
+            q=_arr(ts, "payload_quat", (T, 4)),
+            q_ref=_arr(ts, "payload_quat_ref", (T, 4)),
+            d=d,
+            d_ref=_arr(ts, "drone_pos_ref", (T, m, 3)),
+            t_cmd=_arr(ts, "tension_cmd", (T, m)),
+            t_meas=_arr(ts, "tension_meas", (T, m)),
+            t_no_td=_arr(ts, "tension_cmd_no_td", (T, m)),
+            attach=_arr(ts, "attach_points", (m, 3)),
+            t_min=_scalar(ts, "t_min"),
+            t_max=_scalar(ts, "t_max"),
+            radius=_arr(ts, "formation_radius", (T,)) if "formation_radius" in ts else None,
+            dofs=_task_dofs(ts),
+            scenario=scenario,
+        )
 
-    def suptitle(fig: Figure, key: str, what: str) -> None:
-        text = _title(key, what, scenario)
-        fig.suptitle(text if dof_note is None else f"{text}\n{dof_note}", fontsize=11)
+    def suptitle(self, fig: Figure, key: str, what: str) -> None:
+        """The figure's title: what it shows, the scenario, the controlled DoF."""
+        text = _title(key, what, self.scenario)
+        note = None if self.dofs is None else f"controlled DoF: {', '.join(self.dofs)}"
+        fig.suptitle(text if note is None else f"{text}\n{note}", fontsize=11)
 
-    # Fig. 3d / 6b: payload position, reference dashed vs actual.
-    path = out_dir / "payload_position.png"
+
+def _payload_position(s: PaperSeries, path: Path) -> None:
+    """Fig. 3d / 6b: payload position, reference dashed vs actual."""
     with _figure(path, 3, (8.0, 7.0), layout="constrained") as (fig, axes):
         for k, ax in enumerate(axes):
-            ax.plot(t, p_ref[:, k], "k--", lw=1.2, label="reference")
-            ax.plot(t, p[:, k], color="tab:blue", lw=1.3, label="actual")
+            ax.plot(s.t, s.p_ref[:, k], "k--", lw=1.2, label="reference")
+            ax.plot(s.t, s.p[:, k], color="tab:blue", lw=1.3, label="actual")
             ax.set_ylabel(f"{_POS_NAMES[k]} [m]")
-            _mark_free(ax, _POS_NAMES[k], dofs)
+            _mark_free(ax, _POS_NAMES[k], s.dofs)
         axes[0].legend(loc="upper left", fontsize=8)
-        _finish_time_axes(axes, t)
-        suptitle(fig, "payload_position", "payload position, reference vs actual")
-    written.append(path)
+        _finish_time_axes(axes, s.t)
+        s.suptitle(fig, "payload_position", "payload position, reference vs actual")
 
-    # Fig. 3e: payload orientation in degrees. The reference is unwrapped; the actual angles
-    # are drawn as reference + wrapped difference so that both stay on the same branch.
-    rpy = quat_to_rpy(q)
-    rpy_ref = np.unwrap(quat_to_rpy(q_ref), axis=0)
+
+def _payload_orientation(s: PaperSeries, path: Path) -> None:
+    """Fig. 3e: payload orientation in degrees. The reference is unwrapped; the actual
+    angles are drawn as reference + wrapped difference, so both stay on one branch."""
+    rpy = quat_to_rpy(s.q)
+    rpy_ref = np.unwrap(quat_to_rpy(s.q_ref), axis=0)
     rpy_act = rpy_ref + _wrap(rpy - rpy_ref)
-    path = out_dir / "payload_orientation.png"
     with _figure(path, 3, (8.0, 7.0), layout="constrained") as (fig, axes):
         for k, ax in enumerate(axes):
-            ax.plot(t, np.degrees(rpy_ref[:, k]), "k--", lw=1.2, label="reference")
-            ax.plot(t, np.degrees(rpy_act[:, k]), color="tab:blue", lw=1.3, label="actual")
+            ax.plot(s.t, np.degrees(rpy_ref[:, k]), "k--", lw=1.2, label="reference")
+            ax.plot(s.t, np.degrees(rpy_act[:, k]), color="tab:blue", lw=1.3, label="actual")
             ax.set_ylabel(f"{_RPY_NAMES[k]} [deg]")
-            _mark_free(ax, _RPY_NAMES[k], dofs)
+            _mark_free(ax, _RPY_NAMES[k], s.dofs)
         axes[0].legend(loc="upper left", fontsize=8)
-        _finish_time_axes(axes, t)
-        suptitle(fig, "payload_orientation", "payload roll-pitch-yaw, reference vs actual")
-    written.append(path)
+        _finish_time_axes(axes, s.t)
+        s.suptitle(fig, "payload_orientation", "payload roll-pitch-yaw, reference vs actual")
 
-    # Fig. 3g-h: payload tracking errors.
-    e_p = 100.0 * (p_ref - p)
-    e_r = np.degrees(_rotation_error(q, q_ref))
-    path = out_dir / "tracking_error.png"
+
+def _tracking_error(s: PaperSeries, path: Path) -> None:
+    """Fig. 3g-h: payload tracking errors."""
+    e_p = 100.0 * (s.p_ref - s.p)
+    e_r = np.degrees(_rotation_error(s.q, s.q_ref))
     with _figure(path, 2, (8.0, 6.5), layout="constrained") as (fig, axes):
         for k, c in enumerate(("tab:red", "tab:green", "tab:blue")):
-            axes[0].plot(t, e_p[:, k], color=c, lw=1.1, label=f"$e_{_POS_NAMES[k]}$")
-            axes[1].plot(t, e_r[:, k], color=c, lw=1.1, label=f"$e_{{R,{_POS_NAMES[k]}}}$")
-        axes[0].plot(t, np.linalg.norm(e_p, axis=1), "k", lw=1.5, label=r"$\|e_p\|$")
-        axes[1].plot(t, np.linalg.norm(e_r, axis=1), "k", lw=1.5, label=r"$\|e_R\|$")
+            axes[0].plot(s.t, e_p[:, k], color=c, lw=1.1, label=f"$e_{_POS_NAMES[k]}$")
+            axes[1].plot(s.t, e_r[:, k], color=c, lw=1.1, label=f"$e_{{R,{_POS_NAMES[k]}}}$")
+        axes[0].plot(s.t, np.linalg.norm(e_p, axis=1), "k", lw=1.5, label=r"$\|e_p\|$")
+        axes[1].plot(s.t, np.linalg.norm(e_r, axis=1), "k", lw=1.5, label=r"$\|e_R\|$")
         axes[0].set_ylabel("position error [cm]")
         axes[1].set_ylabel("orientation error [deg]")
         axes[0].set_title(r"(g) $e_p = p_d - p$", fontsize=9, loc="left")
         axes[1].set_title(r"(h) $e_R = \log(R_d R^T)^\vee$", fontsize=9, loc="left")
         for ax in axes:
             ax.legend(loc="upper right", ncol=4, fontsize=8)
-        _finish_time_axes(axes, t)
-        suptitle(fig, "tracking_error", "payload tracking error")
-    written.append(path)
+        _finish_time_axes(axes, s.t)
+        s.suptitle(fig, "tracking_error", "payload tracking error")
 
-    # Fig. 3f / 4e / 6d: tensions with tension distribution (+ measured, dotted).
-    path = out_dir / "tensions_td.png"
+
+def _tensions_td(s: PaperSeries, path: Path) -> None:
+    """Fig. 3f / 4e / 6d: tensions with tension distribution (+ measured, dotted)."""
     with _figure(path, 1, (9.0, 5.0), layout="constrained") as (fig, axes):
-        _tension_axes(axes[0], t, t_cmd, t_min, t_max, measured=t_meas)
-        hi = max(t_max, float(np.nanmax(t_cmd)), float(np.nanmax(t_meas)))
-        lo = min(0.0, float(np.nanmin(t_cmd)), float(np.nanmin(t_meas)))
+        _tension_axes(axes[0], s.t, s.t_cmd, s.t_min, s.t_max, measured=s.t_meas)
+        hi = max(s.t_max, float(np.nanmax(s.t_cmd)), float(np.nanmax(s.t_meas)))
+        lo = min(0.0, float(np.nanmin(s.t_cmd)), float(np.nanmin(s.t_meas)))
         pad = 0.08 * (hi - lo) if hi > lo else 1.0
         axes[0].set_ylim(lo - pad, hi + 2.5 * pad)  # room for the legend
-        _finish_time_axes(axes, t)
-        suptitle(fig, "tensions_td", "tensions with tension distribution")
-    written.append(path)
+        _finish_time_axes(axes, s.t)
+        s.suptitle(fig, "tensions_td", "tensions with tension distribution")
 
-    # Fig. 3i: tensions with λ = 0; the infeasible region t < 0 is shaded.
-    path = out_dir / "tensions_no_td.png"
+
+def _tensions_no_td(s: PaperSeries, path: Path) -> None:
+    """Fig. 3i: tensions with λ = 0; the infeasible region t < 0 is shaded."""
+    T = s.t.shape[0]
     with _figure(path, 1, (9.0, 5.0), layout="constrained") as (fig, axes):
         ax = axes[0]
-        _tension_axes(ax, t, t_no_td, t_min, None)
-        lo = min(float(np.nanmin(t_no_td)), -0.1 * max(t_max, 1.0))
-        hi = max(float(np.nanmax(t_no_td)), t_min)
+        _tension_axes(ax, s.t, s.t_no_td, s.t_min, None)
+        lo = min(float(np.nanmin(s.t_no_td)), -0.1 * max(s.t_max, 1.0))
+        hi = max(float(np.nanmax(s.t_no_td)), s.t_min)
         pad = 0.08 * (hi - lo)
         ax.set_ylim(lo - pad, hi + 2.5 * pad)
         ax.axhspan(lo - pad, 0.0, color="tab:red", alpha=0.12, lw=0, zorder=0)
         ax.axhline(0.0, color="tab:red", lw=0.8)
-        n_neg = int(np.sum(np.nanmin(t_no_td, axis=1) < 0.0))
+        n_neg = int(np.sum(np.nanmin(s.t_no_td, axis=1) < 0.0))
         ax.text(
             0.01,
             0.03,
             f"t < 0 (infeasible) in some cable at {100.0 * n_neg / max(T, 1):.0f}% of samples, "
-            f"min {np.nanmin(t_no_td):.2f} N",
+            f"min {np.nanmin(s.t_no_td):.2f} N",
             transform=ax.transAxes,
             fontsize=8,
             color="tab:red",
         )
-        _finish_time_axes(axes, t)
-        suptitle(fig, "tensions_no_td", r"tensions without tension distribution ($\lambda = 0$)")
-    written.append(path)
+        _finish_time_axes(axes, s.t)
+        s.suptitle(fig, "tensions_no_td", r"tensions without tension distribution ($\lambda = 0$)")
 
-    # Fig. 4c: 3-D paths of the drones and of the payload; cables at the first/last sample.
-    path = out_dir / "drone_paths.png"
+
+def _drone_paths(s: PaperSeries, path: Path) -> None:
+    """Fig. 4c: 3-D paths of the drones and of the payload; cables at the first and the
+    last sample."""
+    T, m = s.d.shape[0], s.d.shape[1]
     fig = plt.figure(figsize=(8.0, 7.5))
     try:
         ax = fig.add_subplot(projection="3d")
         for i, c in enumerate(_colors(m)):
-            ax.plot(*d[:, i].T, color=c, lw=1.4, label=f"quadrotor {i + 1}")
-            ax.plot(*d_ref[:, i].T, color=c, lw=1.0, ls="--", alpha=0.8)
-            ax.scatter(*d[0, i], color=c, s=18, marker="o")
-        ax.plot(*p.T, color="k", lw=1.6, label="payload")
-        ax.plot(*p_ref.T, color="k", lw=1.0, ls="--", alpha=0.8)
+            ax.plot(*s.d[:, i].T, color=c, lw=1.4, label=f"quadrotor {i + 1}")
+            ax.plot(*s.d_ref[:, i].T, color=c, lw=1.0, ls="--", alpha=0.8)
+            ax.scatter(*s.d[0, i], color=c, s=18, marker="o")
+        ax.plot(*s.p.T, color="k", lw=1.6, label="payload")
+        ax.plot(*s.p_ref.T, color="k", lw=1.0, ls="--", alpha=0.8)
         ax.plot([], [], color="0.4", ls="--", label="references")
-        R = quat_to_rotation(q[[0, -1]])
+        R = quat_to_rotation(s.q[[0, -1]])
         for j, k in enumerate((0, T - 1)):
-            b = p[k] + attach @ R[j].T  # attachment points in the world frame
+            b = s.p[k] + s.attach @ R[j].T  # attachment points in the world frame
             for i in range(m):
-                seg = np.stack([b[i], d[k, i]])
+                seg = np.stack([b[i], s.d[k, i]])
                 ax.plot(*seg.T, color="0.55", lw=0.7, alpha=0.4 if j == 0 else 0.9)
-        _cube_limits(ax, np.concatenate([d.reshape(-1, 3), d_ref.reshape(-1, 3), p, p_ref]))
+        points = [s.d.reshape(-1, 3), s.d_ref.reshape(-1, 3), s.p, s.p_ref]
+        _cube_limits(ax, np.concatenate(points))
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
         ax.legend(loc="upper left", fontsize=7, ncol=2)
         ax.set_title(
-            _title("drone_paths", "3-D paths of the quadrotors and the payload", scenario)
+            _title("drone_paths", "3-D paths of the quadrotors and the payload", s.scenario)
             + "\n(solid: actual, dashed: reference, grey: cables at start and end)",
             fontsize=10,
         )
         fig.savefig(path, dpi=DPI)
     finally:
         plt.close(fig)
-    written.append(path)
 
-    # Fig. 4d / 6c: quadrotor 1 (drone 0) reference vs actual, and its error norm.
-    path = out_dir / "drone_tracking_error.png"
+
+def _drone_tracking_error(s: PaperSeries, path: Path) -> None:
+    """Fig. 4d / 6c: quadrotor 1 (drone 0) reference vs actual, and its error norm."""
     with _figure(path, 4, (8.0, 8.5), layout="constrained") as (fig, axes):
         for k in range(3):
-            axes[k].plot(t, d_ref[:, 0, k], "k--", lw=1.2, label="reference")
-            axes[k].plot(t, d[:, 0, k], color="tab:orange", lw=1.3, label="actual")
+            axes[k].plot(s.t, s.d_ref[:, 0, k], "k--", lw=1.2, label="reference")
+            axes[k].plot(s.t, s.d[:, 0, k], color="tab:orange", lw=1.3, label="actual")
             axes[k].set_ylabel(f"{_POS_NAMES[k]} [m]")
         axes[0].legend(loc="upper left", fontsize=8)
-        err = 100.0 * np.linalg.norm(d_ref[:, 0] - d[:, 0], axis=1)
-        axes[3].plot(t, err, color="tab:red", lw=1.3)
+        err = 100.0 * np.linalg.norm(s.d_ref[:, 0] - s.d[:, 0], axis=1)
+        axes[3].plot(s.t, err, color="tab:red", lw=1.3)
         axes[3].set_ylabel(r"$\|e\|$ [cm]")
-        _finish_time_axes(axes, t)
-        suptitle(fig, "drone_tracking_error", "quadrotor 1 (drone 0) position tracking")
-    written.append(path)
+        _finish_time_axes(axes, s.t)
+        s.suptitle(fig, "drone_tracking_error", "quadrotor 1 (drone 0) position tracking")
 
-    if radius is not None:
-        path = out_dir / "formation_radius.png"
-        with _figure(path, 1, (8.0, 4.0), layout="constrained") as (fig, axes):
-            axes[0].plot(t, radius, color="tab:purple", lw=1.5)
-            axes[0].set_ylabel("formation radius [m]")
-            _finish_time_axes(axes, t)
-            fig.suptitle(
-                f"Formation radius: mean horizontal drone-payload distance "
-                f"(internal motion, cf. Fig. 4c)  [{scenario}]",
-                fontsize=11,
-            )
-        written.append(path)
 
+def _formation_radius(s: PaperSeries, path: Path) -> None:
+    """The formation radius over time (the internal motion, cf. Fig. 4c)."""
+    assert s.radius is not None
+    with _figure(path, 1, (8.0, 4.0), layout="constrained") as (fig, axes):
+        axes[0].plot(s.t, s.radius, color="tab:purple", lw=1.5)
+        axes[0].set_ylabel("formation radius [m]")
+        _finish_time_axes(axes, s.t)
+        fig.suptitle(
+            f"Formation radius: mean horizontal drone-payload distance "
+            f"(internal motion, cf. Fig. 4c)  [{s.scenario}]",
+            fontsize=11,
+        )
+
+
+def _payload_xy(s: PaperSeries, path: Path) -> None:
+    """Fig. 6a: the payload's path in the x-y plane (the joypad experiment)."""
+    with _figure(path, 1, (7.0, 6.5), layout="constrained") as (fig, axes):
+        ax = axes[0]
+        ax.plot(s.p_ref[:, 0], s.p_ref[:, 1], "k--", lw=1.3, label="reference")
+        ax.plot(s.p[:, 0], s.p[:, 1], color="tab:blue", lw=1.3, label="actual")
+        ax.scatter(*s.p_ref[0, :2], color="tab:green", s=30, zorder=3, label="start")
+        ax.scatter(*s.p_ref[-1, :2], color="tab:red", s=30, zorder=3, label="end")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        s.suptitle(fig, "payload_xy", "payload trajectory in the x-y plane")
+
+
+PAPER_FIGURES = (
+    ("payload_position", _payload_position),
+    ("payload_orientation", _payload_orientation),
+    ("tracking_error", _tracking_error),
+    ("tensions_td", _tensions_td),
+    ("tensions_no_td", _tensions_no_td),
+    ("drone_paths", _drone_paths),
+    ("drone_tracking_error", _drone_tracking_error),
+)
+"""The figures every scenario gets, by file name, in the order they are written."""
+
+
+def plot_paper_figures(ts: Mapping[str, np.ndarray], out_dir: Path, scenario: str) -> list[Path]:
+    """Write PNGs mirroring the panels of Figs. 3, 4, 6 into ``out_dir``; return their paths.
+
+    Always: :data:`PAPER_FIGURES`; plus ``formation_radius`` when ``ts`` has it, and
+    ``payload_xy`` for scenarios whose name contains "experiment". Raises ``KeyError``
+    naming a missing key of :data:`PAPER_KEYS`.
+    """
+    series = PaperSeries.read(ts, scenario)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = list(PAPER_FIGURES)
+    if series.radius is not None:
+        figures.append(("formation_radius", _formation_radius))
     if "experiment" in scenario.lower():
-        path = out_dir / "payload_xy.png"
-        with _figure(path, 1, (7.0, 6.5), layout="constrained") as (fig, axes):
-            ax = axes[0]
-            ax.plot(p_ref[:, 0], p_ref[:, 1], "k--", lw=1.3, label="reference")
-            ax.plot(p[:, 0], p[:, 1], color="tab:blue", lw=1.3, label="actual")
-            ax.scatter(*p_ref[0, :2], color="tab:green", s=30, zorder=3, label="start")
-            ax.scatter(*p_ref[-1, :2], color="tab:red", s=30, zorder=3, label="end")
-            ax.set_aspect("equal", adjustable="datalim")
-            ax.set_xlabel("x [m]")
-            ax.set_ylabel("y [m]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-            suptitle(fig, "payload_xy", "payload trajectory in the x-y plane")
+        figures.append(("payload_xy", _payload_xy))
+    written = []
+    for name, draw in figures:
+        path = out_dir / f"{name}.png"
+        draw(series, path)
         written.append(path)
-
     return written
 
 
