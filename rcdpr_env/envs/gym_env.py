@@ -11,6 +11,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from rcdpr_env.envs.card import fill_card
 from rcdpr_env.envs.core import ACTION_DIM, TransportCore, real_actions
 from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
 
@@ -139,20 +140,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     running-statistics normalisation (SB3's ``VecNormalize``) would blow their noise up
     and is off in the shipped training configs:
 
-    | slice      | size | content                                                          |
-    |------------|------|------------------------------------------------------------------|
-    | 0:3        | 3    | payload position error ``p_d − p`` / 0.1 m (world)               |
-    | 3:6        | 3    | payload rotation error ``log(R_d Rᵀ)`` / 0.2 rad (world)         |
-    | 6:12       | 6    | payload twist ``(ṗ, ω)`` (m/s, rad/s, world)                     |
-    | 12:15      | 3    | own cable direction in the payload frame                         |
-    | 15:18      | 3    | own attachment point ``b_i^L`` / 0.2 m (which drone it is)       |
-    | 18:22      | 4    | own tension: commanded, measured (both ``(t − t_m)/h``), lower   |
-    |            |      | and upper margins ``/h``; ``t_m``, ``h`` = middle, half range    |
-    | 22:25      | 3    | task goal (below)                                                |
-    | 25:28      | 3    | own smoothed internal-motion rate (action frame) / max_rate      |
-    | 28:30      | 2    | own last action (the command the rate filter follows)            |
-    | 30:30+3k   | 3k   | positions of the k nearest drones relative to this one, payload  |
-    |            |      | frame, / 1 m, nearest first                                      |
+    {observation_table}
 
     Goal entries: ``balance`` and ``formation``: ``(target radius, radius − target,
     0)`` in m; ``gap``: ``(window_x − p_x, window half width, team half extent)`` in m,
@@ -169,17 +157,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     reward (:func:`rcdpr_env.envs.rewards.terms_from_info` collects them). Weights are
     in ``reward_weights`` (``configs/tasks/*.yaml``).
 
-    | term            | unweighted value (per env step)                                  |
-    |-----------------|------------------------------------------------------------------|
-    | alive           | 1                                                                |
-    | tension_balance | −mean_i ((t_i − t_m)/h)² (commanded tensions)                    |
-    | tension_margin  | −max(0, 1 − min_i margin_i / (0.1 · 2h)) (margin to either bound)|
-    | formation       | −formation error / 0.1 m                                         |
-    | separation      | −Σ_pairs max(0, 1 − d_ij / (1.5 · safe distance))                |
-    | cable_clearance | −Σ_pairs max(0, 1 − c_ij / 0.1 m) (cable-cable segment distance) |
-    | tracking        | −(\|p_d − p\| / 0.05 m + \|log(R_d Rᵀ)\| / 0.05 rad)             |
-    | smoothness      | −mean_i \|a_i − a_i,prev\|² (clipped actions)                    |
-    | termination     | −1 on the step that ends the episode early (any reason), else 0  |
+    {reward_table}
 
     Every task's per-step reward is positive for eq. (29) (``formation``: alive 3.0
     against its radius error of about 0.2 m; with alive 1.0 the per-step reward was
@@ -213,16 +191,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     its row below (1–7; 0 otherwise) and
     :func:`rcdpr_env.envs.terminations.termination_reason` names it (``""`` for 0):
 
-    | reason          | condition                                                            |
-    |-----------------|----------------------------------------------------------------------|
-    | unstable        | the simulation blew up (non-finite or runaway state)                 |
-    | cable_slack     | a measured tension below ``slack_tension`` for ``slack_time`` s      |
-    | td_infeasible   | the tension distribution infeasible for ``infeasible_time`` s        |
-    | drone_collision | two drones closer than ``min_drone_distance`` (0: 2 drone radii)     |
-    | wall_collision  | a drone touches a wall of the window (``gap``)                       |
-    | ground_contact  | a drone below its radius or the payload below 0.1 m                  |
-    | payload_error   | payload position error > ``max_position_error`` or rotation error    |
-    |                 | > ``max_rotation_error``                                             |
+    {termination_table}
 
     The first three are checked at every control tick (the step then ends early), the
     others at the end of the step. ``truncated`` is True when the ``TimeLimit`` wrapper
@@ -376,3 +345,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     def close(self) -> None:
         """Release rendering resources (safe to call twice)."""
         self.core.close()
+
+
+if CableTransportEnv.__doc__:  # None under python -OO
+    CableTransportEnv.__doc__ = fill_card(CableTransportEnv.__doc__)

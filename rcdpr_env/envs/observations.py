@@ -52,6 +52,23 @@ OBSERVATION_FIELDS = (
 """The fixed part of an agent's observation, in order: (name, size); the k nearest
 neighbours' relative positions (``neighbours``, 3k) follow."""
 
+OBSERVATION_DOCS = {
+    "payload_pos_err": "payload position error ``p_d − p`` / 0.1 m (world)",
+    "payload_rot_err": "payload rotation error ``log(R_d Rᵀ)`` / 0.2 rad (world)",
+    "payload_twist": "payload twist ``(ṗ, ω)`` (m/s, rad/s, world)",
+    "cable_dir": "own cable direction in the payload frame",
+    "attach_point": "own attachment point ``b_i^L`` / 0.2 m (which drone it is)",
+    "tension": "own tension: commanded, measured (both ``(t − t_m)/h``), lower and upper "
+    "margins ``/h``; ``t_m``, ``h`` = middle, half range",
+    "goal": "task goal (below)",
+    "rate": "own smoothed internal-motion rate (action frame) / max_rate",
+    "last_action": "own last action (the command the rate filter follows)",
+    "neighbours": "positions of the k nearest drones relative to this one, payload frame, "
+    "/ 1 m, nearest first",
+}
+"""What each part of :data:`OBSERVATION_FIELDS` (and ``neighbours``) holds: the env card's
+observation table is built from these (:mod:`rcdpr_env.envs.card`)."""
+
 BASE_SIZE = sum(size for _, size in OBSERVATION_FIELDS)
 
 

@@ -91,6 +91,20 @@ TERMS = {
     "termination": lambda x: -1.0 if x.terminated else 0.0,
 }
 
+TERM_DOCS = {
+    "alive": "1",
+    "tension_balance": "−mean_i ((t_i − t_m)/h)² (commanded tensions)",
+    "tension_margin": "−max(0, 1 − min_i margin_i / (0.1 · 2h)) (margin to either bound)",
+    "formation": "−formation error / 0.1 m",
+    "separation": "−Σ_pairs max(0, 1 − d_ij / (1.5 · safe distance))",
+    "cable_clearance": "−Σ_pairs max(0, 1 − c_ij / 0.1 m) (cable-cable segment distance)",
+    "tracking": "−(\\|p_d − p\\| / 0.05 m + \\|log(R_d Rᵀ)\\| / 0.05 rad)",
+    "smoothness": "−mean_i \\|a_i − a_i,prev\\|² (clipped actions)",
+    "termination": "−1 on the step that ends the episode early (any reason), else 0",
+}
+"""Each term's unweighted value per env step, as :data:`TERMS` computes it: the env card's
+reward table is built from these (:mod:`rcdpr_env.envs.card`)."""
+
 
 def _own_pair_penalty(distances: Array, scale: float) -> Array:
     """Per agent: m/2 × its pairs' penalties (the mean over agents is the pair sum)."""

@@ -21,6 +21,19 @@ TERMINATION_REASONS = (
 )
 """Every reason, in the order of its code (1 for ``unstable`` ... 7; 0 means none)."""
 
+REASON_DOCS = {
+    "unstable": "the simulation blew up (non-finite or runaway state)",
+    "cable_slack": "a measured tension below ``slack_tension`` for ``slack_time`` s",
+    "td_infeasible": "the tension distribution infeasible for ``infeasible_time`` s",
+    "drone_collision": "two drones closer than ``min_drone_distance`` (0: 2 drone radii)",
+    "wall_collision": "a drone touches a wall of the window (``gap``)",
+    "ground_contact": "a drone below its radius or the payload below 0.1 m",
+    "payload_error": "payload position error > ``max_position_error`` or rotation error "
+    "> ``max_rotation_error``",
+}
+"""When each reason ends an episode: the env card's termination table is built from
+these (:mod:`rcdpr_env.envs.card`)."""
+
 
 def termination_code(reason: str | None) -> int:
     """Integer code of a reason: 0 for none, else its place in the tuple plus 1."""

@@ -5,6 +5,7 @@ oracle, random-action robustness, bad actions, overrides, rendering and terminat
 from __future__ import annotations
 
 import os
+import re
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -25,11 +26,12 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 import rcdpr_env
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv
+from rcdpr_env.envs.card import fill_card
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.observations import OBS_LIMIT
-from rcdpr_env.envs.rewards import TERMS, terms_from_info
+from rcdpr_env.envs.observations import OBS_LIMIT, OBSERVATION_DOCS, OBSERVATION_FIELDS
+from rcdpr_env.envs.rewards import TERM_DOCS, TERMS, terms_from_info
+from rcdpr_env.envs.terminations import REASON_DOCS, termination_reason
 from rcdpr_env.envs.terminations import TERMINATION_REASONS as CORE_REASONS
-from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_env.sim.loop import ClosedLoop
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
@@ -185,6 +187,16 @@ def test_determinism_with_every_random_source(task: str) -> None:
 
 
 # ---------------------------------------------------------------------- env card
+def test_every_card_table_row_has_its_description_beside_the_code() -> None:
+    """The card's tables are generated (rcdpr_env.envs.card): each description dict names
+    exactly what the code defines, so a new term, reason or part cannot go undocumented."""
+    assert set(TERM_DOCS) == set(TERMS)
+    assert set(REASON_DOCS) == set(CORE_REASONS)
+    assert set(OBSERVATION_DOCS) == {name for name, _ in OBSERVATION_FIELDS} | {"neighbours"}
+    with pytest.raises(ValueError, match=re.escape("no {reward_table} marker")):
+        fill_card("    {observation_table}\n")
+
+
 def test_env_card_tables_list_every_reason_and_term_in_code_order() -> None:
     """The card's termination table rows are the code's reasons, in the order of their
     ``termination_code`` (row k has code k); its reward table rows are the code's terms."""
