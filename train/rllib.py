@@ -93,11 +93,11 @@ def _team(cfg: TrainConfig) -> tuple[int, int]:
         env.close()
 
 
-def algorithm_config(cfg: TrainConfig) -> PPOConfig:
-    """RLlib's PPO config for ``cfg`` (see the module docstring for the mapping)."""
+def algorithm_config(cfg: TrainConfig, num_drones: int, obs_dim: int) -> PPOConfig:
+    """RLlib's PPO config for ``cfg`` and its team (see the module docstring for the
+    mapping)."""
     settings = {**DEFAULT_PPO, **dict(cfg.ppo)}
     policy_kwargs = dict(settings.get("policy_kwargs") or {})
-    num_drones, obs_dim = _team(cfg)
     central = cfg.algo == "mappo"
     module = RLModuleSpec(
         module_class=ActorCriticModule,
@@ -297,14 +297,26 @@ def _describe_nodes(algo: Algorithm) -> list[str]:
     )
 
 
+def _prepare(cfg: TrainConfig) -> tuple[PPOConfig, int]:
+    """The algorithm config and the team size, from one env built to read the team (bad
+    settings fail here, before anything is written)."""
+    num_drones, obs_dim = _team(cfg)
+    return algorithm_config(cfg, num_drones, obs_dim), num_drones
+
+
 def _run(
-    cfg: TrainConfig, run_dir: Path, address: str | None, checkpoint: Path | None, step: int
+    cfg: TrainConfig,
+    run_dir: Path,
+    address: str | None,
+    checkpoint: Path | None,
+    step: int,
+    prepared: tuple[PPOConfig, int] | None = None,
 ) -> bool:
+    config, num_drones = prepared or _prepare(cfg)
     started = _connect(address)
     try:
-        algo = algorithm_config(cfg).build_algo()
+        algo = config.build_algo()
         try:
-            num_drones, _ = _team(cfg)
             if checkpoint is not None:
                 algo.restore_from_path(str(checkpoint.resolve()))
                 if _env_steps(algo) * num_drones != step:  # the checkpoint's own count rules
@@ -328,12 +340,12 @@ def _run(
 def train(cfg: TrainConfig, run_dir: Path, address: str | None = None) -> bool:
     """Start a new RLlib run in ``run_dir`` (a new or empty folder)."""
     check_new_run_dir(run_dir)
-    algorithm_config(cfg)  # bad settings fail before anything is written
+    prepared = _prepare(cfg)  # bad settings fail before anything is written
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(
         run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
     )
-    return _run(cfg, run_dir, address, None, 0)
+    return _run(cfg, run_dir, address, None, 0, prepared)
 
 
 def resume(run_dir: Path, address: str | None = None) -> bool:

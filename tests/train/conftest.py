@@ -26,6 +26,7 @@ from tests.train.train_cli_testlib import (
     cli_env,
     describe,
     run_cli,
+    tiny_demo,
 )
 
 
@@ -33,19 +34,7 @@ from tests.train.train_cli_testlib import (
 def shared_run(tmp_path_factory: pytest.TempPathFactory) -> Run:
     """``demo`` (shared policy, balance, 8 drones) for 1024 slots, a checkpoint every 256."""
     run_dir = tmp_path_factory.mktemp("shared") / "shared-run"
-    result = run_cli(
-        "train",
-        "--config",
-        "demo",
-        "--run-dir",
-        run_dir,
-        "--no-progress",
-        *TINY,
-        "-o",
-        f"total_timesteps={SHARED_STEPS}",
-        "-o",
-        "checkpoint_every=256",
-    )
+    result = run_cli(*tiny_demo(run_dir, SHARED_STEPS))
     assert_ok(result)
     return Run(run_dir, result)
 

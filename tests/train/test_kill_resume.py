@@ -21,12 +21,12 @@ from rcdpr_agents.learned import LearnedPolicy
 from tests.train.train_cli_testlib import (
     REPO,
     TIMEOUT_S,
-    TINY,
     assert_ok,
     cli_command,
     cli_env,
     latest,
     run_in_repo,
+    tiny_demo,
 )
 
 TARGET = 1024  # drone slots: 128 env steps of 8 drones
@@ -72,19 +72,7 @@ def _next(start: list[str], resume: list[str], run_dir: Path) -> list[str]:
 @pytest.mark.slow
 def test_sigkill_during_saves_then_resume_completes(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
-    start = cli_command(
-        "train",
-        "--config",
-        "demo",
-        "--run-dir",
-        run_dir,
-        "--no-progress",
-        *TINY,
-        "-o",
-        f"total_timesteps={TARGET}",
-        "-o",
-        "checkpoint_every=256",
-    )
+    start = cli_command(*tiny_demo(run_dir, TARGET))
     resume = cli_command("train", "--resume", run_dir, "--no-progress")
     kills = 0
     # A kill while the config itself is written leaves no run to resume: the same command

@@ -53,6 +53,23 @@ TINY = (
 """Overrides that make any training config a run of seconds (add total_timesteps)."""
 
 
+def tiny_demo(run_dir: Path, total: int, checkpoint_every: int = 256) -> tuple[Any, ...]:
+    """``train`` arguments: the ``demo`` config made tiny, ``total`` drone slots."""
+    return (
+        "train",
+        "--config",
+        "demo",
+        "--run-dir",
+        run_dir,
+        "--no-progress",
+        *TINY,
+        "-o",
+        f"total_timesteps={total}",
+        "-o",
+        f"checkpoint_every={checkpoint_every}",
+    )
+
+
 def cli_env() -> dict[str, str]:
     """The environment of every CLI subprocess: headless rendering (run from the repo root,
     so ``-m rcdpr_train.cli`` imports this checkout)."""
