@@ -19,7 +19,6 @@ from tests.train.train_cli_testlib import (
     SHARED_STEPS,
     SINGLE_STEPS,
     TIMEOUT_S,
-    TINY,
     Run,
     assert_ok,
     cli_command,
@@ -91,19 +90,7 @@ def interrupted_run(tmp_path_factory: pytest.TempPathFactory) -> Run:
     """``demo`` aiming at 4096 slots, interrupted (SIGINT, i.e. Ctrl-C) once its first
     checkpoint and first progress.csv row exist."""
     run_dir = tmp_path_factory.mktemp("interrupted") / "interrupted-run"
-    command = cli_command(
-        "train",
-        "--config",
-        "demo",
-        "--run-dir",
-        run_dir,
-        "--no-progress",
-        *TINY,
-        "-o",
-        f"total_timesteps={INTERRUPT_TARGET}",
-        "-o",
-        "checkpoint_every=256",
-    )
+    command = cli_command(*tiny_demo(run_dir, INTERRUPT_TARGET))
     proc = subprocess.Popen(
         command,
         cwd=REPO,
