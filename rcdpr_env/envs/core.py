@@ -31,9 +31,10 @@ from rcdpr_env.envs.rewards import TERMS, RewardInputs, agent_rewards, info_key,
 from rcdpr_env.envs.scenes import formation_radius, make_scene
 from rcdpr_env.envs.tasks import TaskConfig, make_task_config
 from rcdpr_env.envs.terminations import termination_code
-from rcdpr_env.sim.loop import ClosedLoop, TickOutput
+from rcdpr_env.sim.loop import ClosedLoop, TickOutput, TickPlan
 from rcdpr_env.sim.model import GeometryError, check_geometry
-from rcdpr_env.sim.references import HoldReference
+from rcdpr_env.sim.native import mj_step_function
+from rcdpr_env.sim.references import HoldReference, PayloadReference, sample_stacked
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FilteredRates
 
@@ -72,6 +73,7 @@ class StepMeasures:
     rotation_error_vector: Array  # log(R_d Rᵀ) (rad, world)
     rotation_error: float  # its norm
     drone_distances: Array  # (m, m), inf on the diagonal
+    cable_distances: Array  # (m, m) between cable segments (all inf unless priced)
     formation_error: float
 
 
@@ -160,6 +162,18 @@ class TransportCore:
         self.loop = ClosedLoop(
             sys_cfg, HoldReference(start), self.rates, Simulator(sys_cfg, self.scene.add_obstacles)
         )
+        self.compiled_ticks = (
+            sys_cfg.backend == "numba"
+            and sys_cfg.drone_controller == "geometric"
+            and sys_cfg.cable_model == "slack"
+            and mj_step_function() is not None
+        )
+        """Whether a step's ticks run in one compiled call (:meth:`step_ticks`); set it
+        False to tick in Python, the reference path (the same trajectory, tested)."""
+        self.compiled_readout = sys_cfg.backend == "numba"
+        """Whether :meth:`finish_step` reads the step out in one compiled call
+        (:mod:`rcdpr_env.envs.step_kernels`); False for the numpy reference."""
+        self.attach_local = np.asarray(sys_cfg.attach_points, dtype=float)
         self.weights = dict(self.task.reward_weights)
         self.safe_distance = self.task.termination.min_drone_distance or 2 * sys_cfg.drone.radius
         self._rng = np.random.default_rng()
@@ -213,8 +227,8 @@ class TransportCore:
         self.loop.reset()
         self.rates.reset()
         self.last = self.loop.readout()
-        measures = self._measures(self.last)
-        obs = self._observe(self.last, self.previous_action, measures)
+        measures, obs, _, _ = self._readout(self.last, self.previous_action)
+        obs = self._add_noise(obs)
         self.last_obs = obs
         return obs, self._info(self.last, dict.fromkeys(TERMS, 0.0), None, measures)
 
@@ -260,6 +274,20 @@ class TransportCore:
         n = self.loop.n_ref
         if self.task.action_frame == "payload":
             n = n @ self.loop.reference_now().rotation
+        if self.compiled_readout:
+            from rcdpr_env.envs.step_kernels import target_rates
+
+            task = self.task
+            return target_rates(
+                np.ascontiguousarray(n),
+                actions,
+                task.action_mode == "offset",
+                self.rest_polar,
+                self.rest_azimuth,
+                task.max_offset,
+                task.offset_gain,
+                task.max_rate,
+            )
         if self.task.action_mode == "offset":
             return self._offset_rates(n, actions)
         u, v = tangent_basis(n)
@@ -294,6 +322,14 @@ class TransportCore:
     def step(self, actions: Any) -> StepOutcome:
         """Advance one env step with ``(m, 2)`` actions."""
         applied = self.begin_step(actions)
+        return self.finish_step(*self.step_ticks(), applied)
+
+    def step_ticks(self) -> tuple[TickOutput, str | None]:
+        """The step's control ticks, up to the first with a :meth:`tick_reason`: the last
+        tick's output and the reason. In one compiled call where :attr:`compiled_ticks`
+        allows (no GIL held: the batched vector env runs several cores' on threads)."""
+        if self.compiled_ticks:
+            return self._compiled_ticks()
         out, reason = self.last, None
         for _ in range(self.task.control_ticks_per_step):
             out = self.loop.tick()
@@ -301,7 +337,73 @@ class TransportCore:
             if reason is not None:
                 break
         assert out is not None
-        return self.finish_step(out, reason, applied)
+        return out, reason
+
+    def _compiled_ticks(self) -> tuple[TickOutput, str | None]:
+        """:meth:`step_ticks` by :func:`rcdpr_env.envs.compiled_step.run_ticks`."""
+        from rcdpr_env.envs.compiled_step import TICK_REASONS, run_ticks
+
+        loop, rates, term = self.loop, self.rates, self.task.termination
+        sim, fast = loop.sim, loop.fast
+        native = sim.native
+        substeps, physics_dt = self.system.timing.substeps, sim.model.opt.timestep
+        times, t = [], sim.time
+        for _ in range(self.task.control_ticks_per_step):  # the ticks' clock, as MuJoCo sums it
+            times.append(t)
+            for _ in range(substeps):
+                t += physics_dt
+        ref_pos, ref_rot, ref_vel, ref_acc = sample_stacked(loop.reference, times)
+        lam, t_relax = loop.td_warm_start
+        watch = np.array(
+            [
+                term.slack_tension,
+                term.slack_time,
+                term.infeasible_time,
+                self.slack_time,
+                self.infeasible_time,
+            ]
+        )
+        payload_qv, drone_q, drone_v = loop.state_index()
+        done, code, raw, omega_n, omega_n_dot, n_used, rate, rate_dot, stable = run_ticks(
+            mj_step_function(),
+            native.model_address,
+            native.data_address,
+            native.qpos,
+            native.qvel,
+            native.ctrl,
+            native.sensordata,
+            native.warnings,
+            native.badqacc,
+            native.thrust_actuators,
+            native.torque_actuators,
+            native.tension_sensors,
+            payload_qv,
+            drone_q,
+            drone_v,
+            substeps,
+            ref_pos,
+            ref_rot,
+            ref_vel,
+            ref_acc,
+            rates.rate,
+            rates.rate_dot,
+            rates.target,
+            rates.natural_freq,
+            rates.frame == "payload",
+            np.ascontiguousarray(loop.n_ref, dtype=float),
+            self.control_dt,
+            fast.constants,
+            lam,
+            t_relax,
+            watch,
+        )
+        rates.rate, rates.rate_dot = rate, rate_dot
+        self.slack_time, self.infeasible_time = float(watch[3]), float(watch[4])
+        last = done - 1
+        reference = PayloadReference(ref_pos[last], ref_rot[last], ref_vel[last], ref_acc[last])
+        plan = TickPlan(times[last], reference, omega_n, omega_n_dot)
+        out = loop.adopt_tick(plan, fast.result._make(raw), n_used, bool(stable))
+        return out, TICK_REASONS.get(int(code))
 
     def begin_step(self, actions: Any) -> Array:
         """Validate ``(m, 2)`` actions and command the rates; the validated actions.
@@ -318,17 +420,17 @@ class TransportCore:
 
     def finish_step(self, out: TickOutput, reason: str | None, actions: Array) -> StepOutcome:
         """Observations, rewards and the termination reason after the step's last tick."""
-        measures = self._measures(out)
+        measures, obs, values, own = self._readout(out, actions)
         if reason == "unstable":
             obs = self.last_obs.copy()
         else:
-            obs = self._observe(out, actions, measures)
+            obs = self._add_noise(obs)
             reason = reason or self._state_reason(out, measures)
         inputs = self._reward_inputs(out, actions, measures, reason is not None)
-        terms = reward_terms(inputs, self.weights)
+        terms = reward_terms(inputs, self.weights, values)
         reward = float(sum(terms.values()))
         if self.task.agent_reward == "local":
-            per_agent = agent_rewards(inputs, self.weights, terms)
+            per_agent = agent_rewards(inputs, self.weights, terms, own)
         else:
             per_agent = np.full(self.num_agents, reward)
         self.previous_action = actions
@@ -336,6 +438,60 @@ class TransportCore:
         info = self._info(out, terms, reason, measures)
         info["agent_rewards"] = per_agent
         return StepOutcome(obs, reward, reason is not None, info)
+
+    def _readout(
+        self, out: TickOutput, actions: Array
+    ) -> tuple[StepMeasures, NDArray[np.float32], dict[str, float], dict[str, Array]]:
+        """Measures, noise-free observations and the reward values precomputed with them
+        (unweighted, team and per agent; none on the numpy path, where the reward
+        functions compute them)."""
+        if self.compiled_readout:
+            return self._compiled_readout(out, actions)
+        measures = self._measures(out)
+        return measures, self._observe(out, actions, measures), {}, {}
+
+    def _compiled_readout(
+        self, out: TickOutput, actions: Array
+    ) -> tuple[StepMeasures, NDArray[np.float32], dict[str, float], dict[str, Array]]:
+        """Measures, observations (noise-free), unweighted team and per-agent reward
+        values in one :func:`rcdpr_env.envs.step_kernels.step_readout` call."""
+        from rcdpr_env.envs.step_kernels import OWN_VALUES, READ_VALUES, step_readout
+
+        payload, drones, tension = out.payload, out.drones, self.system.tension
+        cables = self._cable_distances(out)
+        obs, pos_err, rot_err, rot_norm, distances, values, *own_values = step_readout(
+            out.reference.position,
+            out.reference.rotation,
+            payload.position,
+            payload.rotation,
+            payload.twist,
+            out.cable_dirs,
+            self.attach_local,
+            out.tension.tensions,
+            out.tension_meas,
+            tension.t_min,
+            tension.t_max,
+            self.scene.goal_vector(out.time, payload.position, drones.position),
+            self.rates.rate,
+            self.task.max_rate,
+            drones.position,
+            actions,
+            self.previous_action,
+            self.task.neighbours,
+            self.safe_distance,
+            cables,
+        )
+        measures = StepMeasures(
+            position_error=float(pos_err),
+            rotation_error_vector=rot_err,
+            rotation_error=float(rot_norm),
+            drone_distances=distances,
+            cable_distances=cables,
+            formation_error=self.scene.formation_error(out.time, payload.position, drones.position),
+        )
+        own = dict(zip(OWN_VALUES, own_values, strict=True))
+        team = dict(zip(READ_VALUES, values.tolist(), strict=True))
+        return measures, obs.astype(np.float32), team, own
 
     def _measures(self, out: TickOutput) -> StepMeasures:
         pos = out.drones.position
@@ -345,6 +501,7 @@ class TransportCore:
             rotation_error_vector=rot_err,
             rotation_error=float(np.linalg.norm(rot_err)),
             drone_distances=self._drone_distances(pos),
+            cable_distances=self._cable_distances(out),
             formation_error=self.scene.formation_error(out.time, out.payload.position, pos),
         )
 
@@ -395,9 +552,13 @@ class TransportCore:
         np.fill_diagonal(d, np.inf)
         return d
 
-    def _cable_segments(self, out: TickOutput) -> tuple[Array, Array]:
+    def _cable_distances(self, out: TickOutput) -> Array:
+        """Distances between the cable segments where ``cable_clearance`` prices them
+        (all inf otherwise: the term is then 0 and not worth the cost)."""
+        if not self.weights.get("cable_clearance", 0.0) > 0:
+            return np.full((self.num_agents,) * 2, np.inf)
         attach = out.drones.position - out.cable_dists[:, None] * out.cable_dirs
-        return attach, out.drones.position
+        return segment_distances(attach, out.drones.position)
 
     def _observe(
         self, out: TickOutput, last_action: Array, measures: StepMeasures
@@ -409,7 +570,7 @@ class TransportCore:
             payload_rot_err=measures.rotation_error_vector,
             payload_twist=out.payload.twist,
             cable_dirs=out.cable_dirs,
-            attach_local=np.asarray(self.system.attach_points),
+            attach_local=self.attach_local,
             tension_cmd=out.tension.tensions,
             tension_meas=out.tension_meas,
             t_min=self.system.tension.t_min,
@@ -421,7 +582,10 @@ class TransportCore:
             drone_distances=measures.drone_distances,
             last_action=last_action,
         )
-        obs = build_observations(x, self.task.neighbours)
+        return build_observations(x, self.task.neighbours)
+
+    def _add_noise(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Observation noise (``observation_noise_std``), clipped to the Box."""
         if self.task.observation_noise_std > 0:
             noise = self._rng.normal(0.0, self.task.observation_noise_std, obs.shape)
             obs = np.clip(obs + noise, -10.0, 10.0).astype(np.float32)
@@ -430,12 +594,6 @@ class TransportCore:
     def _reward_inputs(
         self, out: TickOutput, action: Array, measures: StepMeasures, terminated: bool
     ) -> RewardInputs:
-        needs_cables = self.weights.get("cable_clearance", 0.0) > 0
-        cables = (
-            segment_distances(*self._cable_segments(out))
-            if needs_cables
-            else np.full((self.num_agents,) * 2, np.inf)
-        )
         return RewardInputs(
             tension_cmd=out.tension.tensions,
             t_min=self.system.tension.t_min,
@@ -443,7 +601,7 @@ class TransportCore:
             formation_error=measures.formation_error,
             drone_distances=measures.drone_distances,
             safe_distance=self.safe_distance,
-            cable_distances=cables,
+            cable_distances=measures.cable_distances,
             position_error=measures.position_error,
             rotation_error=measures.rotation_error,
             action=action,

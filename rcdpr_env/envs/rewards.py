@@ -124,19 +124,26 @@ AGENT_TERMS = {
 """Unweighted per-agent values of the terms that split over agents (mean = team term)."""
 
 
-def agent_rewards(x: RewardInputs, weights: dict[str, float], terms: dict[str, float]) -> Array:
+def agent_rewards(
+    x: RewardInputs,
+    weights: dict[str, float],
+    terms: dict[str, float],
+    values: Mapping[str, Array] | None = None,
+) -> Array:
     """Per-agent rewards ``(m,)``: own share of each splittable term, the rest shared.
 
     ``terms`` are the team's weighted terms (:func:`reward_terms`); the mean of the
-    result is their sum.
+    result is their sum. ``values`` may hold unweighted per-agent terms computed
+    elsewhere (the compiled readout), used in place of :data:`AGENT_TERMS`'s functions.
     """
     m = x.tension_cmd.shape[0]
+    given = values or {}
     shared = sum(v for name, v in terms.items() if name not in AGENT_TERMS)
     out = np.full(m, float(shared))
     for name, term in AGENT_TERMS.items():
         weight = float(weights.get(name, 0.0))
         if weight:
-            out += weight * term(x)
+            out += weight * (given[name] if name in given else term(x))
     return out
 
 
@@ -154,10 +161,18 @@ def terms_from_info(info: Mapping[str, Any]) -> dict[str, float]:
     return {name: float(info[info_key(name)]) for name in TERMS}
 
 
-def reward_terms(x: RewardInputs, weights: dict[str, float]) -> dict[str, float]:
-    """Weighted value of every term (weight 0 terms included, as 0.0)."""
+def reward_terms(
+    x: RewardInputs, weights: dict[str, float], values: Mapping[str, float] | None = None
+) -> dict[str, float]:
+    """Weighted value of every term (weight 0 terms included, as 0.0). ``values`` may
+    hold unweighted terms computed elsewhere (the compiled readout), used in place of
+    :data:`TERMS`'s functions."""
+    given = values or {}
     out = {}
     for name, term in TERMS.items():
         weight = float(weights.get(name, 0.0))
-        out[name] = weight * term(x) if weight else 0.0
+        if weight:
+            out[name] = weight * (given[name] if name in given else term(x))
+        else:
+            out[name] = 0.0
     return out

@@ -27,12 +27,18 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from rcdpr_env.envs.core import ACTION_DIM, TransportCore, real_actions
+from rcdpr_env.core.geometry import Array
+from rcdpr_env.envs.core import ACTION_DIM, StepOutcome, TransportCore, real_actions
 from rcdpr_env.envs.gym_env import team_spaces
 from rcdpr_env.sim.batch import PhysicsPool, run_ticks
 from rcdpr_env.sim.loop import TickOutput
 
 EnvStep = tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]
+
+
+def _step_core(job: tuple[TransportCore, Array]) -> StepOutcome:
+    core, actions = job
+    return core.step(actions)
 
 
 def _autoreset_mode(mode: str | AutoresetMode) -> AutoresetMode:
@@ -131,23 +137,8 @@ class CableTransportVectorEnv(VectorEnv):
                 self.cores[k].validate(per_env[row])
             except ValueError as exc:
                 raise ValueError(f"env {k}: {exc}") from exc
-        applied = {k: self.cores[k].begin_step(per_env[row]) for row, k in enumerate(indices)}
-        reasons: dict[int, str] = {}
-
-        def stop(row: int, out: TickOutput) -> bool:
-            reason = self.cores[indices[row]].tick_reason(out)
-            if reason is not None:
-                reasons[indices[row]] = reason
-            return reason is not None
-
-        ticks = self.cores[0].task.control_ticks_per_step
-        lasts = run_ticks([self.cores[k].loop for k in indices], ticks, self.pool, stop)
-        outs = dict(zip(indices, lasts, strict=True))
         results: list[EnvStep] = []
-        for k in indices:
-            out = outs[k] or self.cores[k].last
-            assert out is not None
-            step = self.cores[k].finish_step(out, reasons.get(k), applied[k])
+        for k, step in zip(indices, self._step_cores(per_env, indices), strict=True):
             self._elapsed[k] += 1
             limit = self.max_episode_steps
             truncated = limit is not None and bool(self._elapsed[k] >= limit)
@@ -162,6 +153,32 @@ class CableTransportVectorEnv(VectorEnv):
             )
             self._needs_reset[k] = step.terminated or truncated
         return results
+
+    def _step_cores(self, per_env: Array, indices: Sequence[int]) -> list[StepOutcome]:
+        """``TransportCore.step`` of the envs ``indices`` with validated actions. Cores with
+        compiled steps (:attr:`TransportCore.compiled_ticks`) step whole on the pool's
+        threads, which overlap one core's Python with another's compiled ticks; otherwise
+        the ticks go together, one batched controller call per tick."""
+        cores = [self.cores[k] for k in indices]
+        if all(core.compiled_ticks for core in cores):
+            return self.pool.map(_step_core, list(zip(cores, per_env, strict=True)))
+        applied = [core.begin_step(row) for core, row in zip(cores, per_env, strict=True)]
+        reasons: dict[int, str] = {}
+
+        def stop(row: int, out: TickOutput) -> bool:
+            reason = cores[row].tick_reason(out)
+            if reason is not None:
+                reasons[row] = reason
+            return reason is not None
+
+        ticks = cores[0].task.control_ticks_per_step
+        lasts = run_ticks([core.loop for core in cores], ticks, self.pool, stop)
+        outcomes = []
+        for row, (core, last, actions) in enumerate(zip(cores, lasts, applied, strict=True)):
+            out = last or core.last  # None: no tick ran
+            assert out is not None
+            outcomes.append(core.finish_step(out, reasons.get(row), actions))
+        return outcomes
 
     # ------------------------------------------------------------------ Gymnasium vector API
     def reset(

@@ -13,11 +13,15 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from typing import TypeVar
 
 import numpy as np
 
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput, TickPlan
 from rcdpr_env.sim.simulator import Simulator
+
+_Item = TypeVar("_Item")
+_Result = TypeVar("_Result")
 
 
 def default_threads() -> int:
@@ -55,11 +59,28 @@ class PhysicsPool:
                 future.result()
         return [sim.is_stable() for sim in sims]
 
+    def map(self, fn: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Result]:
+        """``[fn(item) for item in items]``, the items split over the threads (each item
+        by one thread, in order). Pays off where ``fn`` spends its time in code that
+        releases the GIL, e.g. the envs' compiled steps."""
+        if self._executor is None or len(items) < 2:
+            return [fn(item) for item in items]
+        chunks = [items[i :: self.num_threads] for i in range(self.num_threads)]
+        futures = [self._executor.submit(_map_all, fn, chunk) for chunk in chunks if chunk]
+        results: list[_Result | None] = [None] * len(items)
+        for i, future in enumerate(futures):
+            results[i :: self.num_threads] = future.result()
+        return results  # type: ignore[return-value]  # every slot is filled
+
     def close(self) -> None:
         """Stop the threads (safe to call twice)."""
         if self._executor is not None:
             self._executor.shutdown(wait=True)
             self._executor = None
+
+
+def _map_all(fn: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Result]:
+    return [fn(item) for item in items]
 
 
 def _advance_all(sims: Sequence[Simulator], substeps: int) -> None:

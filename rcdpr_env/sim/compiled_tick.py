@@ -16,10 +16,14 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 from rcdpr_env.core.control_kernels import control_tick, rotate_directions
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.core.tension_kernels import _matvec
+
+Index = NDArray[np.int64]
+"""Addresses into MuJoCo's arrays."""
 
 
 class TickInputs(NamedTuple):
@@ -108,7 +112,7 @@ def _quat_rotation(q: Array) -> Array:
 
 
 @numba.njit(cache=True)
-def read_state(qpos: Array, qvel: Array, payload_qv: Array, drone_q: Array, drone_v: Array):
+def read_state(qpos: Array, qvel: Array, payload_qv: Index, drone_q: Index, drone_v: Index):
     """Payload and drone states from ``qpos``/``qvel`` (``Simulator.payload_state`` and
     ``drone_states``): ``(pay_pos, pay_rot, pay_twist, drone_pos, drone_vel, drone_rot,
     drone_rate)``, the payload twist world-frame, the drone rates body-frame."""
@@ -136,9 +140,9 @@ def read_state(qpos: Array, qvel: Array, payload_qv: Array, drone_q: Array, dron
 def tick_from_state(
     qpos: Array,
     qvel: Array,
-    payload_qv: Array,
-    drone_q: Array,
-    drone_v: Array,
+    payload_qv: Index,
+    drone_q: Index,
+    drone_v: Index,
     ref_pos: Array,
     ref_rot: Array,
     ref_vel: Array,
@@ -185,9 +189,9 @@ def tick_from_state(
 def tick_batch(
     qpos: Array,
     qvel: Array,
-    payload_qv: Array,
-    drone_q: Array,
-    drone_v: Array,
+    payload_qv: Index,
+    drone_q: Index,
+    drone_v: Index,
     ref_pos: Array,
     ref_rot: Array,
     ref_vel: Array,

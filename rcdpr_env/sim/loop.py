@@ -231,6 +231,13 @@ class ClosedLoop:
             self.n_dot_ref = cross(omega_n, self.n_ref)
         return replace(out, tension_meas=self.sim.measured_tensions(), stable=stable)
 
+    def adopt_tick(self, plan: TickPlan, result: Any, n_ref: Array, stable: bool) -> TickOutput:
+        """Take over a tick that compiled code ran whole (controller and physics steps,
+        ``rcdpr_env.envs.compiled_step``): ``result`` is its ``compiled_tick.TickResult``,
+        ``n_ref`` the ``N_d`` it started from. Leaves the loop as :meth:`tick` would."""
+        self.n_ref = n_ref
+        return self.end_tick(plan, self.wrap_fast(plan, result, measure=False), stable)
+
     def tick(self) -> TickOutput:
         """One control period: compute, actuate, step the physics ``substeps`` times."""
         plan = self.begin_tick()

@@ -28,7 +28,7 @@ import math
 from bisect import bisect_right
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 import numba
 import numpy as np
@@ -97,6 +97,26 @@ class ReferenceSource(Protocol):
     def sample(self, t: float) -> PayloadReference:
         """Reference at time ``t``."""
         ...
+
+
+StackedReferences = tuple[Array, Array, Array, Array]
+"""References at T instants: positions (T, 3), rotations (T, 3, 3), twists (T, 6) and
+accelerations (T, 6)."""
+
+
+def sample_stacked(source: ReferenceSource, times: Sequence[float]) -> StackedReferences:
+    """``source.sample(t)`` for every time, stacked (:data:`StackedReferences`). A source
+    with a ``sample_stacked`` method of its own (a compiled one) answers in one call."""
+    stacked = getattr(source, "sample_stacked", None)
+    if stacked is not None:
+        return cast(StackedReferences, stacked(times))
+    refs = [source.sample(t) for t in times]
+    return (
+        np.array([r.position for r in refs]),
+        np.array([r.rotation for r in refs]),
+        np.array([r.velocity for r in refs]),
+        np.array([r.acceleration for r in refs]),
+    )
 
 
 # --------------------------------------------------------------------------- #
@@ -307,7 +327,17 @@ class SmoothTrajectory6D:
     def sample(self, t: float) -> PayloadReference:
         """Analytic pose, twist and acceleration at time ``t``."""
         position, rotation, velocity, acceleration = _smooth_trajectory_sample(
-            float(t),
+            float(t), *self._kernel_args()
+        )
+        return PayloadReference(position, rotation, velocity, acceleration)
+
+    def sample_stacked(self, times: Sequence[float]) -> StackedReferences:
+        """:func:`sample_stacked` in one compiled call."""
+        return _smooth_trajectory_stacked(np.asarray(times, dtype=float), self._kernel_args())
+
+    def _kernel_args(self) -> tuple[Array, Array, Array, Array, float, float]:
+        """The trajectory's parameters as the compiled samplers take them."""
+        return (
             self._center,
             self._amplitude,
             self._freq,
@@ -315,7 +345,22 @@ class SmoothTrajectory6D:
             self._ramp_time,
             self._duration,
         )
-        return PayloadReference(position, rotation, velocity, acceleration)
+
+
+@numba.njit(cache=True)
+def _smooth_trajectory_stacked(
+    times: Array, params: tuple[Array, Array, Array, Array, float, float]
+):
+    """:func:`_smooth_trajectory_sample` at every time, stacked (``params``: its arguments
+    after the time)."""
+    T = times.shape[0]
+    position, rotation = np.empty((T, 3)), np.empty((T, 3, 3))
+    velocity, acceleration = np.empty((T, 6)), np.empty((T, 6))
+    for k in range(T):
+        position[k], rotation[k], velocity[k], acceleration[k] = _smooth_trajectory_sample(
+            times[k], *params
+        )
+    return position, rotation, velocity, acceleration
 
 
 @numba.njit(cache=True)

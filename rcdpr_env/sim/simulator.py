@@ -9,9 +9,11 @@ integration: they lag the state by one physics step (docs/model.md §7).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
 from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.control import DroneCommand, DroneStates, PayloadState
@@ -20,6 +22,24 @@ from rcdpr_env.sim.model import ModelIndex, SpecHook, build_model
 
 MAX_SPEED = 50.0
 """Any linear (m/s) or angular (rad/s) speed above this counts as a blow-up."""
+
+
+class NativeHandles(NamedTuple):
+    """What compiled code needs to step this simulator and read it
+    (``rcdpr_env.envs.compiled_step``): the C addresses of ``mjModel``/``mjData``, views of
+    its arrays, the warning counters and the actuator and sensor addresses."""
+
+    model_address: int
+    data_address: int
+    qpos: Array
+    qvel: Array
+    ctrl: Array
+    sensordata: Array
+    warnings: NDArray[np.int32]  # per mjtWarning: how often it was raised since the reset
+    badqacc: int  # index of mjWARN_BADQACC in warnings
+    thrust_actuators: NDArray[np.int64]  # (m,) int64
+    torque_actuators: NDArray[np.int64]  # (m, 3) int64
+    tension_sensors: NDArray[np.int64]  # (m,) int64, sensordata addresses (slack model)
 
 
 class Simulator:
@@ -36,7 +56,37 @@ class Simulator:
         self._drone_v = idx.drone_qvel[:, None] + np.arange(6)
         self._attach_local = np.asarray(cfg.attach_points)
         self._eq_to_cable = {int(e): i for i, e in enumerate(self.index.cable_equalities)}
+        self._native: NativeHandles | None = None
         self.reset()
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle / deep-copy state: without the native handles (a copy has its own
+        ``MjData``; its handles are made on first use)."""
+        return {**self.__dict__, "_native": None}
+
+    @property
+    def native(self) -> NativeHandles:
+        """Handles for compiled stepping; valid while this simulator lives (MuJoCo never
+        moves the arrays of an ``MjData``)."""
+        if self._native is None:
+            self._native = self._native_handles()
+        return self._native
+
+    def _native_handles(self) -> NativeHandles:
+        d, idx = self.data, self.index
+        return NativeHandles(
+            self.model._address,
+            d._address,
+            d.qpos,
+            d.qvel,
+            d.ctrl,
+            d.sensordata,
+            d.warning.number,
+            int(mujoco.mjtWarning.mjWARN_BADQACC),
+            idx.thrust_actuators.astype(np.int64),
+            idx.torque_actuators.astype(np.int64),
+            idx.tension_sensors.astype(np.int64),
+        )
 
     @property
     def time(self) -> float:

@@ -194,3 +194,20 @@ def test_rgb_array_render_gives_one_frame_per_env_like_the_single_env() -> None:
     assert CableTransportVectorEnv(1).render() is None
     env.close()
     single.close()
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+@pytest.mark.parametrize("count", [0, 1, 2, 5])
+def test_pool_map_keeps_the_order_of_the_items(threads: int, count: int) -> None:
+    """Each item's result in its place, whatever the split over threads; every item by
+    exactly one call."""
+    pool = PhysicsPool(threads)
+    calls: list[int] = []
+
+    def square(x: int) -> int:
+        calls.append(x)
+        return x * x
+
+    assert pool.map(square, list(range(count))) == [x * x for x in range(count)]
+    assert sorted(calls) == list(range(count))
+    pool.close()

@@ -36,6 +36,7 @@ from rcdpr_env.sim.references import (
     make_reference,
     rotation_from_rpy,
     rpy_rates_to_world,
+    sample_stacked,
     scripted_joypad,
 )
 
@@ -199,6 +200,22 @@ def test_trajectory_default_phases_not_all_equal():
     r = src.sample(10.0)  # s = 1, all periods equal: q_k / A_k = sin(2 pi + phase_k)
     ratios = (r.position - np.array([0.5, -0.2, 1.5])) / np.array([0.3, 0.2, 0.1])
     assert np.ptp(ratios) > 0.1
+
+
+@pytest.mark.parametrize("infinite", [False, True])
+def test_stacked_samples_are_the_samples(infinite: bool) -> None:
+    """The compiled stacked sampler (the envs' ticks) gives each instant's ``sample``
+    exactly, in the ramps and between them; a source without one is sampled in turn."""
+    times = [0.0, 0.01, 1.234, 3.0, 15.0, 28.5, 30.0, 31.0]
+    sources = [make_traj(duration=math.inf if infinite else 30.0), HoldReference([1.0, 2.0, 3.0])]
+    for source in sources:
+        stacked = sample_stacked(source, times)
+        for k, t in enumerate(times):
+            ref = source.sample(t)
+            for field, values in zip(
+                ("position", "rotation", "velocity", "acceleration"), stacked, strict=True
+            ):
+                np.testing.assert_array_equal(values[k], getattr(ref, field), err_msg=field)
 
 
 def test_trajectory_ramp_is_quintic():

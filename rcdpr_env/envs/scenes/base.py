@@ -23,7 +23,8 @@ from rcdpr_env.validation import ConfigError, number
 
 def formation_radius(payload_pos: Array, drone_pos: Array) -> float:
     """Mean horizontal distance of the drones from the payload origin (m)."""
-    return float(np.linalg.norm(drone_pos[:, :2] - payload_pos[:2], axis=1).mean())
+    d = drone_pos[:, :2] - payload_pos[:2]
+    return float(np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).mean())  # np.linalg.norm's sums
 
 
 def required(spec: Mapping[str, Any], key: str, path: str) -> Any:

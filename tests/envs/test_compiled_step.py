@@ -1,0 +1,177 @@
+"""The compiled env step (controller, ``mj_step`` and tick checks in one call) against
+the Python ticks it replaces: the same trajectory bit for bit, the same reasons."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+
+import mujoco
+import numpy as np
+import pytest
+
+from rcdpr_env.envs.compiled_step import _is_stable
+from rcdpr_env.envs.core import StepOutcome, TransportCore
+from rcdpr_env.envs.terminations import termination_reason
+from rcdpr_env.envs.vector_env import CableTransportVectorEnv
+from rcdpr_env.sim.native import mj_step_function
+from rcdpr_env.sim.simulator import MAX_SPEED, Simulator
+
+from .env_testlib import TASKS
+
+pytestmark = pytest.mark.skipif(
+    mj_step_function() is None, reason="this MuJoCo build ships no loadable C library"
+)
+
+NUMBA = {"system_overrides": ["backend=numba"]}  # also under RCDPR_BACKEND=numpy
+
+NOISY = {
+    "randomize": {"payload_mass": 0.2, "payload_com": 0.002, "cable_length": 0.01},
+    "wind_force_std": 0.3,
+    "action_delay_steps": 1,
+}
+
+
+def pair(task: str, **overrides: object) -> tuple[TransportCore, TransportCore]:
+    """A compiled-step core and a Python-tick core of the same env."""
+    compiled = TransportCore(task, **NUMBA, **overrides)
+    reference = TransportCore(task, **NUMBA, **overrides)
+    assert compiled.compiled_ticks
+    reference.compiled_ticks = False
+    return compiled, reference
+
+
+def assert_same_step(a: StepOutcome, b: StepOutcome) -> None:
+    assert np.array_equal(a.observations, b.observations)
+    assert a.reward == b.reward and a.terminated == b.terminated
+    assert a.info.keys() == b.info.keys()
+    for key in a.info:
+        assert np.array_equal(a.info[key], b.info[key]), key
+
+
+def run_both(task: str, scale: float, steps: int, seed: int, **overrides: object) -> list[str]:
+    """Step both cores with the same random actions through episodes; the reasons seen."""
+    compiled, reference = pair(task, **overrides)
+    rng = np.random.default_rng(seed)
+    reasons = []
+    compiled.reset(np.random.default_rng(seed))
+    reference.reset(np.random.default_rng(seed))
+    for _ in range(steps):
+        actions = rng.uniform(-scale, scale, (compiled.num_agents, 2))
+        a, b = compiled.step(actions), reference.step(actions)
+        assert_same_step(a, b)
+        assert np.array_equal(compiled.data.qpos, reference.data.qpos)
+        assert np.array_equal(compiled.data.qvel, reference.data.qvel)
+        if a.terminated:
+            reasons.append(termination_reason(a.info))
+            compiled.reset(np.random.default_rng(seed + len(reasons)))
+            reference.reset(np.random.default_rng(seed + len(reasons)))
+    return reasons
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_compiled_step_is_the_python_ticks_bit_for_bit(task: str) -> None:
+    """Random actions, small and large: whole episodes and early ends, tick reasons
+    (slack, infeasible) among them, identical in every observation, reward, info entry
+    and MuJoCo state."""
+    reasons = run_both(task, 0.3, 120, seed=1) + run_both(task, 1.0, 150, seed=2)
+    assert reasons  # the large actions end episodes
+
+
+def test_tick_reasons_agree() -> None:
+    """The slack and infeasibility timers run in compiled code: both reasons occur and
+    agree (balance with large rate commands ends in either)."""
+    seen: set[str] = set()
+    for seed in range(3):
+        seen |= set(run_both("balance", 1.0, 120, seed=seed))
+        seen |= set(run_both("formation", 1.0, 120, seed=seed))
+    assert {"cable_slack", "td_infeasible"} <= seen
+
+
+def test_compiled_step_with_every_random_source() -> None:
+    """Randomised physics (a new simulator each reset), wind, delayed actions."""
+    run_both("balance", 0.5, 150, seed=4, **NOISY)
+
+
+def test_offset_and_world_frame_interfaces() -> None:
+    run_both("balance", 0.5, 80, seed=5, action_mode="offset")
+    run_both("formation", 0.5, 80, seed=6, action_frame="world")
+
+
+def test_copies_step_on_their_own_data() -> None:
+    """A pickled or deep-copied core steps its own ``MjData`` (the handles are remade),
+    the same as the original, which is left alone."""
+    core = TransportCore("balance", **NUMBA)
+    core.reset(np.random.default_rng(0))
+    actions = np.full((core.num_agents, 2), 0.2)
+    for _ in range(3):
+        core.step(actions)
+    copies = [pickle.loads(pickle.dumps(core)), copy.deepcopy(core)]
+    before = core.data.qpos.copy()
+    stepped = []
+    for clone in copies:
+        assert clone.loop.sim.native.data_address != core.loop.sim.native.data_address
+        stepped.append(clone.step(actions))
+    assert np.array_equal(core.data.qpos, before)
+    expected = core.step(actions)
+    for outcome in stepped:
+        assert_same_step(outcome, expected)
+
+
+def test_vector_env_compiled_and_batched_ticks_agree() -> None:
+    """The vector env's threaded compiled steps against its batched Python ticks."""
+    envs = [CableTransportVectorEnv(3, "balance", num_threads=2, **NUMBA) for _ in range(2)]
+    for core in envs[1].cores:
+        core.compiled_ticks = False
+    rng = np.random.default_rng(0)
+    for env in envs:
+        env.reset(seed=7)
+    for _ in range(40):
+        actions = rng.uniform(-0.8, 0.8, envs[0].action_space.shape)
+        (obs_a, rew_a, term_a, trunc_a, _), (obs_b, rew_b, term_b, trunc_b, _) = (
+            env.step(actions) for env in envs
+        )
+        assert np.array_equal(obs_a, obs_b) and np.array_equal(rew_a, rew_b)
+        assert np.array_equal(term_a, term_b) and np.array_equal(trunc_a, trunc_b)
+    for env in envs:
+        env.close()
+
+
+@pytest.fixture()
+def sim() -> Simulator:
+    return TransportCore("balance", **NUMBA).loop.sim
+
+
+def compiled_is_stable(sim: Simulator) -> bool:
+    h = sim.native
+    return bool(_is_stable(h.qpos, h.qvel, h.warnings, h.badqacc))
+
+
+def test_stability_check_is_the_simulators(sim: Simulator) -> None:
+    """NaN or inf state, a speed just above or at the limit, a bad-acceleration warning."""
+    assert compiled_is_stable(sim) and sim.is_stable()
+    cases = [
+        ("qvel", 0, MAX_SPEED),
+        ("qvel", 3, -MAX_SPEED * (1 + 1e-12)),
+        ("qvel", 5, np.nan),
+        ("qpos", 2, np.inf),
+        ("qpos", 9, np.nan),
+    ]
+    for field, i, value in cases:
+        array = getattr(sim.data, field)
+        old = array[i]
+        array[i] = value
+        assert compiled_is_stable(sim) == sim.is_stable(), (field, value)
+        array[i] = old
+    sim.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1
+    assert not compiled_is_stable(sim) and not sim.is_stable()
+
+
+def test_numpy_and_rigid_setups_tick_in_python() -> None:
+    """The compiled step needs the compiled controller with the geometric attitude law
+    and tension sensors; other set-ups keep the Python ticks (the numpy backend keeps
+    the numpy readout too)."""
+    numpy_core = TransportCore("balance", system_overrides=["backend=numpy"])
+    assert not numpy_core.compiled_ticks and not numpy_core.compiled_readout
+    rigid = TransportCore("balance", system_overrides=["cable_model=rigid"])
+    assert not rigid.compiled_ticks
