@@ -28,6 +28,7 @@ import rcdpr_env
 from rcdpr_env.envs.core import TransportCore
 
 STEPS = 300
+WARM_UP = 10  # untimed steps first
 PATHS = ("numpy", "numba/py", "numba")
 
 
@@ -57,6 +58,8 @@ def gym_seconds(m: int, path: str) -> tuple[float, float]:
     phys = physics_seconds_per_env_step(env.unwrapped.core)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.2, 0.2, (STEPS, *env.action_space.shape)).astype(np.float32)
+    for action in actions[:WARM_UP]:  # the first calls load the compiled code
+        env.step(action)
     start = time.perf_counter()
     for action in actions:
         _, _, terminated, truncated, _ = env.step(action)
@@ -79,6 +82,8 @@ def parallel_seconds(m: int, path: str) -> float:
     sequence = [
         {a: rng.uniform(-0.2, 0.2, 2).astype(np.float32) for a in agents} for _ in range(STEPS)
     ]
+    for actions in sequence[:WARM_UP]:
+        penv.step(actions)
     start = time.perf_counter()
     for actions in sequence:
         penv.step(actions)
