@@ -34,7 +34,12 @@ from rcdpr_env.envs.terminations import termination_code
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput, TickPlan
 from rcdpr_env.sim.model import GeometryError, check_geometry
 from rcdpr_env.sim.native import mj_step_function
-from rcdpr_env.sim.references import HoldReference, PayloadReference, sample_stacked
+from rcdpr_env.sim.references import (
+    HoldReference,
+    PayloadReference,
+    ReferenceSource,
+    sample_stacked,
+)
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FilteredRates
 
@@ -211,17 +216,24 @@ class TransportCore:
         self.last_obs = np.zeros((m, self.obs_dim), dtype=np.float32)
 
     # ------------------------------------------------------------------ reset
-    def reset(self, rng: np.random.Generator) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Start an episode with everything random drawn from ``rng``."""
+    def reset(
+        self, rng: np.random.Generator, reference: ReferenceSource | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode with everything random drawn from ``rng``. ``reference`` (e.g.
+        a pilot's :class:`~rcdpr_env.sim.references.JoypadReference`, starting at rest at
+        the scene's start) replaces the scene's payload reference for the episode."""
         self._rng = rng
         self.loop.reference = self.scene.new_episode(rng)
+        if reference is not None:
+            self.loop.reference = reference
         if any(self.task.randomize.values()):
             physics = self._randomized_system(rng)
             self.loop.sim = Simulator(physics, self.scene.add_obstacles)
             # The cables are measured: the controller plans with their true lengths. The
             # payload's mass, centre of mass and inertia stay the nominal ones it knows.
             self.loop.set_cable_lengths(np.asarray(physics.cable_lengths))
-            self._close_renderer()
+            self._close_renderer()  # both show the old model: they reopen on the new one
+            self._close_viewer()
         self.scene.place_obstacles(self.model)  # this episode's walls (gap)
         self._reset_episode_state()
         self.loop.reset()
@@ -664,9 +676,12 @@ class TransportCore:
             self._renderer.close()
             self._renderer = None
 
-    def close(self) -> None:
-        """Release rendering resources."""
-        self._close_renderer()
+    def _close_viewer(self) -> None:
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+
+    def close(self) -> None:
+        """Release rendering resources."""
+        self._close_renderer()
+        self._close_viewer()

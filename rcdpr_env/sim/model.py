@@ -88,6 +88,84 @@ def _fullinertia(J: Array) -> list[float]:
     return [J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]]
 
 
+COLLISION_GROUP = 3
+"""Geom group of the drones' collision discs: hidden in renders (MuJoCo shows groups 0–2),
+where the arms and rotors of :func:`_add_quadrotor_look` stand for them."""
+
+VISUAL_ONLY = {"contype": 0, "conaffinity": 0, "density": 0.0, "group": 2}
+"""Geom settings of the scenery and decoration: no contacts, no mass (the bodies' inertias
+are explicit), so the physics is that of the model without them."""
+
+
+def _add_surroundings(spec: mujoco.MjSpec) -> None:
+    """Sky, a grid floor, a sun that casts shadows and a fill light."""
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9],
+        rgb2=[0.08, 0.12, 0.22],
+        width=256,
+        height=1536,
+    )
+    spec.add_texture(
+        name="grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.32, 0.34, 0.37],
+        rgb2=[0.27, 0.29, 0.32],
+        width=256,
+        height=256,
+        mark=mujoco.mjtMark.mjMARK_EDGE,
+        markrgb=[0.6, 0.62, 0.65],
+    )
+    floor = spec.add_material(name="grid", texrepeat=[10, 10], reflectance=0.08)
+    floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
+    spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
+    world = spec.worldbody
+    world.add_light(
+        name="sun",
+        pos=[2, -2, 8],
+        dir=[-0.25, 0.25, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        castshadow=True,
+        diffuse=[0.7, 0.7, 0.68],
+    )
+    world.add_light(name="fill", pos=[-3, 3, 5], dir=[0.5, -0.5, -1], diffuse=[0.25, 0.25, 0.3])
+    world.add_geom(
+        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], material="grid"
+    )
+
+
+def _add_quadrotor_look(body: mujoco.MjsBody, radius: float) -> None:
+    """A hub, four arms and four rotor discs inside the drone's collision radius (visual)."""
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.22 * radius, 0.22 * radius, 0.06 * radius],
+        rgba=[0.15, 0.16, 0.18, 1],
+        **VISUAL_ONLY,
+    )
+    reach = 0.7 * radius
+    for k in range(4):
+        angle = np.pi / 4 + k * np.pi / 2
+        tip = [reach * np.cos(angle), reach * np.sin(angle), 0.0]
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0.0, 0.0, 0.0, *tip],
+            size=[0.05 * radius, 0, 0],
+            rgba=[0.2, 0.22, 0.25, 1],
+            **VISUAL_ONLY,
+        )
+        body.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            pos=[tip[0], tip[1], 0.08 * radius],
+            size=[0.28 * radius, 0.01 * radius, 0],
+            rgba=[0.85, 0.3, 0.2, 0.55] if k < 2 else [0.25, 0.5, 0.9, 0.55],  # front red
+            **VISUAL_ONLY,
+        )
+
+
 SpecHook = Callable[[mujoco.MjSpec], None]
 """Adds task elements (e.g. obstacles) to a spec before it is compiled."""
 
@@ -105,15 +183,7 @@ def build_spec(cfg: SystemConfig, extra: SpecHook | None = None) -> mujoco.MjSpe
     spec.visual.global_.offheight = 720
 
     world = spec.worldbody
-    world.add_light(
-        name="sun", pos=[0, 0, 6], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-    )
-    world.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[10, 10, 0.1],
-        rgba=[0.85, 0.85, 0.8, 1],
-    )
+    _add_surroundings(spec)
 
     payload = world.add_body(name="payload", pos=list(cfg.initial_position))
     payload.add_freejoint(name="payload_root")
@@ -159,8 +229,10 @@ def build_spec(cfg: SystemConfig, extra: SpecHook | None = None) -> mujoco.MjSpe
             density=0.0,
             contype=2,
             conaffinity=1,
-            rgba=[0.2, 0.3, 0.8, 1],
+            group=COLLISION_GROUP,
+            rgba=[0.2, 0.3, 0.8, 0.3],
         )
+        _add_quadrotor_look(body, d.radius)
         body.add_site(name=f"drone_{i}_anchor", size=[0.01, 0.01, 0.01])
 
     for i in range(m):

@@ -117,10 +117,13 @@ def run_scenario(
             on_tick(loop, out)
         if not out.stable:
             break
-    return _timeseries(ticks, cfg)
+    return tick_timeseries(ticks, cfg)
 
 
-def _timeseries(ticks: Sequence[TickOutput], cfg: SystemConfig) -> dict[str, Array]:
+def tick_timeseries(ticks: Sequence[TickOutput], cfg: SystemConfig) -> dict[str, Array]:
+    """The ticks as the arrays of `timeseries.npz` (time, poses, tensions, the system's
+    constants), the layout the paper's plots read (`rcdpr_train.plots`)."""
+
     def stack(get: Callable[[TickOutput], Any]) -> Array:
         return np.array([get(o) for o in ticks])
 
