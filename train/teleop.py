@@ -20,6 +20,7 @@ import dataclasses
 import json
 import math
 import queue
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ from rcdpr_agents.baselines import BASELINES, ShrinkBloom, make_baseline
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.gym_env import has_display
 from rcdpr_env.envs.scenes import formation_radius
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_env.envs.terminations import termination_reason
@@ -264,7 +266,8 @@ class TeleopSession:
             self._new_episode()
 
     def hud(self) -> tuple[str, str]:
-        """The heads-up display: a label column and a value column."""
+        """The heads-up display: a label column and a value column (the keys are
+        :data:`KEYS_HELP`)."""
         out, core = self.core.last, self.core
         assert out is not None
         tension = core.system.tension
@@ -282,8 +285,9 @@ class TeleopSession:
         for i, t in enumerate(out.tension_meas):
             labels.append(f"cable {i}")
             values.append(tension_bar(float(t), tension.t_min, tension.t_max))
-        labels += ["", *(keys for keys, _ in KEYS_HELP)]
-        values += [self.message, *(what for _, what in KEYS_HELP)]
+        if self.message:
+            labels.append("")
+            values.append(self.message)
         return "\n".join(labels), "\n".join(values)
 
     # ------------------------------------------------------------------ records
@@ -314,7 +318,7 @@ class TeleopSession:
         atomic_write_text(out_dir / "session.json", json.dumps(record, indent=2) + "\n")
 
 
-def tension_bar(t: float, t_min: float, t_max: float, width: int = 20) -> str:
+def tension_bar(t: float, t_min: float, t_max: float, width: int = 12) -> str:
     """``[#####.......] 3.20 N``: the tension's place in ``[t_min, t_max]``."""
     u = min(max((t - t_min) / (t_max - t_min), 0.0), 1.0)
     filled = round(u * width)
@@ -334,6 +338,45 @@ def replay(session_file: Path, out_dir: Path) -> TeleopSession:
         session.step()
     session.save(out_dir)
     return session
+
+
+class _Overlay:
+    """The HUD text, handed to the viewer from a thread of its own: ``set_texts`` waits for
+    the viewer's next frame (a quarter second with software rendering), and the session
+    must not."""
+
+    def __init__(self, viewer: Any) -> None:
+        self._viewer = viewer
+        self._latest: tuple[str, str] | None = None
+        self._running = True
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def show(self, texts: tuple[str, str]) -> None:
+        self._latest = texts
+
+    def _run(self) -> None:
+        import mujoco
+
+        small = mujoco.mjtFontScale.mjFONTSCALE_100
+        keys = (
+            small,
+            mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
+            "\n".join(k for k, _ in KEYS_HELP),
+            "\n".join(v for _, v in KEYS_HELP),
+        )
+        shown = None
+        while self._running and self._viewer.is_running():
+            latest = self._latest
+            if latest is not None and latest != shown:
+                status = (small, mujoco.mjtGridPos.mjGRID_TOPLEFT, *latest)
+                self._viewer.set_texts([status, keys])
+                shown = latest
+            time.sleep(0.02)
+
+    def close(self) -> None:
+        self._running = False
+        self._thread.join(timeout=5.0)
 
 
 def fly(
@@ -359,18 +402,21 @@ def fly(
     while True:
         core = session.core
         model = core.model
+        before = set(threading.enumerate())
         with mujoco.viewer.launch_passive(
             model, core.data, key_callback=keys.put, show_left_ui=False, show_right_ui=False
         ) as viewer:
+            viewer_threads = set(threading.enumerate()) - before
             viewer.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             viewer.cam.trackbodyid = core.loop.sim.index.payload_body
             viewer.cam.distance, viewer.cam.elevation, viewer.cam.azimuth = 4.0, -15.0, 90.0
             groups = np.array(viewer.opt.geomgroup)
+            hud = _Overlay(viewer)
             clock = time.perf_counter()
             while viewer.is_running() and core.model is model:
                 if duration is not None and session.session_time >= duration:
                     break
-                with viewer.lock():
+                with viewer.lock():  # the viewer's own keys (e.g. its reset) wait
                     while not keys.empty():
                         session.handle_key(keys.get())
                     session.step()
@@ -379,9 +425,8 @@ def fly(
                     model.tendon_rgba[:] = tension_colours(
                         out.tension_meas, tension.t_min, tension.t_max
                     )
-                    viewer.opt.geomgroup[:] = groups  # the viewer's own use of 1-6
-                    left, right = session.hud()
-                    viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, left, right))
+                    viewer.opt.geomgroup[:] = groups  # undo the viewer's own use of 1-6
+                hud.show(session.hud())
                 viewer.sync()
                 if video:
                     renderer = renderer or FrameRenderer(model)
@@ -389,7 +434,10 @@ def fly(
                 if realtime:
                     clock += step_dt
                     time.sleep(max(0.0, clock - time.perf_counter()))
+            hud.close()
             finished = not viewer.is_running() or core.model is model
+        for thread in viewer_threads:  # let its render loop end before anything is freed
+            thread.join(timeout=10.0)
         if finished:  # else the episode's physics was redrawn: reopen on the new model
             break
     if out_dir is not None:
@@ -428,7 +476,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             replay(args.replay, out)
             print(f"rcdpr-teleop: replayed {args.replay} into {out}")
             return 0
-        if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+        if not has_display():
             raise RuntimeError("no display: set DISPLAY (e.g. run under Xvfb) to open the viewer")
         os.environ.setdefault("MUJOCO_GL", "glfw")
         settings = TeleopSettings(

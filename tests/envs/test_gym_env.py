@@ -476,3 +476,27 @@ def test_the_controller_plans_with_the_true_cable_lengths_of_a_randomised_episod
         np.testing.assert_array_equal(core.loop.lengths, true)
         assert core.loop.body.mass == core.system.payload.mass != core.loop.sim.cfg.payload.mass
         assert stats.steps == 400, stats.termination_reason
+
+
+class _StubViewer:
+    """Stands in for MuJoCo's passive viewer (no display needed)."""
+
+    def __init__(self) -> None:
+        self.closed = False
+
+    def close(self) -> None:
+        self.closed = True
+
+
+@pytest.mark.parametrize("randomized", [False, True])
+def test_human_viewer_reopens_on_the_new_model_after_a_randomised_reset(randomized: bool) -> None:
+    """A randomised reset builds a new model: the viewer showing the old one is closed (the
+    next render opens one on the new model); a plain reset keeps the same model and viewer."""
+    core = TransportCore("balance", randomize={"payload_mass": 0.1} if randomized else {})
+    core.reset(np.random.default_rng(0))
+    viewer = _StubViewer()
+    core._viewer = viewer  # what the first human render opened
+    model = core.model
+    core.reset(np.random.default_rng(1))
+    assert viewer.closed == randomized and (core.model is not model) == randomized
+    assert (core._viewer is None) == randomized

@@ -3,6 +3,9 @@ start over, the recording and its replay (:mod:`rcdpr_train.teleop`)."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -157,3 +160,12 @@ def test_tension_bar_and_bad_settings() -> None:
         TeleopSettings(policy="autopilot")
     with pytest.raises(ValueError, match="needs a run folder"):
         TeleopSettings(policy="learned")
+
+
+def test_without_a_display_the_cli_says_so(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    done = subprocess.run(
+        [sys.executable, "-m", "rcdpr_train.teleop", "--duration", "1"],
+        env=env, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert done.returncode == 2 and "no display" in done.stderr

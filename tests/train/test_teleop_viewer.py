@@ -1,0 +1,118 @@
+"""``rcdpr-teleop`` in MuJoCo's viewer on a real X server (Xvfb), driven by synthetic key
+presses (xdotool): the payload moves as commanded, a policy switch takes effect, the HUD
+is on screen, and the recorded session replays bit for bit.
+
+Needs Debian's ``xvfb`` and ``xdotool`` (``.ci/run`` installs them and sets
+``RCDPR_REQUIRE_X=1``, which turns their absence into a failure instead of a skip).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TOOLS = ("Xvfb", "xdotool")
+if not all(shutil.which(tool) for tool in TOOLS):
+    if os.environ.get("RCDPR_REQUIRE_X") == "1":
+        raise RuntimeError(f"RCDPR_REQUIRE_X=1 but {TOOLS} are not all installed")
+    pytest.skip(f"needs {' and '.join(TOOLS)} (apt install xvfb xdotool)", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def display() -> Iterator[str]:
+    """A fresh Xvfb server on the first free display number from :90."""
+    number = next(n for n in range(90, 140) if not Path(f"/tmp/.X11-unix/X{n}").exists())
+    server = subprocess.Popen(
+        ["Xvfb", f":{number}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    socket = Path(f"/tmp/.X11-unix/X{number}")
+    deadline = time.monotonic() + 20
+    while not socket.exists():
+        assert server.poll() is None and time.monotonic() < deadline, "Xvfb did not start"
+        time.sleep(0.1)
+    yield f":{number}"
+    server.terminate()
+    server.wait(timeout=10)
+
+
+def xdotool(display: str, *args: str) -> str:
+    out = subprocess.run(
+        ["xdotool", *args],
+        env={**os.environ, "DISPLAY": display},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    return out.stdout
+
+
+def teleop(display: str, *args: str) -> subprocess.Popen[str]:
+    env = {**os.environ, "DISPLAY": display, "MUJOCO_GL": "glfw"}
+    return subprocess.Popen(
+        [sys.executable, "-m", "rcdpr_train.teleop", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+def test_fly_switch_policy_see_the_hud_and_replay(display: str, tmp_path: Path) -> None:
+    from PIL import ImageGrab
+
+    out = tmp_path / "session"
+    proc = teleop(display, "--duration", "10", "--record", str(out))
+    try:
+        window = xdotool(display, "search", "--sync", "--name", "MuJoCo").split()[0]
+        xdotool(display, "windowfocus", "--sync", window)
+        time.sleep(1.0)
+        xdotool(display, "key", "Right")
+        time.sleep(2.0)
+        xdotool(display, "key", "3", "equal")
+        time.sleep(1.5)
+        shot = np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB"))
+        stdout, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stdout
+
+    record = json.loads((out / "session.json").read_text())
+    events = [event for _, event in record["events"]]
+    assert events == ["move +x", "policy shrink-bloom", "alpha +"]
+    ts = dict(np.load(out / "timeseries.npz"))
+    assert np.all(ts["episode"] == 0)  # the whole session in one episode
+    press, switch = (step for step, _ in record["events"][:2])
+    x = ts["payload_pos"][:, 0]
+    assert x[-1] - x[press - 1] == pytest.approx(0.2 * 0.5, rel=0.15)  # speed × hold
+    assert np.abs(ts["payload_pos"][-1, 1:] - ts["payload_pos"][press - 1, 1:]).max() < 3e-3
+    radius = ts["formation_radius"]
+    assert radius[-1] < radius[switch - 1] - 0.03  # alpha +0.05: the team shrinks
+
+    # The HUD: white text on its dark box in the window's top-left corner (the sky and
+    # the floor behind it hold no white).
+    corner = shot[:420, :620]
+    white = np.all(corner > 200, axis=-1).sum()
+    assert white > 2000, white
+
+    replayed = tmp_path / "replayed"
+    done = subprocess.run(
+        [sys.executable, "-m", "rcdpr_train.teleop", "--replay", str(out / "session.json"),
+         "--record", str(replayed)],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    again = dict(np.load(replayed / "timeseries.npz"))
+    for key in ts:
+        np.testing.assert_array_equal(ts[key], again[key], err_msg=key)
