@@ -398,6 +398,7 @@ def fly(
     frames: list[Array] = []
     renderer: FrameRenderer | None = None
     step_dt = session.core.step_dt
+    max_steps = None if duration is None else round(duration / step_dt)
     tension = session.core.system.tension
     while True:
         core = session.core
@@ -414,7 +415,7 @@ def fly(
             hud = _Overlay(viewer)
             clock = time.perf_counter()
             while viewer.is_running() and core.model is model:
-                if duration is not None and session.session_time >= duration:
+                if max_steps is not None and session.steps >= max_steps:
                     break
                 with viewer.lock():  # the viewer's own keys (e.g. its reset) wait
                     while not keys.empty():

@@ -69,7 +69,7 @@ def teleop(display: str, *args: str) -> subprocess.Popen[str]:
     )
 
 
-def test_fly_switch_policy_see_the_hud_and_replay(display: str, tmp_path: Path) -> None:
+def test_fly_switch_policy_see_the_hud_record_and_replay(display: str, tmp_path: Path) -> None:
     from PIL import ImageGrab
 
     out = tmp_path / "session"
@@ -116,3 +116,18 @@ def test_fly_switch_policy_see_the_hud_and_replay(display: str, tmp_path: Path) 
     again = dict(np.load(replayed / "timeseries.npz"))
     for key in ts:
         np.testing.assert_array_equal(ts[key], again[key], err_msg=key)
+
+
+def test_video_has_a_frame_per_env_step(display: str, tmp_path: Path) -> None:
+    """``--video``: the track camera's frames (software rendering here: a short flight)."""
+    import imageio.v2 as imageio
+
+    proc = teleop(display, "--duration", "1.5", "--record", str(tmp_path), "--video")
+    stdout, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stdout
+    steps = json.loads((tmp_path / "session.json").read_text())["steps"]
+    frames = [
+        frame for frame in imageio.get_reader(tmp_path / "teleop.mp4")
+    ]  # not list(): len is inf
+    assert len(frames) == steps == 30
+    assert np.std(frames[-1]) > 5  # a picture, not a blank
