@@ -126,8 +126,7 @@ def test_video_has_a_frame_per_env_step(display: str, tmp_path: Path) -> None:
     stdout, _ = proc.communicate(timeout=300)
     assert proc.returncode == 0, stdout
     steps = json.loads((tmp_path / "session.json").read_text())["steps"]
-    frames = [
-        frame for frame in imageio.get_reader(tmp_path / "teleop.mp4")
-    ]  # not list(): len is inf
+    with imageio.get_reader(tmp_path / "teleop.mp4") as reader:
+        frames = [frame for frame in reader]  # not list(): the reader's len is inf
     assert len(frames) == steps == 30
     assert np.std(frames[-1]) > 5  # a picture, not a blank
