@@ -119,8 +119,9 @@ def _add_surroundings(spec: mujoco.MjSpec) -> None:
         mark=mujoco.mjtMark.mjMARK_EDGE,
         markrgb=[0.6, 0.62, 0.65],
     )
-    floor = spec.add_material(name="grid", texrepeat=[10, 10], reflectance=0.08)
+    floor = spec.add_material(name="grid", texrepeat=[10, 10])  # no reflection: a second pass
     floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    spec.visual.quality.shadowsize = 1024  # MuJoCo's 4096 doubles a software-rendered frame
     spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
     spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     world = spec.worldbody
