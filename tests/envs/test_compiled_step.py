@@ -4,6 +4,7 @@ the Python ticks it replaces: the same trajectory bit for bit, the same reasons.
 from __future__ import annotations
 
 import copy
+import os
 import pickle
 
 import mujoco
@@ -19,9 +20,15 @@ from rcdpr_env.sim.simulator import MAX_SPEED, Simulator
 
 from .env_testlib import TASKS
 
-pytestmark = pytest.mark.skipif(
-    mj_step_function() is None, reason="this MuJoCo build ships no loadable C library"
-)
+pytestmark = [
+    pytest.mark.skipif(
+        mj_step_function() is None, reason="this MuJoCo build ships no loadable C library"
+    ),
+    pytest.mark.skipif(
+        os.environ.get("RCDPR_BACKEND") == "numpy",
+        reason="the compiled step against the Python one: the compiled pass runs it",
+    ),
+]
 
 NUMBA = {"system_overrides": ["backend=numba"]}  # also under RCDPR_BACKEND=numpy
 
