@@ -163,8 +163,9 @@ class TeleopSettings:
 class TeleopSession:
     """A pilot, the team and its switchable policy: one env step per :meth:`step`."""
 
-    def __init__(self, settings: TeleopSettings) -> None:
+    def __init__(self, settings: TeleopSettings, record: bool = True) -> None:
         self.settings = settings
+        self.record = record  # keep every step's tick (for timeseries / save)
         learned = LearnedPolicy.load(settings.learned) if settings.learned else None
         own = dict(learned.env_overrides) if learned is not None else {}
         task_env = {k: v for k, v in own.items() if k not in ACTION_INTERFACE_KEYS}
@@ -246,8 +247,8 @@ class TeleopSession:
         self._episode_start = self.session_time
         start = np.asarray(self.core.system.initial_position, dtype=float)
         joypad = JoypadReference(start, self.pilot.command, **self._joypad)
-        sim_time = self.core.loop.sim
-        reference = PilotReference(joypad, lambda: sim_time.time, self.core.step_dt)
+        loop = self.core.loop  # its simulator is replaced by a randomised reset: read it late
+        reference = PilotReference(joypad, lambda: loop.sim.time, self.core.step_dt)
         self.obs, _ = self.core.reset(rng, reference=reference)
         self._select(self.policy_name, announce=False)
 
@@ -259,7 +260,8 @@ class TeleopSession:
         self.steps += 1
         self.session_time = self._episode_start + self.core.loop.sim.time
         assert self.core.last is not None
-        self._recorded.append((self._episode_start, self.episode, self.core.last))
+        if self.record:
+            self._recorded.append((self._episode_start, self.episode, self.core.last))
         if outcome.terminated:
             self.message = f"episode ended: {termination_reason(outcome.info)}"
             self.episode += 1
@@ -294,6 +296,8 @@ class TeleopSession:
     def timeseries(self) -> dict[str, Array]:
         """The session's env steps in ``rcdpr-reproduce``'s ``timeseries.npz`` layout, the
         time running on over episodes (``episode`` says which each sample is from)."""
+        if not self._recorded:
+            raise ValueError("nothing recorded: the session runs with record=False or ran no step")
         ticks = [out for _, _, out in self._recorded]
         ts = tick_timeseries(ticks, self.core.system)
         ts["t"] = ts["t"] + np.array([start for start, _, _ in self._recorded])
@@ -488,7 +492,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             policy=args.start,
             learned=args.learned,
         )
-        fly(TeleopSession(settings), args.duration, True, args.record, args.video)
+        session = TeleopSession(settings, record=args.record is not None)
+        fly(session, args.duration, True, args.record, args.video)
     except (ValueError, RuntimeError, OSError) as err:
         print(f"rcdpr-teleop: {err}", file=sys.stderr)
         return 2

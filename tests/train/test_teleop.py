@@ -13,6 +13,7 @@ import pytest
 
 from rcdpr_train.plots import plot_paper_figures
 from rcdpr_train.teleop import (
+    KEY_BACKSPACE,
     KEY_DOWN,
     KEY_EQUAL,
     KEY_PAGE_DOWN,
@@ -151,6 +152,26 @@ def test_recording_replays_bit_for_bit_and_plots(tmp_path: Path) -> None:
         np.testing.assert_array_equal(flown[key], replayed[key], err_msg=key)
     plot_paper_figures(flown, tmp_path / "plots", "teleop")
     assert any((tmp_path / "plots").glob("*.png"))
+
+
+def test_randomised_physics_episodes_fly_on_the_new_model() -> None:
+    """With physics drawn per episode (a new simulator at each reset) the pilot's clock
+    follows the new simulator: a press after a new episode still moves the payload."""
+    session = TeleopSession(TeleopSettings(env={"randomize": {"payload_mass": 0.1}}))
+    run(session, 5)
+    session.handle_key(KEY_BACKSPACE)
+    run(session, 5)
+    start = payload(session)
+    session.handle_key(KEY_RIGHT)
+    run(session, 60)
+    assert payload(session)[0] - start[0] == pytest.approx(0.1, rel=0.15)
+
+
+def test_a_session_without_recording_keeps_nothing() -> None:
+    session = TeleopSession(TeleopSettings(), record=False)
+    run(session, 3)
+    with pytest.raises(ValueError, match="nothing recorded"):
+        session.timeseries()
 
 
 def test_tension_bar_and_bad_settings() -> None:
