@@ -185,7 +185,6 @@ class TeleopSession:
             }
         joypad = load_scenario("paper_experiment").reference
         self._joypad = {key: float(joypad[key]) for key in JOYPAD_KEYS}
-        self.pilot = KeyboardPilot(settings.speed, settings.hold)
         self.events: list[tuple[int, str]] = []  # (step, event) as applied
         self.steps = 0
         self.episode = 0

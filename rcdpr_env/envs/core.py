@@ -176,8 +176,9 @@ class TransportCore:
         """Whether a step's ticks run in one compiled call (:meth:`step_ticks`); set it
         False to tick in Python, the reference path (the same trajectory, tested)."""
         self.compiled_readout = sys_cfg.backend == "numba"
-        """Whether :meth:`finish_step` reads the step out in one compiled call
-        (:mod:`rcdpr_env.envs.step_kernels`); False for the numpy reference."""
+        """Whether the Python around the ticks runs compiled (:mod:`rcdpr_env.envs.step_kernels`:
+        :meth:`target_rates` and :meth:`finish_step`'s readout); False for the numpy
+        reference."""
         self.attach_local = np.asarray(sys_cfg.attach_points, dtype=float)
         self.weights = dict(self.task.reward_weights)
         self.safe_distance = self.task.termination.min_drone_distance or 2 * sys_cfg.drone.radius
@@ -375,7 +376,7 @@ class TransportCore:
                 self.infeasible_time,
             ]
         )
-        payload_qv, drone_q, drone_v = loop.state_index()
+        payload_qv, drone_q, drone_v = loop.addresses
         done, code, raw, omega_n, omega_n_dot, n_used, rate, rate_dot, stable = run_ticks(
             mj_step_function(),
             native.model_address,

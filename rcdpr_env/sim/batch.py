@@ -47,16 +47,7 @@ class PhysicsPool:
 
     def step(self, sims: Sequence[Simulator], substeps: int) -> list[bool]:
         """``sim.step(substeps)`` for every simulator; their stability flags, in order."""
-        if self._executor is None or len(sims) < 2:
-            for sim in sims:
-                sim.advance(substeps)
-        else:
-            chunks = [sims[i :: self.num_threads] for i in range(self.num_threads)]
-            futures = [
-                self._executor.submit(_advance_all, chunk, substeps) for chunk in chunks if chunk
-            ]
-            for future in futures:
-                future.result()
+        self.map(lambda sim: sim.advance(substeps), sims)
         return [sim.is_stable() for sim in sims]
 
     def map(self, fn: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Result]:
@@ -81,11 +72,6 @@ class PhysicsPool:
 
 def _map_all(fn: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Result]:
     return [fn(item) for item in items]
-
-
-def _advance_all(sims: Sequence[Simulator], substeps: int) -> None:
-    for sim in sims:
-        sim.advance(substeps)
 
 
 def _control_and_actuate(

@@ -141,7 +141,9 @@ class ClosedLoop:
         self._fast: FastTick | None = None  # compiled tick and its constants, built on demand
         self._next_dirs: tuple[Array, Array] | None = None
         self._reference_cache: tuple[ReferenceSource, float, PayloadReference] | None = None
-        self._state_index = self.state_index()  # refreshed at reset: the sim may be replaced
+        self.addresses = self.state_index()
+        """:meth:`state_index` of the current simulator (refreshed at reset, since the
+        simulator may be replaced)."""
         if cfg.backend == "numba":
             self._fast_setup()
         self.hover = self.hover_tensions()
@@ -189,7 +191,7 @@ class ClosedLoop:
         reset gives the same trajectory bit for bit, whatever ran before.
         """
         self.solver = self._new_solver()
-        self._state_index = self.state_index()
+        self.addresses = self.state_index()
         self._next_dirs = None
         self._reference_cache = None
         self._fast_lam = np.zeros(self.cfg.num_task_dofs)
@@ -334,7 +336,7 @@ class ClosedLoop:
         return self.fast.inputs(
             self.sim.data.qpos,
             self.sim.data.qvel,
-            *self._state_index,
+            *self.addresses,
             f64(ref.position, dtype=float),
             f64(ref.rotation, dtype=float),
             f64(ref.velocity, dtype=float),
