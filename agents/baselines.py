@@ -332,8 +332,10 @@ SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
     # (t_start, t_end, alpha) in s, s, rad/s.
     # Balance: a mild shrink and bloom back while the payload moves.
     "balance": {"schedule": [(2.0, 6.0, 0.1), (10.0, 14.0, -0.1)], "ramp": 1.0},
-    # Formation: eq. (30) with the closed-loop α = k (r − r_target).
-    "formation": {"radius_gain": 2.0},
+    # Formation: eq. (30) with the closed-loop α = k (r − r_target); k = 4 1/s has the
+    # highest episode reward and the lowest formation error of k in {2, 3, 4, 5, 6} on the
+    # tuning seeds 10000–10009 (docs/learning.md).
+    "formation": {"radius_gain": 4.0},
 }
 """Keyword arguments of :meth:`ShrinkBloom.for_task` per task."""
 

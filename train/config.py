@@ -194,6 +194,7 @@ class TrainConfig:
     ppo: Mapping[str, Any] = field(default_factory=dict)
     sac: Mapping[str, Any] = field(default_factory=dict)
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
+    init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
     engine: str = "sb3"  # sb3 | rllib (rcdpr_train.rllib)
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
@@ -258,6 +259,15 @@ class TrainConfig:
         if self.pretrain and self.algo != "ppo":
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
         check_pretrain(self.pretrain)
+        if self.init_from is not None:
+            if not isinstance(self.init_from, str) or not self.init_from:
+                raise ConfigError(
+                    "train.init_from", f"must be a run folder or .zip path, got {self.init_from!r}"
+                )
+            if self.pretrain:
+                raise ConfigError(
+                    "train.init_from", "one warm start at a time: drop pretrain or init_from"
+                )
 
     def _check_engine(self) -> None:
         """``engine`` and the ``rllib:`` section; what the RLlib engine supports."""
@@ -288,6 +298,7 @@ class TrainConfig:
             "train.normalize_reward": (not self.normalize_reward, "false"),
             "train.eval_episodes": (self.eval_episodes == 0, "0 (evaluate with rcdpr-eval)"),
             "train.pretrain": (not self.pretrain, "empty"),
+            "train.init_from": (self.init_from is None, "unset"),
         }
         for path, (ok, wanted) in needs.items():
             if not ok:

@@ -5,7 +5,9 @@ PPO with a centralised critic (:mod:`rcdpr_agents.mappo`), reads ``ppo:``) the s
 the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
 ``resume(run_dir)`` continues one from its latest checkpoint with the same step count,
 optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
-run refills it). Ctrl-C (KeyboardInterrupt) saves a checkpoint before returning.
+run refills it). ``init_from`` fine-tunes: a new run (its own step count, settings and
+reward normalisation) that starts from another run's weights. Ctrl-C (KeyboardInterrupt)
+saves a checkpoint before returning.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from stable_baselines3.common.logger import (
 )
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from rcdpr_env.config import ConfigError
+from rcdpr_env.config import ConfigError, config_dir
 from rcdpr_train.callbacks import EpisodeInfoLogger, PeriodicCheckpoint, PeriodicEvaluation
 from rcdpr_train.checkpoints import (
     CheckpointError,
@@ -177,6 +179,37 @@ def _learn(
     return completed
 
 
+def initial_weights_path(source: str) -> Path:
+    """The ``model.zip`` that ``init_from`` names: a run folder or a ``.zip``, relative to
+    the working directory or, in a checkout, to the repository (``policies/...``)."""
+    path = Path(source)
+    if not path.is_absolute() and not path.exists():
+        path = config_dir().parent / path
+    model = path / "model.zip" if path.is_dir() else path
+    if not model.is_file():
+        raise ConfigError("train.init_from", f"{source}: no run folder with model.zip, nor a .zip")
+    run_config = model.parent / "config.yaml"
+    if path.is_dir() and run_config.is_file() and load_run_config(model.parent).normalize_obs:
+        raise ConfigError(
+            "train.init_from",
+            f"{source} was trained with normalize_obs: its running statistics would "
+            "start over; fine-tune only runs without observation normalisation",
+        )
+    return model
+
+
+def _load_initial_weights(model: BaseAlgorithm, source: str, device: str) -> None:
+    """Fine-tuning: the policy (and optimiser) weights of ``source`` in a freshly built
+    model, by SB3's ``set_parameters``; the architectures must match exactly."""
+    path = initial_weights_path(source)
+    try:
+        model.set_parameters(str(path), exact_match=True, device=device)
+    except (RuntimeError, ValueError, KeyError) as err:
+        raise ConfigError(
+            "train.init_from", f"{path}: its weights do not fit this model ({err})"
+        ) from None
+
+
 def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
     one holding anything else, which the run's files could overwrite)."""
@@ -203,6 +236,8 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
         except (TypeError, ValueError, AssertionError) as err:
             section = SECTIONS[cfg.algo]
             raise ConfigError(f"train.{section}", f"invalid {cfg.algo} settings ({err})") from None
+        if cfg.init_from is not None:
+            _load_initial_weights(model, cfg.init_from, cfg.device)
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)

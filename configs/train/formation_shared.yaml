@@ -23,6 +23,7 @@ train:
   eval_baselines: [fixed-frame, shrink-bloom]
   pretrain:
     baseline: shrink-bloom
+    baseline_options: {radius_gain: 2.0}  # the gain the shipped run cloned (now 4 by default)
     episodes: 32                      # seeds 20000..20031, disjoint from training and eval
     epochs: 40
     log_std: -2.3

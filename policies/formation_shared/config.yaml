@@ -36,6 +36,8 @@ train:
   sac: {}
   pretrain:
     baseline: shrink-bloom
+    baseline_options:
+      radius_gain: 2.0
     episodes: 32
     epochs: 40
     log_std: -2.3

@@ -25,6 +25,7 @@ from rcdpr_agents import (
     parallel_actions,
     rates_to_actions,
 )
+from rcdpr_agents.baselines import SHRINK_BLOOM_DEFAULTS
 from rcdpr_env.core.geometry import E3, exp_so3, normalize
 from rcdpr_env.envs.core import TransportCore, agent_name
 from rcdpr_env.sim.references import PayloadReference
@@ -155,7 +156,8 @@ def test_shrink_bloom_schedule_and_radius_feedback() -> None:
     fb = ShrinkBloom.for_task("formation")
     fb.reset(core, 2)
     target = core.scene.target_radius(0.0)
-    assert fb.alpha(0.0, core) == pytest.approx(min(0.4, 2.0 * (core.scene.rest_radius - target)))
+    gain = SHRINK_BLOOM_DEFAULTS["formation"]["radius_gain"]
+    assert fb.alpha(0.0, core) == pytest.approx(min(0.4, gain * (core.scene.rest_radius - target)))
     assert fb.alpha(0.0, core) > 0.0
 
 
