@@ -179,17 +179,18 @@ def _learn(
     return completed
 
 
-def initial_weights_path(source: str) -> Path:
+def _initial_weights_path(source: str) -> Path:
     """The ``model.zip`` that ``init_from`` names: a run folder or a ``.zip``, relative to
     the working directory or, in a checkout, to the repository (``policies/...``)."""
+    from rcdpr_agents.learned import read_obs_norm
+
     path = Path(source)
     if not path.is_absolute() and not path.exists():
         path = config_dir().parent / path
     model = path / "model.zip" if path.is_dir() else path
     if not model.is_file():
         raise ConfigError("train.init_from", f"{source}: no run folder with model.zip, nor a .zip")
-    run_config = model.parent / "config.yaml"
-    if path.is_dir() and run_config.is_file() and load_run_config(model.parent).normalize_obs:
+    if path.is_dir() and read_obs_norm(path / "obs_norm.npz") is not None:
         raise ConfigError(
             "train.init_from",
             f"{source} was trained with normalize_obs: its running statistics would "
@@ -201,7 +202,7 @@ def initial_weights_path(source: str) -> Path:
 def _load_initial_weights(model: BaseAlgorithm, source: str, device: str) -> None:
     """Fine-tuning: the policy (and optimiser) weights of ``source`` in a freshly built
     model, by SB3's ``set_parameters``; the architectures must match exactly."""
-    path = initial_weights_path(source)
+    path = _initial_weights_path(source)
     try:
         model.set_parameters(str(path), exact_match=True, device=device)
     except (RuntimeError, ValueError, KeyError) as err:
