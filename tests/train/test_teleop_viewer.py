@@ -58,6 +58,29 @@ def xdotool(display: str, *args: str) -> str:
     return out.stdout
 
 
+def focus_viewer(display: str, timeout: float = 60.0) -> None:
+    """Give MuJoCo's viewer window the keyboard focus.
+
+    The window exists (and has its name) a moment before it is mapped, and focusing an
+    unmapped window is an X error: wait for a viewable window and retry the focus until
+    it takes, within ``timeout``.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        found = subprocess.run(
+            ["xdotool", "search", "--onlyvisible", "--name", "MuJoCo", "windowfocus", "--sync"],
+            env={**os.environ, "DISPLAY": display},
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            check=False,
+        )
+        if found.returncode == 0:
+            return
+        assert time.monotonic() < deadline, f"no focusable viewer window: {found.stderr}"
+        time.sleep(0.2)
+
+
 def teleop(display: str, *args: str) -> subprocess.Popen[str]:
     env = {**os.environ, "DISPLAY": display, "MUJOCO_GL": "glfw"}
     return subprocess.Popen(
@@ -75,8 +98,7 @@ def test_fly_switch_policy_see_the_hud_record_and_replay(display: str, tmp_path:
     out = tmp_path / "session"
     proc = teleop(display, "--duration", "10", "--record", str(out))
     try:
-        window = xdotool(display, "search", "--sync", "--name", "MuJoCo").split()[0]
-        xdotool(display, "windowfocus", "--sync", window)
+        focus_viewer(display)
         time.sleep(1.0)
         xdotool(display, "key", "Right")
         time.sleep(2.0)
