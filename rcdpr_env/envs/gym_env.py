@@ -143,9 +143,11 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     {observation_table}
 
     Goal entries: ``balance`` and ``formation``: ``(target radius, radius − target,
-    0)`` in m; ``gap``: ``(window_x − p_x, window half width, team half extent)`` in m,
-    the half extent being the largest lateral drone distance from the window's centre
-    line plus the drone radius (the team fits when it is below the half width).
+    0)`` in m (``formation`` with ``goal.fine_error_scale: s``: the third entry is
+    ``(radius − target) / s``, a fine view of the radius error); ``gap``:
+    ``(window_x − p_x, window half width, team half extent)`` in m, the half extent
+    being the largest lateral drone distance from the window's centre line plus the
+    drone radius (the team fits when it is below the half width).
     With ``observation_noise_std > 0`` Gaussian noise is added to the scaled entries.
     ``env.unwrapped.observation_structure`` names the parts of a row with their sizes, in
     order (as Gymnasium v5's MuJoCo envs do; the PettingZoo face has the same property).

@@ -24,7 +24,10 @@ from rcdpr_env.validation import ConfigError
 SMOOTH_REFERENCE = {"amplitude_pos", "amplitude_rpy_deg", "period_range", "ramp_time"}
 EXPECTED_KEYS = {
     "balance": (SMOOTH_REFERENCE, set()),
-    "formation": (SMOOTH_REFERENCE, {"radius_range", "changes", "change_every"}),
+    "formation": (
+        SMOOTH_REFERENCE,
+        {"radius_range", "changes", "change_every", "fine_error_scale"},
+    ),
     "gap": (set(REFERENCE_KEYS), set(GOAL_KEYS)),
 }
 
@@ -81,3 +84,35 @@ def test_parsed_records_are_frozen() -> None:
         scene.goal.changes = 3  # type: ignore[misc]
     with pytest.raises(dataclasses.FrozenInstanceError):
         scene.reference.ramp_time = 1.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("scale", [None, 0.01])
+def test_formation_goal_is_target_and_radius_error_fine_entry_optional(scale) -> None:
+    """``(target, radius − target, fine)``, the radius being the drones' mean horizontal
+    distance from the payload (computed here from the positions), ``fine`` the error over
+    ``fine_error_scale`` or 0 without it."""
+    spec = _task_yaml("formation")
+    scene = _scene("formation", spec["reference"], {**spec["goal"], "fine_error_scale": scale})
+    rng = np.random.default_rng(3)
+    scene.new_episode(rng)
+    payload = rng.normal(size=3)
+    drones = payload + rng.normal(size=(8, 3))
+    radius = np.mean([np.hypot(*(d - payload)[:2]) for d in drones])
+    for t in (0.0, 7.0, 12.5):
+        target = scene.targets[int(t // spec["goal"]["change_every"])]
+        goal = scene.goal_vector(t, payload, drones)
+        np.testing.assert_allclose(goal[:2], [target, radius - target], rtol=0, atol=1e-12)
+        fine = 0.0 if scale is None else (radius - target) / scale
+        assert goal[2] == pytest.approx(fine, abs=1e-9)
+
+
+def test_formation_fine_error_reaches_the_observation_clipped() -> None:
+    core = TransportCore("formation", goal={"fine_error_scale": 0.01})
+    core.reset(np.random.default_rng(0))
+    for _ in range(3):
+        obs = core.step(np.zeros((8, 2))).observations
+    coarse, fine = obs[:, 23].astype(float), obs[:, 24].astype(float)
+    np.testing.assert_allclose(fine, np.clip(coarse / 0.01, -10, 10), rtol=1e-5)
+    assert np.abs(coarse).max() > 0.1  # the rest radius, 0.18 m off: the fine entry clips
+    with pytest.raises(ConfigError, match=re.escape("task.goal.fine_error_scale: must be > 0")):
+        TransportCore("formation", goal={"fine_error_scale": 0.0})

@@ -2,7 +2,10 @@
 that jumps to a new random value every ``change_every`` seconds, observed as the goal.
 
 ``configs/tasks/formation.yaml`` gives the reference (as ``balance``) and the goal
-(:class:`FormationGoalParams`).
+(:class:`FormationGoalParams`). The observed goal is ``balance``'s, ``(target radius,
+radius − target, 0)``; with ``fine_error_scale`` set its third entry is the radius error
+again, ``(radius − target) / fine_error_scale`` (clipped, as every entry, to ±10): a
+millimetre-scale view of the error for holding a radius precisely (``docs/learning.md``).
 """
 
 from __future__ import annotations
@@ -27,14 +30,17 @@ class FormationGoalParams:
     radius_range: Array  # m, [low, high]
     changes: int
     change_every: float  # s
+    fine_error_scale: float | None = None  # m per unit of the goal's third entry; None: 0
 
     @classmethod
     def parse(cls, spec: Mapping[str, Any], path: str = "task.goal") -> FormationGoalParams:
-        check_keys(spec, ("radius_range", "changes", "change_every"), path)
+        check_keys(spec, ("radius_range", "changes", "change_every", "fine_error_scale"), path)
+        scale = spec.get("fine_error_scale")
         return cls(
             radius_range=read_vector(spec, "radius_range", 2, path, low=1e-3, ordered=True),
             changes=integer(required(spec, "changes", path), f"{path}.changes", 1),
             change_every=positive(required(spec, "change_every", path), f"{path}.change_every"),
+            fine_error_scale=None if scale is None else positive(scale, f"{path}.fine_error_scale"),
         )
 
 
@@ -55,3 +61,11 @@ class FormationScene(BalanceScene):
         """The target of the current ``change_every`` interval."""
         index = min(int(t // self.goal.change_every), len(self.targets) - 1)
         return float(self.targets[index])
+
+    def goal_vector(self, t: float, payload_pos: Array, drone_pos: Array) -> Array:
+        """``balance``'s goal; the third entry is the scaled radius error when
+        ``fine_error_scale`` is set."""
+        goal = super().goal_vector(t, payload_pos, drone_pos)
+        if self.goal.fine_error_scale is not None:
+            goal[2] = goal[1] / self.goal.fine_error_scale
+        return goal
