@@ -5,7 +5,8 @@ that jumps to a new random value every ``change_every`` seconds, observed as the
 (:class:`FormationGoalParams`). The observed goal is ``balance``'s, ``(target radius,
 radius − target, 0)``; with ``fine_error_scale`` set its third entry is the radius error
 again, ``(radius − target) / fine_error_scale`` (clipped, as every entry, to ±10): a
-millimetre-scale view of the error for holding a radius precisely (``docs/learning.md``).
+millimetre-scale view of the error, an observation option for policies that must hold a
+radius precisely (``docs/learning.md`` reports what it did to the MAPPO recipe: no gain).
 """
 
 from __future__ import annotations
