@@ -46,16 +46,15 @@ def display() -> Iterator[str]:
     server.wait(timeout=10)
 
 
-def xdotool(display: str, *args: str) -> str:
-    out = subprocess.run(
+def xdotool(display: str, *args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
         ["xdotool", *args],
         env={**os.environ, "DISPLAY": display},
         capture_output=True,
         text=True,
         timeout=60,
-        check=True,
+        check=check,
     )
-    return out.stdout
 
 
 def focus_viewer(display: str, timeout: float = 60.0) -> None:
@@ -67,14 +66,10 @@ def focus_viewer(display: str, timeout: float = 60.0) -> None:
     """
     deadline = time.monotonic() + timeout
     while True:
-        found = subprocess.run(
-            ["xdotool", "search", "--onlyvisible", "--name", "MuJoCo", "windowfocus", "--sync"],
-            env={**os.environ, "DISPLAY": display},
-            capture_output=True,
-            text=True,
-            timeout=timeout,
+        found = xdotool(
+            display, "search", "--onlyvisible", "--name", "MuJoCo", "windowfocus", "--sync",
             check=False,
-        )
+        )  # fmt: skip
         if found.returncode == 0:
             return
         assert time.monotonic() < deadline, f"no focusable viewer window: {found.stderr}"
