@@ -142,6 +142,7 @@ def safe_load_objects(model_path: Path, algo: str) -> dict[str, Any]:
         ),
         "action_space": _box(data.get("action_space"), -1.0, 1.0, str(model_path)),
         "lr_schedule": ConstantSchedule(0.0),
+        "learning_rate": 0.0,  # a schedule object when trained with lr_schedule: linear
         "clip_range": ConstantSchedule(0.0),
         "train_freq": TrainFreq(1, TrainFrequencyUnit.STEP),
         **dict.fromkeys(

@@ -93,6 +93,11 @@ driver), learner actors (0: in the driver), one policy ``shared`` by the drones 
 ``per_drone``."""
 RLLIB_POLICIES = ("shared", "per_drone")
 
+LR_SCHEDULES = ("constant", "linear")
+"""The learning rate over a run: ``constant``, or ``linear`` from the section's
+``learning_rate`` down to 0 at ``total_timesteps`` (the usual PPO anneal, which lets a
+fine-tune settle instead of jittering at a fixed step size)."""
+
 # Ranges of the algorithm settings: (kind, low, high, low_open); kind "int" or "float".
 
 _RANGES: dict[str, tuple[str, float, float, bool]] = {
@@ -195,6 +200,7 @@ class TrainConfig:
     sac: Mapping[str, Any] = field(default_factory=dict)
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
     init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
+    lr_schedule: str = "constant"  # constant | linear (to 0 at total_timesteps), LR_SCHEDULES
     engine: str = "sb3"  # sb3 | rllib (rcdpr_train.rllib)
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
@@ -239,6 +245,7 @@ class TrainConfig:
         from rcdpr_train.pretrain import check_pretrain
 
         choice(self.algo, tuple(ALGOS), "train.algo")
+        choice(self.lr_schedule, LR_SCHEDULES, "train.lr_schedule")
         for name in ("env", "ppo", "sac", "pretrain", "rllib"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(
@@ -299,6 +306,7 @@ class TrainConfig:
             "train.eval_episodes": (self.eval_episodes == 0, "0 (evaluate with rcdpr-eval)"),
             "train.pretrain": (not self.pretrain, "empty"),
             "train.init_from": (self.init_from is None, "unset"),
+            "train.lr_schedule": (self.lr_schedule == "constant", "constant"),
         }
         for path, (ok, wanted) in needs.items():
             if not ok:

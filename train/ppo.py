@@ -30,6 +30,7 @@ from stable_baselines3.common.logger import (
     Logger,
     TensorBoardOutputFormat,
 )
+from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rcdpr_env.config import ConfigError, config_dir
@@ -79,7 +80,14 @@ ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], dict[str, Any]]] = {
 
 
 def _settings(cfg: TrainConfig) -> dict[str, Any]:
-    return {**ALGORITHMS[cfg.algo][1], **dict(getattr(cfg, SECTIONS[cfg.algo]))}
+    """The algorithm's constructor settings: defaults, the config's section, and the
+    learning rate as SB3's schedule when ``lr_schedule`` is ``linear``."""
+    settings = {**ALGORITHMS[cfg.algo][1], **dict(getattr(cfg, SECTIONS[cfg.algo]))}
+    if cfg.lr_schedule == "linear":
+        # SB3 calls it with the progress remaining, 1 at the run's start and 0 at
+        # total_timesteps (resumes included: it counts from the model's own step).
+        settings["learning_rate"] = LinearSchedule(float(settings["learning_rate"]), 0.0, 1.0)
+    return settings
 
 
 def _with_normalisation(cfg: TrainConfig, venv: VecEnv) -> VecEnv:

@@ -13,23 +13,12 @@ from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.config import ConfigError
 from rcdpr_train.config import load_train_config
 from rcdpr_train.ppo import train
-
-TINY: dict[str, Any] = {
-    "task": "balance",
-    "mode": "shared",
-    "algo": "ppo",
-    "n_envs": 1,
-    "vec_env": "dummy",
-    "total_timesteps": 256,  # drone slots: 32 env steps of 8 drones
-    "checkpoint_every": 256,
-    "eval_episodes": 0,
-    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16]}},
-}
+from tests.train.train_cli_testlib import TINY_SHARED_CONFIG
 
 
 def _tiny(**changes: Any) -> dict[str, Any]:
-    ppo = {**TINY["ppo"], **changes.pop("ppo", {})}
-    return {**TINY, **changes, "ppo": ppo}
+    ppo = {**TINY_SHARED_CONFIG["ppo"], **changes.pop("ppo", {})}
+    return {**TINY_SHARED_CONFIG, **changes, "ppo": ppo}
 
 
 def _weights(run_dir: Path) -> dict[str, torch.Tensor]:
@@ -58,7 +47,10 @@ def test_a_fine_tuned_run_starts_from_the_source_weights(tmp_path: Path, algo: s
     assert _largest_difference(_weights(source), _weights(tuned)) < 1e-6
     assert _largest_difference(_weights(source), _weights(fresh)) > 1e-2
     # The fine-tuned run counts its own steps and records where it started.
-    assert PPO.load(tuned / "model.zip", device="cpu").num_timesteps == TINY["total_timesteps"]
+    assert (
+        PPO.load(tuned / "model.zip", device="cpu").num_timesteps
+        == TINY_SHARED_CONFIG["total_timesteps"]
+    )
     assert f"init_from: {source}" in (tuned / "config.yaml").read_text()
 
 

@@ -152,6 +152,15 @@ def test_parse_overrides_values() -> None:
             "multiple of rllib.num_env_runners (2)",
         ),
         (["engine=rllib", "rllib.policies=all"], "train.rllib.policies", "per_drone"),
+        (["lr_schedule=cosine"], "train.lr_schedule", "'linear'"),
+        (
+            [
+                *["engine=rllib", "mode=shared", "normalize_reward=false", "eval_episodes=0"],
+                "lr_schedule=linear",
+            ],
+            "train.lr_schedule",
+            "must be constant with engine: rllib",
+        ),
     ],
 )
 def test_bad_overrides_name_the_field(overrides, path, message) -> None:

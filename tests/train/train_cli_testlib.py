@@ -52,6 +52,19 @@ TINY = (
 )
 """Overrides that make any training config a run of seconds (add total_timesteps)."""
 
+TINY_SHARED_CONFIG: dict[str, Any] = {
+    "task": "balance",
+    "mode": "shared",
+    "algo": "ppo",
+    "n_envs": 1,
+    "vec_env": "dummy",
+    "total_timesteps": 256,  # drone slots: 32 env steps of 8 drones, one update
+    "checkpoint_every": 256,
+    "eval_episodes": 0,
+    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 1, "policy_kwargs": {"net_arch": [16]}},
+}
+"""A training config (for :func:`rcdpr_train.config.load_train_config`) of a second or two."""
+
 
 def tiny_demo(run_dir: Path, total: int, checkpoint_every: int = 256) -> tuple[Any, ...]:
     """``train`` arguments: the ``demo`` config made tiny, ``total`` drone slots."""
