@@ -53,6 +53,7 @@ def test_wheel_holds_namespaced_packages_and_the_configs(wheel: Path) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
     wheel: Path, tmp_path: Path
 ) -> None:

@@ -70,6 +70,7 @@ def _next(start: list[str], resume: list[str], run_dir: Path) -> list[str]:
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_sigkill_during_saves_then_resume_completes(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     start = cli_command(*tiny_demo(run_dir, TARGET))

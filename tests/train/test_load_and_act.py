@@ -27,6 +27,7 @@ def _example() -> ModuleType:
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 @pytest.mark.parametrize("fixture", ["shared_run", "single_run"])
 def test_the_example_acts_as_the_learned_policy(
     fixture: str, request: pytest.FixtureRequest
@@ -48,6 +49,7 @@ def test_the_example_acts_as_the_learned_policy(
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_the_example_script_needs_neither_agents_nor_train(shared_run: Run) -> None:
     """Run as a script it prints the episode reward, importing nothing from the repository
     but ``rcdpr_env``."""

@@ -138,6 +138,7 @@ def test_the_best_evaluated_policy_is_kept_in_best(
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_a_run_with_evaluations_writes_a_best_folder_rcdpr_eval_loads(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     evaluated = ("-o", "eval_every=512", "-o", "eval_episodes=1", "-o", "eval_baselines=[]")

@@ -60,6 +60,7 @@ def _eval(*args: object) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_path: Path) -> None:
     out = tmp_path / "eval"
     policies = [*BASELINES, str(shared_run.run_dir)]
@@ -129,6 +130,7 @@ def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_p
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_video_of_a_policy(tmp_path: Path) -> None:
     import imageio.v2 as imageio
 
@@ -201,6 +203,7 @@ def test_override_merging_and_differences() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_a_policy_is_evaluated_in_its_training_configuration(
     shared_run: Run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -231,6 +234,7 @@ def test_a_policy_is_evaluated_in_its_training_configuration(
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_an_override_that_changes_the_training_configuration_is_reported(
     shared_run: Run, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -269,6 +273,7 @@ def test_dotted_env_overrides_reach_nested_settings(
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_policies_trained_in_different_configurations(
     shared_run: Run, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -95,6 +95,7 @@ def test_interrupted_checkpoint_loads_and_acts(interrupted_run: Run) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.cli
 def test_resume_continues_to_the_target(interrupted_run: Run, tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     shutil.copytree(interrupted_run.run_dir, run_dir)
