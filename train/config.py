@@ -265,6 +265,12 @@ class TrainConfig:
             )
         if self.pretrain and self.algo != "ppo":
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
+        polar_rate = self.env.get("action_mode") == "polar_rate"
+        if polar_rate and self.pretrain.get("baseline") == "greedy":
+            raise ConfigError(
+                "train.pretrain.baseline",
+                "greedy plans in the env's own interface: not with action_mode: polar_rate",
+            )
         check_pretrain(self.pretrain)
         if self.init_from is not None:
             if not isinstance(self.init_from, str) or not self.init_from:

@@ -22,7 +22,10 @@ cable direction the baseline reaches ``lead`` later (the offset law's and the fi
 lag, :func:`offset_lead_steps`), and the labels replayed in the offset interface give
 the observations: the clone then steers where the baseline goes. DAgger needs a
 baseline that can label the learner's states in its own interface, so it is refused
-there.
+there. With ``action_mode: polar_rate`` the baseline's rate actions are converted
+exactly into that interface (:func:`polar_rate_actions`), so cloning and DAgger work as
+in the rate interface (not for the greedy optimiser, which plans in the env's own
+interface).
 
 4. For the first ``critic_rollouts`` rollouts of PPO only the critic learns
    (:class:`FrozenActor`): a fresh critic's advantages are noise, and PPO steps on
@@ -148,6 +151,42 @@ def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
     return np.clip(np.stack([arc, polar - polar0], axis=1) / max_offset, -1.0, 1.0)
 
 
+def polar_rate_actions(core: TransportCore, rate_actions: np.ndarray) -> np.ndarray:
+    """The ``polar_rate`` actions ``(m, 2)`` whose target ω, at ``core``'s state, is the
+    one ``rate_actions`` command through the rate interface.
+
+    The polar channel is the rate interface's v channel already; the azimuth speed
+    ``max_rate · a_0`` along u becomes the azimuth offset whose error, times
+    ``offset_gain · sin θ``, gives that speed (``TransportCore._polar_rate_rates``).
+    Exact while that offset is within ±``max_offset`` (clipped beyond) and the cable is
+    off the vertical; ``core`` may run either interface.
+    """
+    task = core.task
+    n = core.loop.n_ref
+    if task.action_frame == "payload":
+        n = n @ core.loop.reference_now().rotation
+    sin_polar = np.maximum(np.hypot(n[:, 0], n[:, 1]), 1e-9)
+    error = task.max_rate * rate_actions[:, 0] / (task.offset_gain * sin_polar)
+    turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) + error - core.rest_azimuth)))
+    arc = turn * np.maximum(np.sin(core.rest_polar), 0.1) / task.max_offset
+    return np.stack([np.clip(arc, -1.0, 1.0), rate_actions[:, 1]], axis=1)
+
+
+class _PolarRateExpert:
+    """A rate-commanding baseline's actions, relabelled for ``action_mode: polar_rate``
+    (:func:`polar_rate_actions`): they fly the same target rates in that interface, so
+    the learner's own states can be labelled (DAgger)."""
+
+    def __init__(self, expert: Policy) -> None:
+        self.expert = expert
+
+    def reset(self, core: TransportCore, seed: int | None) -> None:
+        self.expert.reset(core, seed)
+
+    def act(self, observations: np.ndarray, core: TransportCore) -> np.ndarray:
+        return polar_rate_actions(core, np.asarray(self.expert.act(observations, core)))
+
+
 def offset_lead_steps(core: TransportCore) -> int:
     """Env steps by which an offset target leads the direction it produces: the offset
     law's time constant ``1 / offset_gain`` plus the rate filter's ``2τ``."""
@@ -217,7 +256,8 @@ def collect(
 
     Without ``learner`` the baseline flies; with one, the learner flies and the
     baseline labels the visited states (DAgger). With ``action_mode: offset`` the labels
-    are offset actions (module docstring).
+    are offset actions (module docstring); with ``polar_rate``, the baseline's rates
+    relabelled in that interface (:func:`polar_rate_actions`).
     """
     from rcdpr_agents.baselines import make_baseline
 
@@ -226,7 +266,9 @@ def collect(
             raise ConfigError("train.pretrain.dagger_rounds", "must be 0 with action_mode: offset")
         return _collect_offset_labels(task, env_overrides, baseline, episodes, seed, options or {})
 
-    expert = make_baseline(baseline, task, **dict(options or {}))
+    expert: Policy = make_baseline(baseline, task, **dict(options or {}))
+    if env_overrides.get("action_mode") == "polar_rate":
+        expert = _PolarRateExpert(expert)
     recorder: _Recorder | _Labeller = (
         _Recorder(expert) if learner is None else _Labeller(learner, expert)
     )

@@ -29,7 +29,7 @@ from rcdpr_env.core.geometry import Array, cross, rotation_error, segment_distan
 from rcdpr_env.envs.observations import ObservationInputs, build_observations, observation_size
 from rcdpr_env.envs.rewards import TERMS, RewardInputs, agent_rewards, info_key, reward_terms
 from rcdpr_env.envs.scenes import formation_radius, make_scene
-from rcdpr_env.envs.tasks import TaskConfig, make_task_config
+from rcdpr_env.envs.tasks import ACTION_MODES, TaskConfig, make_task_config
 from rcdpr_env.envs.terminations import termination_code
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput, TickPlan
 from rcdpr_env.sim.model import GeometryError, check_geometry
@@ -294,7 +294,7 @@ class TransportCore:
             return target_rates(
                 np.ascontiguousarray(n),
                 actions,
-                task.action_mode == "offset",
+                ACTION_MODES.index(task.action_mode),
                 self.rest_polar,
                 self.rest_azimuth,
                 task.max_offset,
@@ -304,6 +304,8 @@ class TransportCore:
         if self.task.action_mode == "offset":
             return self._offset_rates(n, actions)
         u, v = tangent_basis(n)
+        if self.task.action_mode == "polar_rate":
+            return self._polar_rate_rates(n, u, v, actions)
         tangent = actions[:, :1] * u + actions[:, 1:] * v
         return self.task.max_rate * cross(n, tangent)
 
@@ -331,6 +333,27 @@ class TransportCore:
         omega = self.task.offset_gain * cross(n, target)
         norm = np.linalg.norm(omega, axis=1, keepdims=True)
         return omega * np.minimum(1.0, self.task.max_rate / np.maximum(norm, 1e-12))
+
+    def _polar_rate_rates(self, n: Array, u: Array, v: Array, actions: Array) -> Array:
+        """Polar-rate mode: ω tilting each cable at ``max_rate · a_i1`` rad/s of polar
+        angle (along v, as the rate mode does) while steering its azimuth towards the
+        rest azimuth moved by ``max_offset · a_i0`` of arc (at the rest polar angle).
+
+        The azimuth part turns the cable about the frame's z axis at ``offset_gain`` ×
+        the wrapped azimuth error (its speed along u capped at ``max_rate``), so both
+        parts are internal motions ⊥ n. The zero action holds the current polar angle
+        and the rest azimuth: eq. (29) from the rest formation of every reset.
+        """
+        task = self.task
+        sin_polar = np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1])
+        target = self.rest_azimuth + task.max_offset * actions[:, 0] / np.maximum(
+            np.sin(self.rest_polar), 0.1
+        )
+        error = target - np.arctan2(n[:, 1], n[:, 0])
+        error = error - 2.0 * np.pi * np.floor((error + np.pi) / (2.0 * np.pi))
+        speed = np.clip(task.offset_gain * error * sin_polar, -task.max_rate, task.max_rate)
+        tangent = speed[:, None] * u + (task.max_rate * actions[:, 1])[:, None] * v
+        return cross(n, tangent)
 
     def step(self, actions: Any) -> StepOutcome:
         """Advance one env step with ``(m, 2)`` actions."""

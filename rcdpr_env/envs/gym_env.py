@@ -129,7 +129,13 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     deviation instead of a drift that grows without bound, which is what makes the
     task learnable from scratch (``docs/learning.md``). The baselines act through the
     rate interface; evaluations compare them with offset-mode policies on the same
-    task (``rcdpr_env.envs.tasks.ACTION_INTERFACE_KEYS``).
+    task (``rcdpr_env.envs.tasks.ACTION_INTERFACE_KEYS``). ``polar_rate`` mixes the
+    two: ``a_i1`` is the rate of the cable's polar angle, ``max_rate · a_i1`` rad/s (the
+    rate mode's v channel), and ``a_i0`` its target azimuth offset, ``max_offset · a_i0``
+    of arc from rest, steered at ``offset_gain`` (the speed capped at ``max_rate``). A
+    policy can then hold a formation radius by feedback, with no steady-state error,
+    without an azimuth bias drifting drones into each other; the zero action is still
+    eq. (29).
 
     ## Observation Space
 
@@ -237,9 +243,9 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     | max_rate              | 0.5      | rad/s of cable rotation at \|action\| = 1                |
     | action_frame          | payload  | ``payload`` or ``world`` (``gap``: world)                |
     | action_time_constant  | 0.15     | s, smoothing of the commanded rates                      |
-    | action_mode           | rate     | ``rate`` or ``offset`` (action interface, see above)     |
-    | max_offset            | 0.5      | rad, offset-mode deviation at \|action\| = 1 (0..1]       |
-    | offset_gain           | 2.0      | 1/s, offset mode: rate per rad of angle to the target    |
+    | action_mode           | rate     | ``rate``, ``offset`` or ``polar_rate`` (see above)       |
+    | max_offset            | 0.5      | rad, offset deviation at \|action\| = 1 (0..1]           |
+    | offset_gain           | 2.0      | 1/s, rate per rad of angle to the offset target          |
     | agent_reward          | team     | ``team`` or ``local`` (``info["agent_rewards"]``)        |
     | neighbours            | 2        | k nearest drones observed (0..15, ≤ m − 1)               |
     | reference             | per task | payload reference spec (amplitudes, periods, speed, ...) |

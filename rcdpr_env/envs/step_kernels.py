@@ -1,6 +1,6 @@
 """The Python around an env step's ticks, compiled: actions to target rates, and the readout.
 
-:func:`target_rates` is :meth:`TransportCore.target_rates` (both action modes) for the
+:func:`target_rates` is :meth:`TransportCore.target_rates` (every action mode) for the
 step's start. At its end, :func:`step_readout` computes from the step's last tick what
 :meth:`TransportCore.finish_step` needs beyond the scene's own quantities (goal vector,
 formation error, walls): the payload errors and drone distances (``StepMeasures``), the
@@ -54,7 +54,7 @@ def _norm3(v: Array) -> float:
 def target_rates(
     n: Array,
     actions: Array,
-    offset_mode: bool,
+    mode: int,
     rest_polar: Array,
     rest_azimuth: Array,
     max_offset: float,
@@ -62,16 +62,19 @@ def target_rates(
     max_rate: float,
 ) -> Array:
     """Target ω ``(m, 3)`` for cable directions ``n`` and validated actions, in the
-    action frame: the rate interface (``max_rate · n × (a_0 u + a_1 v)`` with
-    :func:`rcdpr_env.core.geometry.tangent_basis`) or the offset interface
-    (``TransportCore._offset_rates``)."""
+    action frame, for ``mode`` the index of the action mode in
+    :data:`rcdpr_env.envs.tasks.ACTION_MODES`: the rate interface
+    (``max_rate · n × (a_0 u + a_1 v)`` with
+    :func:`rcdpr_env.core.geometry.tangent_basis`), the offset interface
+    (``TransportCore._offset_rates``) or the polar-rate one
+    (``TransportCore._polar_rate_rates``)."""
     m = n.shape[0]
     out = np.empty((m, 3))
     e3 = np.array([0.0, 0.0, 1.0])
     ey = np.array([0.0, 1.0, 0.0])
     for i in range(m):
         a0, a1 = actions[i, 0], actions[i, 1]
-        if offset_mode:
+        if mode == 1:  # offset
             polar = rest_polar[i]
             polar_t = min(max(polar + max_offset * a1, 0.0), np.pi)
             azimuth_t = rest_azimuth[i] + max_offset * a0 / max(np.sin(polar), 0.1)
@@ -90,7 +93,15 @@ def target_rates(
                 u = ey - (ey[0] * n[i, 0] + ey[1] * n[i, 1] + ey[2] * n[i, 2]) * n[i]
             u = u / _norm3(u)
             v = _cross3(u, n[i])
-            out[i] = max_rate * _cross3(n[i], a0 * u + a1 * v)
+            if mode == 2:  # polar_rate
+                sin_polar = np.sqrt(n[i, 0] * n[i, 0] + n[i, 1] * n[i, 1])
+                target = rest_azimuth[i] + max_offset * a0 / max(np.sin(rest_polar[i]), 0.1)
+                error = target - np.arctan2(n[i, 1], n[i, 0])
+                error = error - 2.0 * np.pi * np.floor((error + np.pi) / (2.0 * np.pi))
+                speed = min(max(offset_gain * error * sin_polar, -max_rate), max_rate)
+                out[i] = _cross3(n[i], speed * u + (max_rate * a1) * v)
+            else:
+                out[i] = max_rate * _cross3(n[i], a0 * u + a1 * v)
     return out
 
 

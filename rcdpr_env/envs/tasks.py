@@ -31,9 +31,10 @@ from rcdpr_env.validation import (
 TASKS = tuple(SCENES)
 """The task names: the scene registry's (:data:`rcdpr_env.envs.scenes.SCENES`)."""
 
-ACTION_MODES = ("rate", "offset")
-"""``action_mode``: the action is the cable's rotation rate, or its target deviation from
-the rest direction, turned into a rate by a proportional law (see the env card)."""
+ACTION_MODES = ("rate", "offset", "polar_rate")
+"""``action_mode``: the action is the cable's rotation rate; or its target deviation from
+the rest direction, turned into a rate by a proportional law; or, ``polar_rate``, a rate
+of its polar angle and a target azimuth offset (see the env card)."""
 
 ACTION_INTERFACE_KEYS = ("action_mode", "max_offset", "offset_gain")
 """Task keys that change only how an action is read, not the task (physics, reward, limits)."""
@@ -91,9 +92,9 @@ class TaskConfig:
     max_rate: float = 0.5  # rad/s at action magnitude 1
     action_frame: str = "payload"
     action_time_constant: float = 0.15  # s
-    action_mode: str = "rate"  # rate: a is a rotation rate; offset: a is a target offset
-    max_offset: float = 0.5  # rad, offset-mode cable deviation at |action| = 1
-    offset_gain: float = 2.0  # 1/s, offset mode: rate = gain × (angle to the target)
+    action_mode: str = "rate"  # rate | offset | polar_rate (ACTION_MODES)
+    max_offset: float = 0.5  # rad, offset deviation at |action| = 1 (polar_rate: azimuth arc)
+    offset_gain: float = 2.0  # 1/s, rate = gain × (angle to the target offset)
     neighbours: int = 2
     reference: Mapping[str, Any] = field(default_factory=dict)
     goal: Mapping[str, Any] = field(default_factory=dict)

@@ -100,8 +100,9 @@ def test_compiled_step_with_every_random_source() -> None:
     run_both("balance", 0.5, 150, seed=4, **NOISY)
 
 
-def test_offset_and_world_frame_interfaces() -> None:
+def test_offset_polar_rate_and_world_frame_interfaces() -> None:
     run_both("balance", 0.5, 80, seed=5, action_mode="offset")
+    run_both("formation", 0.5, 80, seed=7, action_mode="polar_rate")
     run_both("formation", 0.5, 80, seed=6, action_frame="world")
 
 

@@ -11,6 +11,7 @@ from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.observations import ObservationInputs, build_observations
 from rcdpr_env.envs.rewards import AGENT_TERMS, TERMS, RewardInputs
 from rcdpr_env.envs.step_kernels import OWN_VALUES, READ_VALUES, step_readout, target_rates
+from rcdpr_env.envs.tasks import ACTION_MODES
 
 from .env_testlib import TASKS
 
@@ -133,7 +134,7 @@ def test_nearest_neighbours_break_ties_by_index() -> None:
     np.testing.assert_allclose(first, s["drone_pos"][1] - s["drone_pos"][0], atol=1e-15)
 
 
-@pytest.mark.parametrize("mode", ["rate", "offset"])
+@pytest.mark.parametrize("mode", ACTION_MODES)
 def test_target_rates_are_the_numpy_ones(mode: str) -> None:
     """Random cable directions, the vertical (tangent-basis fallback) among them."""
     core = TransportCore("balance", action_mode=mode, action_frame="world")  # n as given
@@ -147,7 +148,7 @@ def test_target_rates_are_the_numpy_ones(mode: str) -> None:
             n[1] = [1e-9, 0.0, -1.0]
         actions = rng.uniform(-1, 1, (core.num_agents, 2))
         compiled = target_rates(
-            n, actions, mode == "offset", core.rest_polar, core.rest_azimuth,
+            n, actions, ACTION_MODES.index(mode), core.rest_polar, core.rest_azimuth,
             task.max_offset, task.offset_gain, task.max_rate,
         )  # fmt: skip
         core.loop.n_ref = n

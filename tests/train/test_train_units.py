@@ -154,6 +154,11 @@ def test_parse_overrides_values() -> None:
         (["engine=rllib", "rllib.policies=all"], "train.rllib.policies", "per_drone"),
         (["lr_schedule=cosine"], "train.lr_schedule", "'linear'"),
         (
+            ["pretrain={baseline: greedy}", "env.action_mode=polar_rate"],
+            "train.pretrain.baseline",
+            "not with action_mode: polar_rate",
+        ),
+        (
             [
                 *["engine=rllib", "mode=shared", "normalize_reward=false", "eval_episodes=0"],
                 "lr_schedule=linear",
