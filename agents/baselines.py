@@ -162,7 +162,8 @@ class ShrinkBloom(_LeadMixin):
     smooths), or, when ``radius_gain`` k is set, from the closed loop
     ``α = k (r − r_target(t))`` on the formation radius r (the paper allows α to be
     "the result of a closed loop strategy"), limited to ``±max_alpha`` rad/s. The
-    schedule is read ``lead`` ahead so that the realised α follows it in time.
+    schedule is read ``lead`` ahead so that the realised α follows it in time; the
+    closed loop reads the target at the present time, as the agents see it.
 
     With ``window_alpha`` set, the schedule is planned per episode at :meth:`reset` from
     the scene's window and the payload reference (:meth:`window_schedule`): a shrink
@@ -290,13 +291,18 @@ class ShrinkBloom(_LeadMixin):
         return [(start, start + duration, rate), (bloom, bloom + s / alpha + self.ramp, -alpha)]
 
     def alpha(self, t: float, core: TransportCore | None = None) -> float:
-        """α at time t: scheduled, or the radius feedback (needs ``core``)."""
+        """α at time t: scheduled, or the radius feedback (needs ``core``).
+
+        The feedback compares the radius measured now with the target *now*, whatever
+        ``t`` (:meth:`act` asks ``lead`` ahead): the agents observe only the present
+        target, and a target read ahead would preview every jump by the lead.
+        """
         if self.radius_gain is not None:
             if core is None or core.last is None:
                 return 0.0
             out = core.last
             r = formation_radius(out.payload.position, out.drones.position)
-            a = self.radius_gain * (r - core.scene.target_radius(t))
+            a = self.radius_gain * (r - core.scene.target_radius(core.loop.sim.time))
             return float(np.clip(a, -self.max_alpha, self.max_alpha))
         value = 0.0
         for start, end, amp in self.schedule:
@@ -332,9 +338,9 @@ SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
     # (t_start, t_end, alpha) in s, s, rad/s.
     # Balance: a mild shrink and bloom back while the payload moves.
     "balance": {"schedule": [(2.0, 6.0, 0.1), (10.0, 14.0, -0.1)], "ramp": 1.0},
-    # Formation: eq. (30) with the closed-loop α = k (r − r_target); k = 4 1/s has the
-    # highest episode reward and the lowest formation error of k in {2, 3, 4, 5, 6} on the
-    # tuning seeds 10000–10009 (docs/learning.md).
+    # Formation: eq. (30) with the closed-loop α = k (r − r_target); k = 4 1/s with the
+    # default max_alpha 0.4 rad/s has the highest episode reward of k in {2, 4, 6, 8} and
+    # max_alpha in {0.4, 0.7, 1.0} on the tuning seeds 10000–10009 (docs/learning.md).
     "formation": {"radius_gain": 4.0},
 }
 """Keyword arguments of :meth:`ShrinkBloom.for_task` per task."""

@@ -25,9 +25,10 @@ from rcdpr_agents import (
     parallel_actions,
     rates_to_actions,
 )
-from rcdpr_agents.baselines import SHRINK_BLOOM_DEFAULTS
+from rcdpr_agents.baselines import SHRINK_BLOOM_DEFAULTS, default_lead
 from rcdpr_env.core.geometry import E3, exp_so3, normalize
 from rcdpr_env.envs.core import TransportCore, agent_name
+from rcdpr_env.envs.scenes import formation_radius
 from rcdpr_env.sim.references import PayloadReference
 
 M = 8
@@ -159,6 +160,24 @@ def test_shrink_bloom_schedule_and_radius_feedback() -> None:
     gain = SHRINK_BLOOM_DEFAULTS["formation"]["radius_gain"]
     assert fb.alpha(0.0, core) == pytest.approx(min(0.4, gain * (core.scene.rest_radius - target)))
     assert fb.alpha(0.0, core) > 0.0
+
+
+def test_radius_feedback_reads_the_present_target_not_the_lead_ahead_one() -> None:
+    """Just before a target jump, α (asked ``lead`` ahead, as :meth:`ShrinkBloom.act`
+    does) is the feedback on the target the agents observe now: no preview of the jump."""
+    core = TransportCore("formation")
+    obs, _ = core.reset(np.random.default_rng(4))
+    fb = ShrinkBloom.for_task("formation")
+    fb.reset(core, 4)
+    lead, jump = default_lead(core), core.scene.goal.change_every
+    while core.loop.sim.time < jump - lead / 2:
+        obs = core.step(fb.act(obs, core)).observations
+    now = core.loop.sim.time
+    assert now < jump and core.scene.target_radius(now) != core.scene.target_radius(now + lead)
+    out = core.last
+    r = formation_radius(out.payload.position, out.drones.position)
+    expected = np.clip(fb.radius_gain * (r - core.scene.target_radius(now)), -0.4, 0.4)
+    assert fb.alpha(now + lead, core) == pytest.approx(expected, abs=1e-12)
 
 
 def test_make_baseline_names() -> None:
