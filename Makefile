@@ -44,12 +44,9 @@ $(RL_STAMP): pyproject.toml constraints-rllib.txt
 	touch $@
 
 # Full suite, slow physics runs included: CI runs exactly this.
-# Then the whole suite on the compiled backend (default), and the suite without the slow
-# tests on the numpy reference: the compiled tick is the numpy one bit for bit
-# (tests/envs/test_compiled_step.py), so the long runs would repeat the compiled pass.
-test: install test-benchmarl test-rllib
+test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default) and on the numpy reference (without the CLI runs, see the cli marker)
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest
-	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest -m "not slow"
+	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest -m "not cli"
 
 test-benchmarl: install-benchmarl
 	MUJOCO_GL=$(MUJOCO_GL) $(BM_VENV)/bin/python -m pytest tests/clients/test_benchmarl.py

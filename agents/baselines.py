@@ -315,7 +315,8 @@ class ShrinkBloom(_LeadMixin):
         return float(np.clip(value, -self.max_alpha, self.max_alpha))
 
     def omega(self, core: TransportCore, t: float) -> Array:
-        """World ω_n ``(m, 3)`` of eq. (30) at time t on the reference cable directions."""
+        """World ω_n ``(m, 3)`` of eq. (30) at time t on the reference cable directions
+        (the closed loop's α is the present feedback whatever t, :meth:`alpha`)."""
         n = core.loop.n_ref
         alpha = self.alpha(t, core)
         if self._frame == "world":

@@ -269,7 +269,8 @@ class TrainConfig:
         if polar_rate and self.pretrain.get("baseline") == "greedy":
             raise ConfigError(
                 "train.pretrain.baseline",
-                "greedy plans in the env's own interface: not with action_mode: polar_rate",
+                "greedy's search starts from its own last rate action, which the polar_rate "
+                "relabelling cannot re-anchor: not with action_mode: polar_rate",
             )
         check_pretrain(self.pretrain)
         if self.init_from is not None:

@@ -24,8 +24,8 @@ the observations: the clone then steers where the baseline goes. DAgger needs a
 baseline that can label the learner's states in its own interface, so it is refused
 there. With ``action_mode: polar_rate`` the baseline's rate actions are converted
 exactly into that interface (:func:`polar_rate_actions`), so cloning and DAgger work as
-in the rate interface (not for the greedy optimiser, which plans in the env's own
-interface).
+in the rate interface (not for the greedy optimiser, whose search starts from its own last
+rate action, which DAgger re-anchors and the relabelling cannot).
 
 4. For the first ``critic_rollouts`` rollouts of PPO only the critic learns
    (:class:`FrozenActor`): a fresh critic's advantages are noise, and PPO steps on
@@ -268,6 +268,8 @@ def collect(
 
     expert: Policy = make_baseline(baseline, task, **dict(options or {}))
     if env_overrides.get("action_mode") == "polar_rate":
+        if baseline == "greedy":
+            raise ConfigError("train.pretrain.baseline", "greedy: not with action_mode: polar_rate")
         expert = _PolarRateExpert(expert)
     recorder: _Recorder | _Labeller = (
         _Recorder(expert) if learner is None else _Labeller(learner, expert)

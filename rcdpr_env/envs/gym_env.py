@@ -135,7 +135,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     of arc from rest, steered at ``offset_gain`` (the speed capped at ``max_rate``). A
     policy can then hold a formation radius by feedback, with no steady-state error,
     without an azimuth bias drifting drones into each other; the zero action is still
-    eq. (29).
+    eq. (29) from the rest formation of every reset.
 
     ## Observation Space
 

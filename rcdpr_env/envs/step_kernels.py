@@ -35,6 +35,10 @@ READ_VALUES = (
 OWN_VALUES = ("tension_balance", "separation", "cable_clearance", "smoothness")
 """The per-agent terms (``rewards.AGENT_TERMS``) it returns after them, in order."""
 
+OFFSET_MODE, POLAR_RATE_MODE = 1, 2
+""":func:`target_rates`'s ``mode`` for ``offset`` and ``polar_rate``: their indices in
+:data:`rcdpr_env.envs.tasks.ACTION_MODES` (``rate`` is 0), checked by the tests."""
+
 
 @numba.njit(cache=True)
 def _cross3(a: Array, b: Array) -> Array:
@@ -74,7 +78,7 @@ def target_rates(
     ey = np.array([0.0, 1.0, 0.0])
     for i in range(m):
         a0, a1 = actions[i, 0], actions[i, 1]
-        if mode == 1:  # offset
+        if mode == OFFSET_MODE:
             polar = rest_polar[i]
             polar_t = min(max(polar + max_offset * a1, 0.0), np.pi)
             azimuth_t = rest_azimuth[i] + max_offset * a0 / max(np.sin(polar), 0.1)
@@ -93,7 +97,7 @@ def target_rates(
                 u = ey - (ey[0] * n[i, 0] + ey[1] * n[i, 1] + ey[2] * n[i, 2]) * n[i]
             u = u / _norm3(u)
             v = _cross3(u, n[i])
-            if mode == 2:  # polar_rate
+            if mode == POLAR_RATE_MODE:
                 sin_polar = np.sqrt(n[i, 0] * n[i, 0] + n[i, 1] * n[i, 1])
                 target = rest_azimuth[i] + max_offset * a0 / max(np.sin(rest_polar[i]), 0.1)
                 error = target - np.arctan2(n[i, 1], n[i, 0])

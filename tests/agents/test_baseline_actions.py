@@ -176,7 +176,10 @@ def test_radius_feedback_reads_the_present_target_not_the_lead_ahead_one() -> No
     assert now < jump and core.scene.target_radius(now) != core.scene.target_radius(now + lead)
     out = core.last
     r = formation_radius(out.payload.position, out.drones.position)
-    expected = np.clip(fb.radius_gain * (r - core.scene.target_radius(now)), -0.4, 0.4)
+    limit = fb.max_alpha
+    expected = np.clip(fb.radius_gain * (r - core.scene.target_radius(now)), -limit, limit)
+    preview = np.clip(fb.radius_gain * (r - core.scene.target_radius(now + lead)), -limit, limit)
+    assert abs(expected - preview) > 0.01  # so reading ahead would be caught
     assert fb.alpha(now + lead, core) == pytest.approx(expected, abs=1e-12)
 
 

@@ -10,7 +10,14 @@ from rcdpr_env.core.geometry import exp_so3, rotation_error, segment_distances
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.observations import ObservationInputs, build_observations
 from rcdpr_env.envs.rewards import AGENT_TERMS, TERMS, RewardInputs
-from rcdpr_env.envs.step_kernels import OWN_VALUES, READ_VALUES, step_readout, target_rates
+from rcdpr_env.envs.step_kernels import (
+    OFFSET_MODE,
+    OWN_VALUES,
+    POLAR_RATE_MODE,
+    READ_VALUES,
+    step_readout,
+    target_rates,
+)
 from rcdpr_env.envs.tasks import ACTION_MODES
 
 from .env_testlib import TASKS
@@ -132,6 +139,13 @@ def test_nearest_neighbours_break_ties_by_index() -> None:
     )[0]  # fmt: skip
     first = obs[0, 30:33]  # drone 0's nearest: drones 1 and 3 tie, drone 1 first
     np.testing.assert_allclose(first, s["drone_pos"][1] - s["drone_pos"][0], atol=1e-15)
+
+
+def test_kernel_mode_numbers_are_the_action_mode_indices() -> None:
+    assert (ACTION_MODES.index("offset"), ACTION_MODES.index("polar_rate")) == (
+        OFFSET_MODE,
+        POLAR_RATE_MODE,
+    )
 
 
 @pytest.mark.parametrize("mode", ACTION_MODES)

@@ -11,6 +11,7 @@ import pytest
 
 from rcdpr_agents.base import run_episode
 from rcdpr_agents.baselines import make_baseline
+from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_train.pretrain import collect, polar_rate_actions
 
@@ -45,7 +46,7 @@ def test_relabelled_law_flies_as_in_its_own_interface() -> None:
     replay = run_episode(TransportCore("formation", action_mode="polar_rate"), _Replay(labels), 7)
     assert replay.steps == 400
     assert replay.mean_formation_error == pytest.approx(own.mean_formation_error, rel=0.01)
-    assert obs.shape == (400, 8, own_obs_dim())
+    assert obs.shape == (400, 8, TransportCore("formation").obs_dim)
 
 
 class _Replay:
@@ -61,5 +62,7 @@ class _Replay:
         return np.asarray(self.actions.pop(0), dtype=float)
 
 
-def own_obs_dim() -> int:
-    return TransportCore("formation").obs_dim
+def test_greedy_is_refused_as_a_polar_rate_labeller() -> None:
+    """Its search starts from its own last rate action, which relabelling cannot re-anchor."""
+    with pytest.raises(ConfigError, match="train.pretrain.baseline"):
+        collect("formation", {"action_mode": "polar_rate"}, "greedy", 1, 0)
