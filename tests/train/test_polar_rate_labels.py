@@ -64,5 +64,5 @@ class _Replay:
 
 def test_greedy_is_refused_as_a_polar_rate_labeller() -> None:
     """Its search starts from its own last rate action, which relabelling cannot re-anchor."""
-    with pytest.raises(ConfigError, match="train.pretrain.baseline"):
+    with pytest.raises(ConfigError, match=r"train\.pretrain\.baseline"):
         collect("formation", {"action_mode": "polar_rate"}, "greedy", 1, 0)
