@@ -44,7 +44,7 @@ $(RL_STAMP): pyproject.toml constraints-rllib.txt
 	touch $@
 
 # Full suite, slow physics runs included: CI runs exactly this.
-test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default) and on the numpy reference (without the CLI runs, see the cli marker)
+test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default) and on the numpy reference (OSQP; without the CLI runs, see the cli marker)
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest
 	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest -m "not cli"
 
