@@ -242,7 +242,7 @@ class TrainConfig:
 
     def _check_algorithm(self) -> None:
         """``algo``, the mapping sections, the algorithm settings and the warm start."""
-        from rcdpr_train.pretrain import check_pretrain
+        from rcdpr_train.pretrain import check_labeller, check_pretrain
 
         choice(self.algo, tuple(ALGOS), "train.algo")
         choice(self.lr_schedule, LR_SCHEDULES, "train.lr_schedule")
@@ -265,14 +265,9 @@ class TrainConfig:
             )
         if self.pretrain and self.algo != "ppo":
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
-        polar_rate = self.env.get("action_mode") == "polar_rate"
-        if polar_rate and self.pretrain.get("baseline") == "greedy":
-            raise ConfigError(
-                "train.pretrain.baseline",
-                "greedy's search starts from its own last rate action, which the polar_rate "
-                "relabelling cannot re-anchor: not with action_mode: polar_rate",
-            )
         check_pretrain(self.pretrain)
+        if self.pretrain:
+            check_labeller(self.pretrain["baseline"], self.env)
         if self.init_from is not None:
             if not isinstance(self.init_from, str) or not self.init_from:
                 raise ConfigError(

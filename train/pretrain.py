@@ -141,14 +141,23 @@ def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
     polar angle and azimuth arc from the rest direction, in the action frame, divided by
     ``max_offset`` and clipped to [−1, 1]. ``core`` may run either interface.
     """
-    n = core.loop.n_ref
-    if core.task.action_frame == "payload":
-        n = n @ core.loop.reference_now().rotation
+    n = core.action_frame_directions()
     polar0, azimuth0 = core.rest_polar, core.rest_azimuth
     polar = np.arccos(np.clip(n[:, 2], -1.0, 1.0))
     turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) - azimuth0)))
     arc = turn * np.maximum(np.sin(polar0), 0.1)
     return np.clip(np.stack([arc, polar - polar0], axis=1) / max_offset, -1.0, 1.0)
+
+
+def check_labeller(baseline: str, env_overrides: Mapping[str, Any]) -> None:
+    """Refuse a baseline that cannot label ``env_overrides``' interface: the greedy
+    optimiser with ``action_mode: polar_rate`` (module docstring)."""
+    if env_overrides.get("action_mode") == "polar_rate" and baseline == "greedy":
+        raise ConfigError(
+            "train.pretrain.baseline",
+            "greedy's search starts from its own last rate action, which the polar_rate "
+            "relabelling cannot re-anchor: not with action_mode: polar_rate",
+        )
 
 
 def polar_rate_actions(core: TransportCore, rate_actions: np.ndarray) -> np.ndarray:
@@ -162,9 +171,7 @@ def polar_rate_actions(core: TransportCore, rate_actions: np.ndarray) -> np.ndar
     off the vertical; ``core`` may run either interface.
     """
     task = core.task
-    n = core.loop.n_ref
-    if task.action_frame == "payload":
-        n = n @ core.loop.reference_now().rotation
+    n = core.action_frame_directions()
     sin_polar = np.maximum(np.hypot(n[:, 0], n[:, 1]), 1e-9)
     error = task.max_rate * rate_actions[:, 0] / (task.offset_gain * sin_polar)
     turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) + error - core.rest_azimuth)))
@@ -267,9 +274,8 @@ def collect(
         return _collect_offset_labels(task, env_overrides, baseline, episodes, seed, options or {})
 
     expert: Policy = make_baseline(baseline, task, **dict(options or {}))
+    check_labeller(baseline, env_overrides)
     if env_overrides.get("action_mode") == "polar_rate":
-        if baseline == "greedy":
-            raise ConfigError("train.pretrain.baseline", "greedy: not with action_mode: polar_rate")
         expert = _PolarRateExpert(expert)
     recorder: _Recorder | _Labeller = (
         _Recorder(expert) if learner is None else _Labeller(learner, expert)

@@ -282,11 +282,16 @@ class TransportCore:
             raise ValueError(f"action for {agent_name(i)} is not finite: {a[i].tolist()}")
         return np.clip(a, -1.0, 1.0)
 
-    def target_rates(self, actions: Array) -> Array:
-        """Target ω (m, 3) in the action frame for validated actions (see module doc)."""
+    def action_frame_directions(self) -> Array:
+        """The reference cable directions ``(m, 3)`` in the action frame (module doc)."""
         n = self.loop.n_ref
         if self.task.action_frame == "payload":
-            n = n @ self.loop.reference_now().rotation
+            return n @ self.loop.reference_now().rotation
+        return n
+
+    def target_rates(self, actions: Array) -> Array:
+        """Target ω (m, 3) in the action frame for validated actions (see module doc)."""
+        n = self.action_frame_directions()
         if self.compiled_readout:
             from rcdpr_env.envs.step_kernels import target_rates
 
