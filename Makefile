@@ -10,6 +10,10 @@ RL_VENV   ?= .venv-rllib
 RL_STAMP   = $(RL_VENV)/.installed
 MUJOCO_GL ?= egl
 RESULTS   ?= results
+# pytest-xdist workers for the long passes of `make test` (tests write only under their
+# own tmp_path, so they can run side by side); PYTEST_WORKERS=1 runs them in one process.
+PYTEST_WORKERS ?= 2
+XDIST      = $(if $(filter 1,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS))
 
 .PHONY: install install-benchmarl install-rllib test test-benchmarl test-rllib test-fast test-explore lint format demo bench clean distclean
 
@@ -45,8 +49,8 @@ $(RL_STAMP): pyproject.toml constraints-rllib.txt
 
 # Full suite, slow physics runs included: CI runs exactly this.
 test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default) and on the numpy reference (OSQP; without the CLI runs, see the cli marker)
-	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest
-	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest -m "not cli"
+	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest $(XDIST)
+	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest $(XDIST) -m "not cli"
 
 test-benchmarl: install-benchmarl
 	MUJOCO_GL=$(MUJOCO_GL) $(BM_VENV)/bin/python -m pytest tests/clients/test_benchmarl.py
@@ -55,7 +59,7 @@ test-benchmarl: install-benchmarl
 # tests on gymnasium 1.2.x (RLlib's pin).
 test-rllib: install-rllib
 	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest -m "not slow" tests/rllib
-	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest -m "not slow" --ignore=tests/rllib
+	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest $(XDIST) -m "not slow" --ignore=tests/rllib
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"

@@ -21,11 +21,12 @@ from rcdpr_agents.baselines import (
     FixedFrame,
     ShrinkBloom,
     ZeroWorld,
+    baselines_for,
     default_lead,
     make_baseline,
     rates_to_actions,
 )
-from rcdpr_agents.feedback import TensionFeedback
+from rcdpr_agents.feedback import RadiusFeedback, TensionFeedback
 from rcdpr_agents.greedy import GreedyTension
 
 __all__ = [
@@ -34,9 +35,11 @@ __all__ = [
     "FixedFrame",
     "GreedyTension",
     "Policy",
+    "RadiusFeedback",
     "ShrinkBloom",
     "TensionFeedback",
     "ZeroWorld",
+    "baselines_for",
     "default_lead",
     "gym_action",
     "make_baseline",

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_agents.base import Policy
-from rcdpr_agents.feedback import TensionFeedback
+from rcdpr_agents.feedback import RADIUS_FEEDBACK_TASKS, RadiusFeedback, TensionFeedback
 from rcdpr_agents.greedy import GreedyTension
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
@@ -40,6 +40,7 @@ __all__ = [
     "FixedFrame",
     "ShrinkBloom",
     "ZeroWorld",
+    "baselines_for",
     "default_lead",
     "make_baseline",
     "rates_to_actions",
@@ -347,7 +348,18 @@ SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
 """Keyword arguments of :meth:`ShrinkBloom.for_task` per task."""
 
 
-BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback")
+BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback", "radius-feedback")
+
+_TASKS_OF = {"radius-feedback": RADIUS_FEEDBACK_TASKS}
+"""Baselines that read a goal only some tasks have (the others run on every task)."""
+
+_CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback")
+"""Baselines whose class takes keyword options (:func:`make_baseline`)."""
+
+
+def baselines_for(task: str) -> tuple[str, ...]:
+    """The :data:`BASELINES` that ``task`` can run, in that order."""
+    return tuple(name for name in BASELINES if task in _TASKS_OF.get(name, (task,)))
 
 
 def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
@@ -357,23 +369,28 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
     ``window_margin`` of shrink-bloom); a wrong one raises ``ValueError`` naming it.
     """
     task_name = task.name if isinstance(task, TaskConfig) else str(task)
-    if options:
-        if name not in ("shrink-bloom", "tension-feedback"):
-            raise ValueError(f"baseline {name!r} takes no options, got {sorted(options)}")
-        try:
-            if name == "shrink-bloom":
-                return ShrinkBloom(**{**SHRINK_BLOOM_DEFAULTS[task_name], **options})
-            return TensionFeedback(**options)
-        except TypeError as err:
-            raise ValueError(f"bad options for baseline {name!r}: {err}") from None
-    if name == "zero":
-        return ZeroWorld()
-    if name == "fixed-frame":
-        return FixedFrame()
-    if name == "shrink-bloom":
-        return ShrinkBloom.for_task(task_name)
-    if name == "greedy":
-        return GreedyTension()
-    if name == "tension-feedback":
-        return TensionFeedback()
-    raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")
+    factories: dict[str, Callable[..., Policy]] = {
+        "zero": ZeroWorld,
+        "fixed-frame": FixedFrame,
+        "shrink-bloom": lambda **given: ShrinkBloom(
+            **{**SHRINK_BLOOM_DEFAULTS[task_name], **given}
+        ),
+        "greedy": GreedyTension,
+        "tension-feedback": TensionFeedback,
+        "radius-feedback": RadiusFeedback,
+    }
+    if name not in factories:
+        raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")
+    if name not in baselines_for(task_name):
+        raise ValueError(
+            f"baseline {name!r} runs on the tasks {_TASKS_OF[name]} (it reads a goal entry "
+            f"{task_name!r} does not have), not on {task_name!r}"
+        )
+    if name == "shrink-bloom" and task_name not in SHRINK_BLOOM_DEFAULTS:
+        raise ValueError(f"no ShrinkBloom default for task {task_name!r}")
+    if options and name not in _CONFIGURABLE:
+        raise ValueError(f"baseline {name!r} takes no options, got {sorted(options)}")
+    try:
+        return factories[name](**options)
+    except TypeError as err:
+        raise ValueError(f"bad options for baseline {name!r}: {err}") from None

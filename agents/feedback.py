@@ -1,14 +1,26 @@
-"""A decentralised tension-feedback baseline: each drone reads only its own tension.
+"""Decentralised feedback baselines: each drone reads one entry of its own observation.
 
-Drone i tilts its cable away from the action frame's z axis (elevation rate, action
-entry 1) in proportion to how far its commanded tension sits below the middle of the
-tension range, and back towards the axis when above it::
+**Tension feedback** (``balance``). Drone i tilts its cable away from the action frame's
+z axis (elevation rate, action entry 1) in proportion to how far its commanded tension
+sits below the middle of the tension range, and back towards the axis when above it::
 
     a_i = (0, −k · τ_i),   τ_i = (t_i − t_m) / h   (observation entry 18)
 
 A more tilted cable carries more tension for the same vertical load, so the law drives
 every tension towards the middle of its range. It uses one gain, no model and no
 communication: the bar a learned per-drone policy has to clear on ``balance``.
+
+**Radius feedback** (``formation``). Every drone tilts its cable towards the action frame's
+z axis at a polar-angle rate proportional to the team's radius error, which every agent
+observes (goal entry 1, observation entry 23)::
+
+    a_i = (0, −k · (r − r*) / max_rate)   (clipped: a polar rate of at most max_rate)
+
+Shrinking the polar angles shrinks the formation, so the law is a proportional loop on
+the radius. All drones command the same rate, so the team stays symmetric as it changes
+radius, and the drones' lags behind their anchors cancel in the net force on the payload
+(``docs/learning.md``). It needs a goal whose entries are (target radius, radius − target):
+``balance`` and ``formation``, not ``gap``.
 """
 
 from __future__ import annotations
@@ -24,11 +36,26 @@ TENSION_ENTRY = 18
 DEFAULT_GAIN = 0.3
 """Chosen on the tuning seeds 10000–10003 of ``balance`` (never the evaluation seeds)."""
 
+RADIUS_ERROR_ENTRY = 23
+"""Observation entry of the team's radius error ``r − r*`` (m) on balance and formation."""
 
-class TensionFeedback:
-    """``a_i = (0, −gain · τ_i)`` on each drone's own observation (clipped to [−1, 1])."""
+DEFAULT_RADIUS_GAIN = 2.0
+"""1/s; the highest episode reward of k in {1.5, 2, 2.5} on the tuning seeds 10000–10009 of
+``formation`` (2.5 ends seed 10008 early; never the evaluation seeds)."""
 
-    def __init__(self, gain: float = DEFAULT_GAIN) -> None:
+RADIUS_FEEDBACK_TASKS = ("balance", "formation")
+"""The tasks whose goal entries are (target radius, radius − target, ·)."""
+
+
+class _EntryFeedback:
+    """``a_i = (0, −gain · scale · o_i[entry])``, clipped to [−1, 1]: an elevation (polar)
+    rate against one entry of each drone's own observation, no azimuth rate."""
+
+    entry: int
+    default_gain: float
+
+    def __init__(self, gain: float | None = None) -> None:
+        gain = self.default_gain if gain is None else gain
         if not np.isfinite(gain) or gain <= 0:
             raise ValueError(f"gain must be a finite number > 0, got {gain!r}")
         self.gain = float(gain)
@@ -36,8 +63,32 @@ class TensionFeedback:
     def reset(self, core: TransportCore, seed: int | None) -> None:
         """Stateless: nothing to reset."""
 
+    def scale(self, core: TransportCore) -> float:
+        """What turns the entry into an action (1: it is one already)."""
+        return 1.0
+
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
-        """Elevation rate against each drone's own tension offset; no azimuth rate."""
+        """The elevation rates of the law (module docstring)."""
         actions = np.zeros((observations.shape[0], 2))
-        actions[:, 1] = -self.gain * np.asarray(observations[:, TENSION_ENTRY], dtype=float)
+        value = np.asarray(observations[:, self.entry], dtype=float)
+        actions[:, 1] = -self.gain * self.scale(core) * value
         return np.clip(actions, -1.0, 1.0)
+
+
+class TensionFeedback(_EntryFeedback):
+    """``a_i = (0, −gain · τ_i)`` on each drone's own tension offset (clipped to [−1, 1])."""
+
+    entry = TENSION_ENTRY
+    default_gain = DEFAULT_GAIN
+
+
+class RadiusFeedback(_EntryFeedback):
+    """``a_i = (0, −gain · (r − r*) / max_rate)``, the same polar rate for every drone
+    (clipped to [−1, 1])."""
+
+    entry = RADIUS_ERROR_ENTRY
+    default_gain = DEFAULT_RADIUS_GAIN
+
+    def scale(self, core: TransportCore) -> float:
+        """1 / max_rate: the gain is in rad/s of polar angle per metre of radius error."""
+        return 1.0 / core.task.max_rate

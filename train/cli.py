@@ -200,9 +200,9 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="rcdpr-eval",
         description="Evaluate policies: zero, fixed-frame, shrink-bloom, greedy, "
-        "tension-feedback, or a trained run folder / .zip. Several --policy put them side by "
-        "side. A trained run is evaluated with the env overrides it was trained with, and the "
-        "baselines beside it with the same ones.",
+        "tension-feedback, radius-feedback (balance, formation), or a trained run folder / "
+        ".zip. Several --policy put them side by side. A trained run is evaluated with the "
+        "env overrides it was trained with, and the baselines beside it with the same ones.",
     )
     parser.add_argument(
         "--policy",

@@ -211,7 +211,7 @@ class TrainConfig:
 
     def _check_logistics(self) -> None:
         """Task, mode, counts, seeds, switches, device and evaluation baselines."""
-        from rcdpr_agents.baselines import BASELINES
+        from rcdpr_agents.baselines import baselines_for
         from rcdpr_env.envs.tasks import TASKS
 
         choice(self.task, TASKS, "train.task")
@@ -236,9 +236,12 @@ class TrainConfig:
             raise ConfigError(
                 "train.eval_baselines", f"must be a list of names, got {self.eval_baselines!r}"
             )
+        allowed = baselines_for(self.task)
         for name in self.eval_baselines:
-            if name not in BASELINES:
-                raise ConfigError("train.eval_baselines", f"{name!r} is not one of {BASELINES}")
+            if name not in allowed:
+                raise ConfigError(
+                    "train.eval_baselines", f"{name!r} is not one of {self.task}'s {allowed}"
+                )
 
     def _check_algorithm(self) -> None:
         """``algo``, the mapping sections, the algorithm settings and the warm start."""

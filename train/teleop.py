@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from rcdpr_agents.base import Policy
-from rcdpr_agents.baselines import BASELINES, ShrinkBloom, make_baseline
+from rcdpr_agents.baselines import BASELINES, ShrinkBloom, baselines_for, make_baseline
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.core import TransportCore
@@ -64,7 +64,7 @@ POLICIES = (*BASELINES, "learned")
 KEYS_HELP = (
     ("arrows, PgUp/PgDn", "move the payload (x, y, z)"),
     ("space", "stop"),
-    ("1-6", "zero, fixed-frame, shrink-bloom, greedy, tension-feedback, learned"),
+    ("1-7", "zero, fixed-frame, shrink-bloom, greedy, tension-feedback, radius-feedback, learned"),
     ("- / =", "shrink-bloom alpha down / up"),
     ("backspace", "new episode"),
 )
@@ -155,6 +155,8 @@ class TeleopSettings:
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
             raise ValueError(f"policy must be one of {POLICIES}, got {self.policy!r}")
+        if self.policy in BASELINES and self.policy not in baselines_for(self.task):
+            raise ValueError(f"policy {self.policy!r} does not run on {self.task!r}")
         if self.policy == "learned" and self.learned is None:
             raise ValueError("policy 'learned' needs a run folder (--policy RUN)")
         make_task_config(self.task, dict(self.env))  # bad task keys fail here, by name
@@ -173,7 +175,9 @@ class TeleopSession:
         default_interface = {k: getattr(self.core.task, k) for k in ACTION_INTERFACE_KEYS}
         self._interfaces = {name: default_interface for name in BASELINES}
         self._policies: dict[str, Policy] = {
-            name: make_baseline(name, settings.task) for name in BASELINES if name != "shrink-bloom"
+            name: make_baseline(name, settings.task)
+            for name in baselines_for(settings.task)
+            if name != "shrink-bloom"
         }
         self.alpha = 0.0
         self._policies["shrink-bloom"] = ShrinkBloom(schedule=[(0.0, math.inf, 0.0)])
@@ -220,7 +224,11 @@ class TeleopSession:
             self._new_episode()
         elif kind == "policy":
             if arg not in self._policies:
-                self.message = "no learned policy (start with --policy RUN)"
+                self.message = (
+                    "no learned policy (start with --policy RUN)"
+                    if arg == "learned"
+                    else f"{arg} does not run on {self.settings.task}"
+                )
                 return
             self._select(arg)
         elif kind == "alpha":

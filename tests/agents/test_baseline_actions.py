@@ -18,6 +18,7 @@ from rcdpr_agents import (
     Policy,
     ShrinkBloom,
     ZeroWorld,
+    baselines_for,
     gym_action,
     make_baseline,
     observations_from_gym,
@@ -184,10 +185,15 @@ def test_radius_feedback_reads_the_present_target_not_the_lead_ahead_one() -> No
 
 
 def test_make_baseline_names() -> None:
-    """Every listed name builds a Policy; unknown names fail with the list."""
+    """Every listed name builds a Policy on the tasks it runs on (radius-feedback: not on
+    gap, whose goal has no radius) and is refused by name elsewhere; unknown names fail
+    with the list."""
     for task in ("balance", "formation", "gap"):
-        for name in BASELINES:
+        for name in baselines_for(task):
             assert isinstance(make_baseline(name, task), Policy)
+    assert baselines_for("gap") == tuple(b for b in BASELINES if b != "radius-feedback")
+    with pytest.raises(ValueError, match=r"radius-feedback.*'gap'"):
+        make_baseline("radius-feedback", "gap")
     assert isinstance(make_baseline("greedy", "balance"), GreedyTension)
     with pytest.raises(ValueError, match="fixed-frame"):
         make_baseline("random", "balance")

@@ -10,7 +10,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rcdpr_agents import BASELINES, FixedFrame, ShrinkBloom, ZeroWorld, make_baseline, run_episode
+from rcdpr_agents import (
+    FixedFrame,
+    ShrinkBloom,
+    ZeroWorld,
+    baselines_for,
+    make_baseline,
+    run_episode,
+)
 from rcdpr_agents.base import EpisodeStats, Policy
 from rcdpr_env.envs.core import TransportCore
 
@@ -116,8 +123,10 @@ def test_shrink_bloom_on_balance_reshapes_while_the_payload_tracks() -> None:
     assert worst[0] < 0.05
 
 
-@pytest.mark.parametrize("task", ["balance", "formation", "gap"])
-@pytest.mark.parametrize("name", BASELINES)
+@pytest.mark.parametrize(
+    ("name", "task"),
+    [(name, task) for task in ("balance", "formation", "gap") for name in baselines_for(task)],
+)
 def test_every_baseline_runs_whole_episodes(name: str, task: str) -> None:
     """400 steps or a reported termination, finite statistics, actions in [−1, 1]."""
     acts: list[np.ndarray] = []

@@ -43,8 +43,8 @@ def payload(session: TeleopSession) -> np.ndarray:
 
 def test_keys_name_their_events() -> None:
     assert key_event(KEY_RIGHT) == "move +x" and key_event(KEY_DOWN) == "move -y"
-    assert key_event(ord("1")) == "policy zero" and key_event(ord("6")) == "policy learned"
-    assert key_event(KEY_SPACE) == "stop" and key_event(ord("7")) is None
+    assert key_event(ord("1")) == "policy zero" and key_event(ord("7")) == "policy learned"
+    assert key_event(KEY_SPACE) == "stop" and key_event(ord("8")) is None
     assert key_event(ord("a")) is None
 
 
@@ -109,14 +109,27 @@ def test_learned_policy_runs_on_its_own_action_interface() -> None:
     settings = TeleopSettings(learned=str(REPO / "policies" / "balance_mappo"))
     session = TeleopSession(settings)
     assert session.core.task.action_mode == "rate"
-    session.handle_key(ord("6"))
+    session.handle_key(ord("7"))
     assert session.policy_name == "learned" and session.core.task.action_mode == "offset"
     run(session, 20)
     session.handle_key(ord("2"))
     assert session.core.task.action_mode == "rate"
     without = TeleopSession(TeleopSettings())
-    without.handle_key(ord("6"))
+    without.handle_key(ord("7"))
     assert without.policy_name == "fixed-frame" and "no learned policy" in without.message
+
+
+def test_a_baseline_the_task_cannot_run_is_refused_by_name() -> None:
+    """radius-feedback reads a radius goal, which gap does not have: its key says so and the
+    active policy stays; on formation the same key selects it."""
+    gap = TeleopSession(TeleopSettings(task="gap"))
+    gap.handle_key(ord("6"))
+    assert gap.policy_name == "fixed-frame" and "radius-feedback" in gap.message
+    with pytest.raises(ValueError, match="radius-feedback"):
+        TeleopSettings(task="gap", policy="radius-feedback")
+    formation = TeleopSession(TeleopSettings(task="formation"))
+    formation.handle_key(ord("6"))
+    assert formation.policy_name == "radius-feedback"
 
 
 def test_an_episode_that_ends_starts_over() -> None:

@@ -14,6 +14,7 @@ import pytest
 import yaml
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from rcdpr_agents.baselines import baselines_for
 from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.rewards import terms_from_info
@@ -522,3 +523,16 @@ def test_load_errors(tmp_path: Path) -> None:
     (tmp_path / "model.zip").write_bytes(b"PK\x03\x04 not really a zip")
     with pytest.raises(PolicyLoadError, match="cannot load policy"):
         LearnedPolicy.load(tmp_path)
+
+
+def test_every_committed_train_config_is_valid() -> None:
+    """Each ``configs/train/*.yaml`` builds a TrainConfig (every field checked at
+    construction: an evaluation baseline its task cannot run, say, would fail here)."""
+    folder = Path(__file__).resolve().parents[2] / "configs" / "train"
+    names = sorted(p.stem for p in folder.glob("*.yaml"))
+    assert {"demo", "balance_mappo", "formation_mappo", "gap_mappo"} <= set(names)
+    for name in names:
+        cfg = load_train_config(resolve_path(name))
+        assert set(cfg.eval_baselines) <= set(baselines_for(cfg.task)), name
+    with pytest.raises(ConfigError, match=r"train\.eval_baselines"):
+        load_train_config(resolve_path("gap_mappo"), ["eval_baselines=[radius-feedback]"])
