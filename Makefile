@@ -11,9 +11,10 @@ RL_STAMP   = $(RL_VENV)/.installed
 MUJOCO_GL ?= egl
 RESULTS   ?= results
 # pytest-xdist workers for the long passes of `make test` (tests write only under their
-# own tmp_path, so they can run side by side); PYTEST_WORKERS=1 runs them in one process.
+# own tmp_path, so they can run side by side; those marked xdist_group share a worker);
+# PYTEST_WORKERS=1 runs them in one process.
 PYTEST_WORKERS ?= 2
-XDIST      = $(if $(filter 1,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS))
+XDIST      = $(if $(filter 1,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup)
 
 .PHONY: install install-benchmarl install-rllib test test-benchmarl test-rllib test-fast test-explore lint format demo bench clean distclean
 

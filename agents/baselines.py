@@ -210,12 +210,12 @@ class ShrinkBloom(_LeadMixin):
         self._lead = 0.0
 
     @classmethod
-    def for_task(cls, task_name: str, lead: float | None = None) -> ShrinkBloom:
+    def for_task(cls, task_name: str, **options: Any) -> ShrinkBloom:
         """A sensible default per task: scheduled shrink/bloom (gap, balance) or the
-        closed-loop radius controller (formation)."""
+        closed-loop radius controller (formation); ``options`` override it."""
         if task_name not in SHRINK_BLOOM_DEFAULTS:
             raise ValueError(f"no ShrinkBloom default for task {task_name!r}")
-        return cls(**SHRINK_BLOOM_DEFAULTS[task_name], lead=lead)
+        return cls(**{**SHRINK_BLOOM_DEFAULTS[task_name], **options})
 
     def reset(self, core: TransportCore, seed: int | None) -> None:
         """Resolve the lead and the frame for this core; plan the window schedule."""
@@ -366,15 +366,14 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
     """Baseline ``name`` (one of :data:`BASELINES`) with its defaults for ``task``.
 
     ``options`` override the defaults (keyword arguments of the baseline's class, e.g.
-    ``window_margin`` of shrink-bloom); a wrong one raises ``ValueError`` naming it.
+    ``window_margin`` of shrink-bloom); a wrong one raises ``ValueError`` naming it, as
+    does a baseline that ``task`` cannot run (:func:`baselines_for`).
     """
     task_name = task.name if isinstance(task, TaskConfig) else str(task)
     factories: dict[str, Callable[..., Policy]] = {
         "zero": ZeroWorld,
         "fixed-frame": FixedFrame,
-        "shrink-bloom": lambda **given: ShrinkBloom(
-            **{**SHRINK_BLOOM_DEFAULTS[task_name], **given}
-        ),
+        "shrink-bloom": lambda **given: ShrinkBloom.for_task(task_name, **given),
         "greedy": GreedyTension,
         "tension-feedback": TensionFeedback,
         "radius-feedback": RadiusFeedback,
@@ -383,11 +382,9 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
         raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")
     if name not in baselines_for(task_name):
         raise ValueError(
-            f"baseline {name!r} runs on the tasks {_TASKS_OF[name]} (it reads a goal entry "
-            f"{task_name!r} does not have), not on {task_name!r}"
+            f"baseline {name!r} runs on {_TASKS_OF[name]} only (it reads a goal entry the "
+            f"other tasks do not have), not on {task_name!r}"
         )
-    if name == "shrink-bloom" and task_name not in SHRINK_BLOOM_DEFAULTS:
-        raise ValueError(f"no ShrinkBloom default for task {task_name!r}")
     if options and name not in _CONFIGURABLE:
         raise ValueError(f"baseline {name!r} takes no options, got {sorted(options)}")
     try:

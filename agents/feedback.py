@@ -40,8 +40,9 @@ RADIUS_ERROR_ENTRY = 23
 """Observation entry of the team's radius error ``r − r*`` (m) on balance and formation."""
 
 DEFAULT_RADIUS_GAIN = 2.0
-"""1/s; the highest episode reward of k in {1.5, 2, 2.5} on the tuning seeds 10000–10009 of
-``formation`` (2.5 ends seed 10008 early; never the evaluation seeds)."""
+"""rad/s of polar angle per metre of radius error; the highest episode reward of k in
+{1.5, 2, 2.5} on the tuning seeds 10000–10009 of ``formation`` (2.5 ends seed 10008
+early; never the evaluation seeds)."""
 
 RADIUS_FEEDBACK_TASKS = ("balance", "formation")
 """The tasks whose goal entries are (target radius, radius − target, ·)."""
@@ -49,7 +50,8 @@ RADIUS_FEEDBACK_TASKS = ("balance", "formation")
 
 class _EntryFeedback:
     """``a_i = (0, −gain · scale · o_i[entry])``, clipped to [−1, 1]: an elevation (polar)
-    rate against one entry of each drone's own observation, no azimuth rate."""
+    rate against one entry of each drone's own observation, no azimuth rate. A base for
+    the laws below, which set ``entry`` and ``default_gain``; not a baseline itself."""
 
     entry: int
     default_gain: float

@@ -270,7 +270,7 @@ class TrainConfig:
             raise ConfigError("train.pretrain", "the imitation warm start is for algo: ppo")
         check_pretrain(self.pretrain)
         if self.pretrain:
-            check_labeller(self.pretrain["baseline"], self.env)
+            check_labeller(self.pretrain["baseline"], self.task, self.env)
         if self.init_from is not None:
             if not isinstance(self.init_from, str) or not self.init_from:
                 raise ConfigError(

@@ -149,9 +149,17 @@ def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
     return np.clip(np.stack([arc, polar - polar0], axis=1) / max_offset, -1.0, 1.0)
 
 
-def check_labeller(baseline: str, env_overrides: Mapping[str, Any]) -> None:
-    """Refuse a baseline that cannot label ``env_overrides``' interface: the greedy
+def check_labeller(baseline: str, task: str, env_overrides: Mapping[str, Any]) -> None:
+    """Refuse a baseline that cannot label ``task`` in ``env_overrides``' interface: one
+    ``task`` cannot run (:func:`~rcdpr_agents.baselines.baselines_for`), and the greedy
     optimiser with ``action_mode: polar_rate`` (module docstring)."""
+    from rcdpr_agents.baselines import baselines_for
+
+    allowed = baselines_for(task)
+    if baseline not in allowed:
+        raise ConfigError(
+            "train.pretrain.baseline", f"{baseline!r} is not one of {task}'s {allowed}"
+        )
     if env_overrides.get("action_mode") == "polar_rate" and baseline == "greedy":
         raise ConfigError(
             "train.pretrain.baseline",
@@ -273,8 +281,8 @@ def collect(
             raise ConfigError("train.pretrain.dagger_rounds", "must be 0 with action_mode: offset")
         return _collect_offset_labels(task, env_overrides, baseline, episodes, seed, options or {})
 
+    check_labeller(baseline, task, env_overrides)
     expert: Policy = make_baseline(baseline, task, **dict(options or {}))
-    check_labeller(baseline, env_overrides)
     if env_overrides.get("action_mode") == "polar_rate":
         expert = _PolarRateExpert(expert)
     recorder: _Recorder | _Labeller = (

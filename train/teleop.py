@@ -473,7 +473,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--task", default="balance", help="balance, formation or gap")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--policy", dest="learned", default=None, help="run folder for key 6")
+    parser.add_argument(
+        "--policy", dest="learned", default=None, help=f"run folder for key {len(POLICIES)}"
+    )
     parser.add_argument("--start", default="fixed-frame", choices=POLICIES, help="first policy")
     parser.add_argument("--speed", type=float, default=0.2, help="m/s per direction key")
     parser.add_argument("--hold", type=float, default=0.5, help="s a key press commands")

@@ -1,7 +1,9 @@
 # formation, PPO shared by the 8 drones in the polar-rate interface, warm-started by cloning
 # the decentralised radius-feedback law (its rate actions relabelled exactly into that
-# interface, then DAgger), then PPO on the task's own reward. No policy is shipped from it:
-# the clone flies at the law's level and PPO has only taken it down (docs/learning.md).
+# interface, then DAgger), then PPO on the task's own reward, with the settings that held the
+# clone longest (critic alone for 20 rollouts, action std 0.05, clip 0.1). No policy is
+# shipped from it: the clone flies at the law's level and PPO has only taken it down
+# (docs/learning.md, where the other variants are the overrides of this file).
 # Run: rcdpr-train --config formation_radius --run-dir runs/formation_radius
 train:
   task: formation
@@ -27,9 +29,9 @@ train:
     episodes: 32                      # seeds 20000..20031, disjoint from training and eval
     epochs: 40
     dagger_rounds: 2
-    log_std: -2.3
+    log_std: -3.0                     # action std 0.05
     seed: 20000
-    critic_rollouts: 5                # the critic learns alone for 5 rollouts first
+    critic_rollouts: 20               # the critic learns alone for 20 rollouts first
   ppo:
     learning_rate: 1.0e-4
     n_steps: 512
@@ -37,6 +39,6 @@ train:
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
-    clip_range: 0.2
+    clip_range: 0.1
     ent_coef: 0.0
     policy_kwargs: {net_arch: [64, 64]}

@@ -28,21 +28,20 @@ def test_the_entry_it_reads_is_the_goals_radius_error() -> None:
 
 
 def test_commands_the_same_clipped_polar_rate_from_that_entry_only() -> None:
+    """5 cm too wide at gain 2: every drone tilts in at 0.1 rad/s of polar angle, which is
+    a_1 = −0.2 at max_rate 0.5 rad/s; 50 cm saturates at −1; the other entries are ignored."""
     core = TransportCore("formation")
+    assert core.task.max_rate == 0.5
     rng = np.random.default_rng(0)
     obs = rng.uniform(-1, 1, (8, 36))
+    obs[:, RADIUS_ERROR_ENTRY] = 0.05  # every agent observes the same team radius error
     policy = RadiusFeedback(gain=2.0)
-    base = policy.act(obs, core)
-    assert np.all(base[:, 0] == 0.0)  # no azimuth rate
-    np.testing.assert_array_equal(
-        base[:, 1], np.clip(-2.0 * obs[:, RADIUS_ERROR_ENTRY] / core.task.max_rate, -1, 1)
-    )
-    other = rng.uniform(-1, 1, (8, 36))
-    other[:, RADIUS_ERROR_ENTRY] = obs[:, RADIUS_ERROR_ENTRY]
-    np.testing.assert_array_equal(policy.act(other, core), base)
-    small = np.zeros((8, 36))
-    small[:, RADIUS_ERROR_ENTRY] = 0.05  # 5 cm too wide: tilt in at 0.1 rad/s (a_1 = −0.2)
-    np.testing.assert_allclose(policy.act(small, core)[:, 1], -0.1 / core.task.max_rate)
+    actions = policy.act(obs, core)
+    np.testing.assert_allclose(actions, np.tile([0.0, -0.2], (8, 1)), atol=1e-15)
+    obs[:, np.arange(36) != RADIUS_ERROR_ENTRY] = rng.uniform(-1, 1, (8, 35))
+    np.testing.assert_array_equal(policy.act(obs, core), actions)
+    obs[:, RADIUS_ERROR_ENTRY] = -0.5  # far too narrow: tilt out at the rate cap
+    np.testing.assert_array_equal(policy.act(obs, core), np.tile([0.0, 1.0], (8, 1)))
 
 
 @pytest.mark.parametrize("gain", [0.0, -1.0, float("nan")])

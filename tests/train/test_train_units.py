@@ -14,7 +14,6 @@ import pytest
 import yaml
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from rcdpr_agents.baselines import baselines_for
 from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.rewards import terms_from_info
@@ -532,7 +531,18 @@ def test_every_committed_train_config_is_valid() -> None:
     names = sorted(p.stem for p in folder.glob("*.yaml"))
     assert {"demo", "balance_mappo", "formation_mappo", "gap_mappo"} <= set(names)
     for name in names:
-        cfg = load_train_config(resolve_path(name))
-        assert set(cfg.eval_baselines) <= set(baselines_for(cfg.task)), name
-    with pytest.raises(ConfigError, match=r"train\.eval_baselines"):
+        load_train_config(resolve_path(name))
+
+
+def test_a_baseline_the_task_cannot_run_is_refused_at_construction() -> None:
+    """radius-feedback reads a radius goal: not an evaluation baseline or a teacher on gap,
+    nor a name that is no baseline at all; each error names its field."""
+    with pytest.raises(ConfigError, match=r"train\.eval_baselines.*radius-feedback"):
         load_train_config(resolve_path("gap_mappo"), ["eval_baselines=[radius-feedback]"])
+    with pytest.raises(ConfigError, match=r"train\.pretrain\.baseline.*radius-feedback"):
+        load_train_config(resolve_path("formation_radius"), ["task=gap", "eval_baselines=[]"])
+    with pytest.raises(ConfigError, match=r"train\.pretrain\.baseline.*'nonsense'"):
+        load_train_config(resolve_path("formation_radius"), ["pretrain.baseline=nonsense"])
+    assert load_train_config(resolve_path("formation_radius")).pretrain["baseline"] == (
+        "radius-feedback"
+    )
