@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import shutil
 import subprocess
 import sys
@@ -21,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# One pytest-xdist worker runs this module's tests one after the other (`make test` passes
-# --dist loadgroup): two viewers side by side would compete for the 2 cores' timing.
+# One pytest-xdist worker runs this module's tests (`make test` passes --dist loadgroup):
+# one Xvfb for both, so no two workers take the same free display number below.
 pytestmark = pytest.mark.xdist_group("x_display")
 
 TOOLS = ("Xvfb", "xdotool")
@@ -34,20 +33,18 @@ if not all(shutil.which(tool) for tool in TOOLS):
 
 @pytest.fixture(scope="module")
 def display() -> Iterator[str]:
-    """A fresh Xvfb server on a display number it picks itself (``-displayfd``), so that
-    test processes running side by side (pytest-xdist) never race for the same one."""
-    read_end, write_end = os.pipe()
+    """A fresh Xvfb server on the first free display number from :90."""
+    number = next(n for n in range(90, 140) if not Path(f"/tmp/.X11-unix/X{n}").exists())
     server = subprocess.Popen(
-        ["Xvfb", "-displayfd", str(write_end), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        ["Xvfb", f":{number}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
-        pass_fds=(write_end,),
     )
-    os.close(write_end)
-    ready, _, _ = select.select([read_end], [], [], 20.0)
-    number = os.read(read_end, 64).decode().strip() if ready else ""
-    os.close(read_end)
-    assert number.isdigit() and server.poll() is None, "Xvfb did not start"
+    socket = Path(f"/tmp/.X11-unix/X{number}")
+    deadline = time.monotonic() + 20
+    while not socket.exists():
+        assert server.poll() is None and time.monotonic() < deadline, "Xvfb did not start"
+        time.sleep(0.1)
     yield f":{number}"
     server.terminate()
     server.wait(timeout=10)
