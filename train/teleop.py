@@ -64,7 +64,7 @@ POLICIES = (*BASELINES, "learned")
 KEYS_HELP = (
     ("arrows, PgUp/PgDn", "move the payload (x, y, z)"),
     ("space", "stop"),
-    ("1-7", "zero, fixed-frame, shrink-bloom, greedy, tension-feedback, radius-feedback, learned"),
+    (f"1-{len(POLICIES)}", ", ".join(POLICIES)),
     ("- / =", "shrink-bloom alpha down / up"),
     ("backspace", "new episode"),
 )
