@@ -41,6 +41,13 @@ uses nothing else):
     clipped to [-1, 1], is ``(2,)`` per drone (shared) or ``(2 * num_drones,)`` (single,
     drone i's pair at ``2i, 2i + 1``).
 
+``train.residual`` (optional; :mod:`rcdpr_agents.residual`)
+    The name of a feedback law the model's action is a correction to: the policy's
+    action is ``clip(law(obs) + model action, -1, 1)`` per drone, the law with its
+    defaults for the task (``radius-feedback``: ``(0, -2.0 (r - r*) / max_rate)`` from
+    observation entry 23; ``tension-feedback``: ``(0, -0.3 o[18])``). Absent or null:
+    the model's action alone.
+
 ``algo: mappo`` (PPO with a centralised critic, shared mode; :mod:`rcdpr_agents.mappo`)
     The model observes, per drone, ``[obs_i | state]`` with ``state`` all drones'
     observations flattened (drone 0 first, the PettingZoo ``state()``), so ``d =
@@ -62,6 +69,9 @@ from typing import Any
 
 import numpy as np
 import yaml
+
+from rcdpr_agents.base import Policy
+from rcdpr_agents.residual import residual_actions, residual_law
 
 ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "mappo": "PPO"}
 """``train.algo`` of a run config -> the stable-baselines3 class (imported when loading)."""
@@ -182,18 +192,28 @@ class LearnedPolicy:
         name: str = "learned",
         task: str | None = None,
         env_overrides: dict[str, Any] | None = None,
+        residual: str | None = None,
     ) -> None:
         self.model = model
         self.norm = norm  # (mean, std, clip)
         self.name = name
         self.task = task
         self.env_overrides = dict(env_overrides or {})
+        self.residual = residual
+        self._law: Policy | None = None
+        if residual is not None:
+            if task is None:
+                raise PolicyLoadError(f"{name}: a residual policy needs its task")
+            try:
+                self._law = residual_law(residual, task)
+            except ValueError as err:
+                raise PolicyLoadError(f"{name}: train.residual: {err}") from None
 
     @classmethod
     def load(cls, source: str | Path, device: str = "cpu") -> LearnedPolicy:
         """From a run folder or a ``.zip``; errors are one-line :class:`PolicyLoadError`."""
         path = Path(source)
-        task, overrides, norm, algo, engine = None, {}, None, "ppo", "sb3"
+        task, overrides, norm, algo, engine, residual = None, {}, None, "ppo", "sb3", None
         model_path = path
         where = "train.algo"
         if path.is_dir():
@@ -203,6 +223,7 @@ class LearnedPolicy:
                     train = (yaml.safe_load(config.read_text()) or {}).get("train", {})
                     task, overrides = train.get("task"), dict(train.get("env") or {})
                     algo, engine = train.get("algo", "ppo"), train.get("engine", "sb3")
+                    residual = train.get("residual")
                 except (yaml.YAMLError, AttributeError, TypeError, ValueError) as err:
                     problem = " ".join(str(err).split())
                     raise PolicyLoadError(f"{config}: unreadable run config ({problem})") from None
@@ -219,7 +240,7 @@ class LearnedPolicy:
             model = algorithm.load(model_path, device=device, custom_objects=objects)
         except Exception as err:
             raise PolicyLoadError(f"{model_path}: cannot load policy ({err})") from None
-        return cls(model, norm, str(source), task, overrides)
+        return cls(model, norm, str(source), task, overrides, residual)
 
     def check_spaces(self, num_agents: int, obs_dim: int) -> None:
         """Raise :class:`PolicyLoadError` unless the policy fits m agents of ``obs_dim``."""
@@ -245,8 +266,10 @@ class LearnedPolicy:
         return getattr(getattr(self.model, "policy", None), "own_obs_dim", None) is not None
 
     def reset(self, core: Any, seed: int | None) -> None:
-        """Check the spaces against the core; the policy itself is stateless."""
+        """Check the spaces against the core; the policy (and its law) is stateless."""
         self.check_spaces(core.num_agents, core.obs_dim)
+        if self._law is not None:
+            self._law.reset(core, seed)
 
     def act(self, observations: np.ndarray, core: Any) -> np.ndarray:
         """``(m, 2)`` actions for ``(m, obs_dim)`` observations."""
@@ -262,7 +285,10 @@ class LearnedPolicy:
             mean, std, clip = self.norm
             x = np.clip((x - mean) / std, -clip, clip)
         action, _ = self.model.predict(x.astype(np.float32), deterministic=True)
-        return np.clip(np.asarray(action, dtype=float).reshape(m, 2), -1.0, 1.0)
+        own = np.clip(np.asarray(action, dtype=float).reshape(m, 2), -1.0, 1.0)
+        if self._law is None:
+            return own
+        return residual_actions(own, self._law.act(observations, core))
 
 
 def _load_rllib(run_dir: Path, task: str | None, overrides: dict[str, Any]) -> LearnedPolicy:

@@ -65,6 +65,12 @@ def load_run(run_dir: str | Path) -> TrainedRun:
             "example: its policy class lives in this repository's train/mappo.py; load it "
             "with rcdpr_agents.learned.LearnedPolicy"
         )
+    if train.get("residual") is not None:
+        raise ValueError(
+            f"{run_dir}: a residual policy (train.residual {train['residual']!r}) adds a "
+            "feedback law of this repository's agents/ to the model's action; load it with "
+            "rcdpr_agents.learned.LearnedPolicy"
+        )
     if algo not in ALGORITHMS:
         raise ValueError(f"unknown train.algo {algo!r}; known: {sorted(ALGORITHMS)}")
     sb3_class = getattr(importlib.import_module("stable_baselines3"), ALGORITHMS[algo])

@@ -93,6 +93,10 @@ driver), learner actors (0: in the driver), one policy ``shared`` by the drones 
 ``per_drone``."""
 RLLIB_POLICIES = ("shared", "per_drone")
 
+RESIDUAL_ACTION_MODES = ("rate", "polar_rate")
+"""The interfaces a residual law acts in: its action ``(0, a_1)`` is a polar rate in both
+(``a_0 = 0``: no azimuth rate, or the rest azimuth in ``polar_rate``)."""
+
 LR_SCHEDULES = ("constant", "linear")
 """The learning rate over a run: ``constant``, or ``linear`` from the section's
 ``learning_rate`` down to 0 at ``total_timesteps`` (the usual PPO anneal, which lets a
@@ -201,12 +205,14 @@ class TrainConfig:
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
     init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
     lr_schedule: str = "constant"  # constant | linear (to 0 at total_timesteps), LR_SCHEDULES
+    residual: str | None = None  # learn a correction to this feedback law (RESIDUAL_LAWS)
     engine: str = "sb3"  # sb3 | rllib (rcdpr_train.rllib)
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
     def __post_init__(self) -> None:
         self._check_logistics()
         self._check_algorithm()
+        self._check_residual()
         self._check_engine()
 
     def _check_logistics(self) -> None:
@@ -281,6 +287,32 @@ class TrainConfig:
                     "train.init_from", "one warm start at a time: drop pretrain or init_from"
                 )
 
+    def _check_residual(self) -> None:
+        """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task
+        runs, in the rate interface the laws act in, stepped in this process (``vec_env:
+        batched``, where the wrapper reads each env's task), with no cloning warm start."""
+        from rcdpr_agents.residual import residual_law
+
+        if self.residual is None:
+            return
+        try:
+            residual_law(self.residual, self.task)
+        except ValueError as err:
+            raise ConfigError("train.residual", str(err)) from None
+        mode = self.env.get("action_mode", "rate")
+        if mode not in RESIDUAL_ACTION_MODES:
+            raise ConfigError(
+                "train.residual",
+                f"the feedback laws command polar rates: needs env.action_mode in "
+                f"{RESIDUAL_ACTION_MODES}, got {mode!r}",
+            )
+        if self.vec_env != "batched":
+            raise ConfigError("train.residual", "needs vec_env: batched")
+        if self.pretrain:
+            raise ConfigError(
+                "train.residual", "one warm start at a time: drop pretrain (the law is the start)"
+            )
+
     def _check_engine(self) -> None:
         """``engine`` and the ``rllib:`` section; what the RLlib engine supports."""
         choice(self.engine, ENGINES, "train.engine")
@@ -312,6 +344,7 @@ class TrainConfig:
             "train.pretrain": (not self.pretrain, "empty"),
             "train.init_from": (self.init_from is None, "unset"),
             "train.lr_schedule": (self.lr_schedule == "constant", "constant"),
+            "train.residual": (self.residual is None, "unset"),
         }
         for path, (ok, wanted) in needs.items():
             if not ok:

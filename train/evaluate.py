@@ -322,7 +322,8 @@ def evaluation_during_training(
 
     def run(model: Any) -> dict[str, dict[str, Any]]:
         vecnorm = venv if isinstance(venv, VecNormalize) else None
-        policy = LearnedPolicy(model, norm_from_vecnormalize(vecnorm), "ppo", cfg.task)
+        norm = norm_from_vecnormalize(vecnorm)
+        policy = LearnedPolicy(model, norm, "ppo", cfg.task, residual=cfg.residual)
         results = {
             "ppo": summarize(evaluate(policy, cfg.task, cfg.env, cfg.eval_episodes, cfg.eval_seed))
         }

@@ -219,6 +219,16 @@ def _load_initial_weights(model: BaseAlgorithm, source: str, device: str) -> Non
         ) from None
 
 
+def _zero_correction(model: BaseAlgorithm) -> None:
+    """A residual policy's first action is the law's: the layer that outputs the action
+    mean (PPO's ``action_net``, SAC's ``actor.mu``) starts at zero weights and bias."""
+    policy: Any = model.policy
+    layer = policy.actor.mu if hasattr(policy, "actor") else policy.action_net
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
+
+
 def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
     one holding anything else, which the run's files could overwrite)."""
@@ -247,6 +257,8 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
             raise ConfigError(f"train.{section}", f"invalid {cfg.algo} settings ({err})") from None
         if cfg.init_from is not None:
             _load_initial_weights(model, cfg.init_from, cfg.device)
+        elif cfg.residual is not None:
+            _zero_correction(model)
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)

@@ -13,7 +13,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -27,7 +27,9 @@ from stable_baselines3.common.vec_env import (
 )
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from rcdpr_agents.base import Policy
 from rcdpr_agents.mappo import own_and_state
+from rcdpr_agents.residual import residual_actions, residual_law
 from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from rcdpr_train.config import TrainConfig
@@ -258,6 +260,47 @@ class AgentsAsEnvs(VecEnvWrapper):
         return [w for w in per_env for _ in range(self.m)]
 
 
+class LawResidual(VecEnvWrapper):
+    """Team-level actions as corrections to a feedback law (``train.residual``).
+
+    Each env's action becomes :func:`~rcdpr_agents.residual.residual_actions` of the
+    policy's and the law's on that env's last observation, so the policy learns what to
+    add to the law. The law sees the raw observations (this wrapper sits below any
+    normalisation) and each env's transport core (``cores``, for its task settings); the
+    residual laws are stateless, so episode resets need nothing here.
+    """
+
+    def __init__(self, venv: VecEnv, law: Policy, cores: Sequence[Any]) -> None:
+        super().__init__(venv)
+        self.law, self.cores = law, list(cores)
+        self.m = cores[0].num_agents
+        self._obs: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        """Reset every env and keep the observations the law acts on."""
+        self._obs = np.asarray(self.venv.reset())
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """The law's actions plus the policy's, per env."""
+        assert self._obs is not None, "reset first"
+        own = np.asarray(actions, dtype=float).reshape(self.num_envs, self.m, -1)
+        rows = self._obs.reshape(self.num_envs, self.m, -1)
+        total = np.stack(
+            [
+                residual_actions(own[k], self.law.act(rows[k], core))
+                for k, core in enumerate(self.cores)
+            ]
+        )
+        self.venv.step_async(total.reshape(np.shape(actions)))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step; an env that ended was reset, so its observation is the new episode's."""
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs = np.asarray(obs)
+        return obs, rewards, dones, infos
+
+
 def _single_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.Env]:
     def make() -> gym.Env:
         import rcdpr_env  # noqa: F401 - registers the env in the worker process
@@ -292,6 +335,8 @@ def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
         venv: VecEnv = BatchedVecEnv(batched, stacked=cfg.mode == "shared")
         venv.seed(cfg.seed)
         venv = VecMonitor(venv)
+        if cfg.residual is not None:
+            venv = LawResidual(venv, residual_law(cfg.residual, cfg.task), batched.cores)
         return _per_agent(venv, cfg)
     factory = _single_env if cfg.mode == "single" else _stacked_env
     fns = [factory(cfg.task, cfg.env) for _ in range(n)]

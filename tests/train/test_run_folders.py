@@ -96,7 +96,9 @@ def test_evaluations_before_the_resumed_checkpoint_are_kept(
     (tmp_path / "eval.json").write_text(json.dumps(entries))
     monkeypatch.setattr(evaluate_module, "evaluate", lambda *args, **kwargs: [])
     monkeypatch.setattr(evaluate_module, "summarize", lambda stats: {"new": True})
-    cfg = SimpleNamespace(task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=())
+    cfg = SimpleNamespace(
+        task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=(), residual=None
+    )
     run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
     run(SimpleNamespace(num_timesteps=250))
     steps = [e["num_timesteps"] for e in json.loads((tmp_path / "eval.json").read_text())]
@@ -126,7 +128,9 @@ def test_the_best_evaluated_policy_is_kept_in_best(
             saved.append(self.num_timesteps)
             Path(path).write_bytes(b"model")
 
-    cfg = SimpleNamespace(task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=())
+    cfg = SimpleNamespace(
+        task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=(), residual=None
+    )
     run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
     for step in (200, 300, 400):
         run(Model(step))
