@@ -2,9 +2,9 @@
 
 A residual policy acts ``a_i = clip(law_i(o_i) + π(o_i), −1, 1)``: the law (one of
 :data:`RESIDUAL_LAWS`) already does the task, and the learner only has to find what to
-add to it. The network's output starts near zero (stable-baselines3 initialises the
-action layer with gain 0.01), so training starts from the law's behaviour instead of
-eq. 29's, without a cloning phase whose fit PPO's first updates can undo.
+add to it. The trainer zeroes a fresh model's action layer (``train.residual``), so the
+correction starts at exactly zero and training starts from the law's behaviour instead
+of eq. 29's, without a cloning phase whose fit PPO's first updates can undo.
 
 Only laws that read the drone's own observation qualify, so the residual policy stays
 decentralised: each drone acts on its own observation, as the shipped policies do. The
