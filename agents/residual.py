@@ -24,6 +24,10 @@ RESIDUAL_LAWS = ("tension-feedback", "radius-feedback")
 """The baselines a residual policy can be built on: the decentralised feedback laws of
 :mod:`rcdpr_agents.feedback`, each drone's action a function of its own observation."""
 
+RESIDUAL_ACTION_MODES = ("rate", "polar_rate")
+"""The ``action_mode`` values the laws act in: their action ``(0, a_1)`` is a polar rate
+in both (``a_0 = 0``: no azimuth rate, or the rest azimuth in ``polar_rate``)."""
+
 
 def residual_actions(
     learned: NDArray[np.floating], law: NDArray[np.floating]

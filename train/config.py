@@ -93,10 +93,6 @@ driver), learner actors (0: in the driver), one policy ``shared`` by the drones 
 ``per_drone``."""
 RLLIB_POLICIES = ("shared", "per_drone")
 
-RESIDUAL_ACTION_MODES = ("rate", "polar_rate")
-"""The interfaces a residual law acts in: its action ``(0, a_1)`` is a polar rate in both
-(``a_0 = 0``: no azimuth rate, or the rest azimuth in ``polar_rate``)."""
-
 LR_SCHEDULES = ("constant", "linear")
 """The learning rate over a run: ``constant``, or ``linear`` from the section's
 ``learning_rate`` down to 0 at ``total_timesteps`` (the usual PPO anneal, which lets a
@@ -291,7 +287,7 @@ class TrainConfig:
         """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task
         runs, in the rate interface the laws act in, stepped in this process (``vec_env:
         batched``, where the wrapper reads each env's task), with no cloning warm start."""
-        from rcdpr_agents.residual import residual_law
+        from rcdpr_agents.residual import RESIDUAL_ACTION_MODES, residual_law
 
         if self.residual is None:
             return
