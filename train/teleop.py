@@ -390,27 +390,45 @@ class _Overlay:
         self._thread.join(timeout=5.0)
 
 
+def _step_with_keys(session: TeleopSession, keys: queue.SimpleQueue[int]) -> None:
+    """Apply the keys that came in, take one env step and colour the cables by tension."""
+    from rcdpr_env.sim.render import tension_colours
+
+    while not keys.empty():
+        session.handle_key(keys.get())
+    session.step()
+    out, tension = session.core.last, session.core.system.tension
+    assert out is not None
+    session.core.model.tendon_rgba[:] = tension_colours(
+        out.tension_meas, tension.t_min, tension.t_max
+    )
+
+
 def fly(
     session: TeleopSession,
     duration: float | None = None,
     realtime: bool = True,
     out_dir: Path | None = None,
     video: bool = False,
+    wait_for_key: bool = False,
 ) -> None:
     """Open MuJoCo's viewer on the session and run it until the window closes (or for
     ``duration`` s of simulated time); keys act between env steps. Saves the session
-    (and an MP4 of the track camera with ``video``) into ``out_dir``."""
+    (and an MP4 of the track camera with ``video``) into ``out_dir``.
+
+    With ``wait_for_key`` the simulation holds at its first step until a key reaches the
+    window (the key then acts at step 0): the pilot, or a script, that gets the focus
+    late loses no flight time."""
     import mujoco
     import mujoco.viewer
 
-    from rcdpr_env.sim.render import FrameRenderer, tension_colours, write_video
+    from rcdpr_env.sim.render import FrameRenderer, write_video
 
     keys: queue.SimpleQueue[int] = queue.SimpleQueue()
     frames: list[Array] = []
     renderer: FrameRenderer | None = None
     step_dt = session.core.step_dt
     max_steps = None if duration is None else round(duration / step_dt)
-    tension = session.core.system.tension
     while True:
         core = session.core
         model = core.model
@@ -428,15 +446,15 @@ def fly(
             while viewer.is_running() and core.model is model:
                 if max_steps is not None and session.steps >= max_steps:
                     break
+                if wait_for_key and keys.empty():
+                    hud.show(("", "press a key to start"))
+                    viewer.sync()
+                    time.sleep(step_dt)
+                    clock = time.perf_counter()
+                    continue
+                wait_for_key = False
                 with viewer.lock():  # the viewer's own keys (e.g. its reset) wait
-                    while not keys.empty():
-                        session.handle_key(keys.get())
-                    session.step()
-                    out = core.last
-                    assert out is not None
-                    model.tendon_rgba[:] = tension_colours(
-                        out.tension_meas, tension.t_min, tension.t_max
-                    )
+                    _step_with_keys(session, keys)
                     viewer.opt.geomgroup[:] = groups  # undo the viewer's own use of 1-6
                 hud.show(session.hud())
                 viewer.sync()
@@ -483,6 +501,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--video", action="store_true", help="also record an MP4")
     parser.add_argument("--duration", type=float, default=None, help="stop after this (sim s)")
     parser.add_argument("--replay", type=Path, default=None, help="session.json to run again")
+    parser.add_argument(
+        "--wait-for-key", action="store_true", help="hold the simulation until the first key"
+    )
     args = parser.parse_args(argv)
     try:
         if args.replay is not None:
@@ -502,7 +523,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             learned=args.learned,
         )
         session = TeleopSession(settings, record=args.record is not None)
-        fly(session, args.duration, True, args.record, args.video)
+        fly(session, args.duration, True, args.record, args.video, args.wait_for_key)
     except (ValueError, RuntimeError, OSError) as err:
         print(f"rcdpr-teleop: {err}", file=sys.stderr)
         return 2

@@ -95,9 +95,9 @@ def test_fly_switch_policy_see_the_hud_record_and_replay(display: str, tmp_path:
     from PIL import ImageGrab
 
     out = tmp_path / "session"
-    # The session starts stepping (in real time) before its window can take the focus;
-    # 20 s of simulated time leaves room for a window that is slow to appear.
-    proc = teleop(display, "--duration", "20", "--record", str(out))
+    # --wait-for-key: the session holds until the first key, so a window that takes the
+    # focus late (a loaded machine) costs no flight time.
+    proc = teleop(display, "--duration", "10", "--record", str(out), "--wait-for-key")
     try:
         focus_viewer(display)
         time.sleep(1.0)
@@ -117,11 +117,13 @@ def test_fly_switch_policy_see_the_hud_record_and_replay(display: str, tmp_path:
     ts = dict(np.load(out / "timeseries.npz"))
     assert np.all(ts["episode"] == 0)  # the whole session in one episode
     press, switch = (step for step, _ in record["events"][:2])
+    assert press == 0  # the first key started the simulation
     steps = len(ts["episode"])
     assert switch < steps - 100, f"the keys came at steps {press}, {switch} of {steps}: too late"
-    x = ts["payload_pos"][:, 0]
-    assert x[-1] - x[press - 1] == pytest.approx(0.2 * 0.5, rel=0.15)  # speed × hold
-    assert np.abs(ts["payload_pos"][-1, 1:] - ts["payload_pos"][press - 1, 1:]).max() < 3e-3
+    start = ts["payload_pos"][0]  # after step 1: the joypad's delay, nothing moved yet
+    moved = ts["payload_pos"][-1] - start
+    assert moved[0] == pytest.approx(0.2 * 0.5, rel=0.15)  # speed × hold
+    assert np.abs(moved[1:]).max() < 3e-3
     radius = ts["formation_radius"]
     assert radius[-1] < radius[switch - 1] - 0.03  # alpha +0.05: the team shrinks
 
