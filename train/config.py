@@ -64,6 +64,8 @@ SAC_KEYS = {
     "ent_coef",
     "target_entropy",
     "use_sde",
+    "use_sde_at_warmup",
+    "sde_sample_freq",
     "policy_kwargs",
 }
 """SAC constructor arguments that may be set from the config (``sac:``)."""
@@ -165,7 +167,7 @@ def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict
                 bracket = "(" if low_open else "["
                 raise ConfigError(path, f"must be in {bracket}{low:g}, {high:g}], got {value!r}")
             out[key] = x
-        elif key == "use_sde":
+        elif key in ("use_sde", "use_sde_at_warmup"):
             out[key] = boolean(value, path)
         elif key == "ent_coef" and not (section == "sac" and str(value).startswith("auto")):
             out[key] = number(value, path)

@@ -154,6 +154,11 @@ def test_parse_overrides_values() -> None:
         (["engine=rllib", "rllib.policies=all"], "train.rllib.policies", "per_drone"),
         (["lr_schedule=cosine"], "train.lr_schedule", "'linear'"),
         (
+            ["algo=sac", "sac.use_sde_at_warmup=maybe"],
+            "train.sac.use_sde_at_warmup",
+            "true or false",
+        ),
+        (
             ["pretrain={baseline: greedy}", "env.action_mode=polar_rate"],
             "train.pretrain.baseline",
             "not with action_mode: polar_rate",
