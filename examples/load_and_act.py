@@ -62,7 +62,7 @@ def load_run(run_dir: str | Path) -> TrainedRun:
     if algo == "mappo":
         raise ValueError(
             f"{run_dir}: train.algo 'mappo' (centralised critic) is not supported by this "
-            "example: its policy class lives in this repository's train/mappo.py; load it "
+            "example: its policy class lives in this repository's agents/mappo.py; load it "
             "with rcdpr_agents.learned.LearnedPolicy"
         )
     if train.get("residual") is not None:

@@ -1,5 +1,5 @@
 """``algo: mappo``: PPO whose shared actor reads the drone's own observation and whose
-centralised critic reads the global state too (``train/mappo.py``)."""
+centralised critic reads the global state too (``agents/mappo.py``)."""
 
 from __future__ import annotations
 
