@@ -23,7 +23,11 @@ import csv
 import json
 import os
 import shutil
+import signal
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -233,40 +237,68 @@ def _append_progress(path: Path, row: dict[str, float]) -> None:
         writer.writerow(row)
 
 
+@contextmanager
+def _stop_on_sigint() -> Iterator[threading.Event]:
+    """While inside, Ctrl-C (SIGINT) sets the yielded event instead of raising, and a
+    second Ctrl-C raises ``KeyboardInterrupt`` as usual.
+
+    Why: a ``KeyboardInterrupt`` raised inside ``algo.train()`` can be lost in Ray's and
+    RLlib's own handling (a CI run once trained on to the end after a Ctrl-C); a flag the
+    loop reads between iterations cannot. Outside the main thread (where Python allows no
+    handlers) the event is never set and Ctrl-C behaves as usual."""
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def request_stop(signum: int, frame: Any) -> None:
+        stop.set()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    previous = signal.signal(signal.SIGINT, request_stop)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _train_loop(
     cfg: TrainConfig, run_dir: Path, algo: Algorithm, step: int, num_drones: int
 ) -> bool:
-    """Iterate until ``total_timesteps`` drone steps; False if interrupted (Ctrl-C). A
-    checkpoint is saved every ``checkpoint_every`` drone steps and at the end either way."""
+    """Iterate until ``total_timesteps`` drone steps; False if interrupted (Ctrl-C: the
+    iteration under way is finished first; a second Ctrl-C stops at once). A checkpoint
+    is saved every ``checkpoint_every`` drone steps and at the end either way."""
     tb = run_dir / "tb"
     tb.mkdir(parents=True, exist_ok=True)
     writer = SummaryWriter(str(tb))
     saved, start, completed = step, time.monotonic(), True
     try:
-        while step < cfg.total_timesteps:
-            began = time.monotonic()
-            result = algo.train()
-            step = _env_steps(algo) * num_drones
-            scalars = _scalars(result)
-            for key, value in scalars.items():
-                writer.add_scalar(key, value, step)
-            runners = result.get("env_runners", {})
-            iteration_s = time.monotonic() - began
-            row = {
-                "time/total_timesteps": step,
-                "time/iteration": int(result.get("training_iteration", 0)),
-                "time/time_elapsed": round(time.monotonic() - start, 3),
-                "rollout/ep_rew_mean": float(runners.get("episode_return_mean", float("nan"))),
-                "rollout/ep_len_mean": float(runners.get("episode_len_mean", float("nan"))),
-                "time/env_steps_per_s": round(
-                    float(runners.get("num_env_steps_sampled", 0)) / max(iteration_s, 1e-9), 1
-                ),
-            }
-            _append_progress(tb / "progress.csv", row)
-            print(json.dumps(row), flush=True)
-            if step - saved >= cfg.checkpoint_every:
-                save(run_dir, algo, step)
-                saved = step
+        with _stop_on_sigint() as stop:
+            while step < cfg.total_timesteps and not stop.is_set():
+                began = time.monotonic()
+                result = algo.train()
+                step = _env_steps(algo) * num_drones
+                scalars = _scalars(result)
+                for key, value in scalars.items():
+                    writer.add_scalar(key, value, step)
+                runners = result.get("env_runners", {})
+                iteration_s = time.monotonic() - began
+                row = {
+                    "time/total_timesteps": step,
+                    "time/iteration": int(result.get("training_iteration", 0)),
+                    "time/time_elapsed": round(time.monotonic() - start, 3),
+                    "rollout/ep_rew_mean": float(runners.get("episode_return_mean", float("nan"))),
+                    "rollout/ep_len_mean": float(runners.get("episode_len_mean", float("nan"))),
+                    "time/env_steps_per_s": round(
+                        float(runners.get("num_env_steps_sampled", 0)) / max(iteration_s, 1e-9), 1
+                    ),
+                }
+                _append_progress(tb / "progress.csv", row)
+                print(json.dumps(row), flush=True)
+                if step - saved >= cfg.checkpoint_every:
+                    save(run_dir, algo, step)
+                    saved = step
+            completed = step >= cfg.total_timesteps
     except KeyboardInterrupt:
         completed = False
     finally:

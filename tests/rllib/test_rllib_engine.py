@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import ipaddress
 import json
+import os
 import signal
 import subprocess
 import time
@@ -181,6 +182,25 @@ def test_a_corrupt_checkpoint_index_is_a_one_line_error(trained: Path, tmp_path:
     (run_dir / "checkpoints" / "latest.json").write_text('{"step": 5, "model": "../../x"}')
     result = run_cli("eval", "--policy", run_dir, "--episodes", 1, "--out", tmp_path / "e")
     assert result.returncode == 2 and "corrupt checkpoint index" in result.stderr
+
+
+def test_a_ctrl_c_in_the_loop_sets_the_stop_flag_and_a_second_interrupts() -> None:
+    """The loop reads a flag between iterations (a KeyboardInterrupt inside RLlib's
+    ``train()`` can be lost); the handler before it comes back afterwards."""
+    from rcdpr_train.rllib import _stop_on_sigint
+
+    before = signal.getsignal(signal.SIGINT)
+    with _stop_on_sigint() as stop:
+        assert not stop.is_set()
+        os.kill(os.getpid(), signal.SIGINT)
+        deadline = time.monotonic() + 5
+        while not stop.is_set() and time.monotonic() < deadline:
+            time.sleep(0.01)  # the handler runs in the main thread, between bytecodes
+        assert stop.is_set()
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_ctrl_c_saves_a_checkpoint_and_resume_finishes(cluster: Cluster, tmp_path: Path) -> None:
