@@ -237,6 +237,24 @@ def _append_progress(path: Path, row: dict[str, float]) -> None:
         writer.writerow(row)
 
 
+def _progress_row(
+    result: dict[str, Any], step: int, iteration_s: float, before_s: float
+) -> dict[str, float]:
+    """One ``progress.csv`` row (SB3's column names) for an iteration that took
+    ``iteration_s`` after ``before_s`` seconds of the run."""
+    runners = result.get("env_runners", {})
+    return {
+        "time/total_timesteps": step,
+        "time/iteration": int(result.get("training_iteration", 0)),
+        "time/time_elapsed": round(before_s + iteration_s, 3),
+        "rollout/ep_rew_mean": float(runners.get("episode_return_mean", float("nan"))),
+        "rollout/ep_len_mean": float(runners.get("episode_len_mean", float("nan"))),
+        "time/env_steps_per_s": round(
+            float(runners.get("num_env_steps_sampled", 0)) / max(iteration_s, 1e-9), 1
+        ),
+    }
+
+
 @contextmanager
 def _stop_on_sigint() -> Iterator[threading.Event]:
     """While inside, Ctrl-C (SIGINT) sets the yielded event instead of raising, and a
@@ -271,28 +289,16 @@ def _train_loop(
     tb = run_dir / "tb"
     tb.mkdir(parents=True, exist_ok=True)
     writer = SummaryWriter(str(tb))
-    saved, start, completed = step, time.monotonic(), True
+    saved, start = step, time.monotonic()
     try:
         with _stop_on_sigint() as stop:
             while step < cfg.total_timesteps and not stop.is_set():
                 began = time.monotonic()
                 result = algo.train()
                 step = _env_steps(algo) * num_drones
-                scalars = _scalars(result)
-                for key, value in scalars.items():
+                for key, value in _scalars(result).items():
                     writer.add_scalar(key, value, step)
-                runners = result.get("env_runners", {})
-                iteration_s = time.monotonic() - began
-                row = {
-                    "time/total_timesteps": step,
-                    "time/iteration": int(result.get("training_iteration", 0)),
-                    "time/time_elapsed": round(time.monotonic() - start, 3),
-                    "rollout/ep_rew_mean": float(runners.get("episode_return_mean", float("nan"))),
-                    "rollout/ep_len_mean": float(runners.get("episode_len_mean", float("nan"))),
-                    "time/env_steps_per_s": round(
-                        float(runners.get("num_env_steps_sampled", 0)) / max(iteration_s, 1e-9), 1
-                    ),
-                }
+                row = _progress_row(result, step, time.monotonic() - began, began - start)
                 _append_progress(tb / "progress.csv", row)
                 print(json.dumps(row), flush=True)
                 if step - saved >= cfg.checkpoint_every:
