@@ -48,19 +48,29 @@ $(RL_STAMP): pyproject.toml constraints-rllib.txt
 	$(RL_VENV)/bin/python -m pip install -c constraints-rllib.txt -e ".[train,interop,rllib,dev]"
 	touch $@
 
+# Tests of the code under the env API (the maths core, the simulator, the envs and the
+# baselines, which is where the two backends differ), for the numpy pass below: the
+# training, client and CLI code above it sees only the env API, so the compiled pass
+# covers it.
+BACKEND_TESTS = tests/core tests/sim tests/envs tests/agents tests/test_config.py
+# Tests of the code that meets Gymnasium, PettingZoo or stable-baselines3 (the envs, the
+# training code, the clients, loading policies), for the pass on RLlib's gymnasium pin:
+# the maths core and the simulator import neither.
+GYM_API_TESTS = tests/envs tests/train tests/clients tests/agents/test_safe_load.py tests/test_config.py
+
 # Full suite, slow physics runs included: CI runs exactly this.
-test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default) and on the numpy reference (OSQP; without the CLI runs, see the cli marker)
+test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default), and the backend's tests on the numpy reference (OSQP; slow runs included, CLI runs not: see the cli marker)
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest $(XDIST)
-	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest $(XDIST) -m "not cli"
+	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest $(XDIST) -m "not cli" $(BACKEND_TESTS)
 
 test-benchmarl: install-benchmarl
 	MUJOCO_GL=$(MUJOCO_GL) $(BM_VENV)/bin/python -m pytest tests/clients/test_benchmarl.py
 
-# The RLlib engine on a two-node Ray cluster (loopback), then the suite without the slow
-# tests on gymnasium 1.2.x (RLlib's pin).
+# The RLlib engine on a two-node Ray cluster (loopback), then the tests of the code that
+# meets Gymnasium, without the slow ones, on gymnasium 1.2.x (RLlib's pin).
 test-rllib: install-rllib
 	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest -m "not slow" tests/rllib
-	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest $(XDIST) -m "not slow" --ignore=tests/rllib
+	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest $(XDIST) -m "not slow" $(GYM_API_TESTS)
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"
