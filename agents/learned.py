@@ -41,6 +41,11 @@ uses nothing else):
     clipped to [-1, 1], is ``(2,)`` per drone (shared) or ``(2 * num_drones,)`` (single,
     drone i's pair at ``2i, 2i + 1``).
 
+``algo: ars`` (augmented random search, a linear policy shared by the drones)
+    The folder holds ``model.npz`` instead of ``model.zip`` and ``obs_norm.npz``: the
+    weights ``W`` ``(2, obs_dim)``, each drone acting ``clip(W o_i, -1, 1)`` on its raw
+    observation (format in :mod:`rcdpr_agents.linear`); a bare ``.npz`` loads too.
+
 ``train.residual`` (optional; :mod:`rcdpr_agents.residual`)
     The name of a feedback law the model's action is a correction to: the policy's
     action is ``clip(law(obs) + model action, -1, 1)`` per drone, the law with its
@@ -74,7 +79,13 @@ from rcdpr_agents.base import Policy
 from rcdpr_agents.residual import residual_actions, residual_law
 
 ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "mappo": "PPO"}
-"""``train.algo`` of a run config -> the stable-baselines3 class (imported when loading)."""
+"""``train.algo`` of a run config -> the stable-baselines3 class (imported when loading);
+``ars`` runs hold a linear policy instead (:mod:`rcdpr_agents.linear`)."""
+
+
+def model_file(algo: str) -> str:
+    """The policy's file in a run folder: ``model.npz`` for ``ars``, else ``model.zip``."""
+    return "model.npz" if algo == "ars" else "model.zip"
 
 
 class PolicyLoadError(ValueError):
@@ -230,8 +241,13 @@ class LearnedPolicy:
                 where = f"{config}: train.algo"
             if engine == "rllib":
                 return _load_rllib(path, task, overrides)
+            if algo == "ars":
+                model = _load_linear(path / model_file(algo), source)
+                return cls(model, None, str(source), task, overrides, residual)
             model_path = path / "model.zip"
             norm = read_obs_norm(path / "obs_norm.npz")
+        elif path.suffix == ".npz":
+            return cls(_load_linear(path, source), None, str(source))
         algorithm = algorithm_class(algo, where)
         if not model_path.is_file():
             raise PolicyLoadError(f"{source}: no model found (expected a run folder or a .zip)")
@@ -289,6 +305,18 @@ class LearnedPolicy:
         if self._law is None:
             return own
         return residual_actions(own, self._law.act(observations, core))
+
+
+def _load_linear(model_path: Path, source: str | Path) -> Any:
+    """An ``algo: ars`` run's linear policy (:mod:`rcdpr_agents.linear`)."""
+    from rcdpr_agents.linear import LinearModel
+
+    if not model_path.is_file():
+        raise PolicyLoadError(f"{source}: no model found (expected {model_path.name})")
+    try:
+        return LinearModel.load(model_path)
+    except ValueError as err:
+        raise PolicyLoadError(f"cannot load policy ({err})") from None
 
 
 def _load_rllib(run_dir: Path, task: str | None, overrides: dict[str, Any]) -> LearnedPolicy:

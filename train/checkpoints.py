@@ -4,10 +4,12 @@ A run folder holds::
 
     config.yaml            the resolved TrainConfig (written once, at the start)
     checkpoints/
-      step_<N>.zip         PPO model (policy, optimiser, step count)
+      step_<N>.zip         PPO model (policy, optimiser, step count); an ars run's
+                           step_<N>.npz holds its weights and search state instead
       step_<N>.vecnorm.pkl VecNormalize state (running means, return statistics)
       latest.json          {"step": N, "model": ..., "vecnorm": ...}: written last
-    model.zip, obs_norm.npz  the final policy and its observation normalisation
+    model.zip, obs_norm.npz  the final policy and its observation normalisation (ars:
+                           model.npz)
     eval.json, tb/         evaluation results, TensorBoard logs
 
 Every file is written to a temporary name in the same folder and renamed into place
@@ -56,7 +58,7 @@ def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
 
 
 _TEMPORARY = re.compile(
-    r"\.(step_\d+\.zip|step_\d+\.vecnorm\.pkl|latest\.json|model\.zip|obs_norm\.npz"
+    r"\.(step_\d+\.(zip|npz)|step_\d+\.vecnorm\.pkl|latest\.json|model\.(zip|npz)|obs_norm\.npz"
     r"|config\.yaml|eval\.json|pretrain\.json)\..+"
 )
 """Names :func:`atomic_write` gives its temporary files in a run folder."""
@@ -98,11 +100,12 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda p: p.write_text(text))
 
 
-def save_checkpoint(run_dir: Path, model: Any, vecnorm: Any | None) -> Path:
-    """Save model (+ VecNormalize) at its current step; update ``latest.json`` last."""
+def save_checkpoint(run_dir: Path, model: Any, vecnorm: Any | None, suffix: str = ".zip") -> Path:
+    """Save model (+ VecNormalize) at its current step; update ``latest.json`` last.
+    ``model.save(path)`` writes the model file, ``step_<N><suffix>``."""
     step = int(model.num_timesteps)
     folder = run_dir / "checkpoints"
-    model_path = folder / f"step_{step}.zip"
+    model_path = folder / f"step_{step}{suffix}"
     atomic_write(model_path, lambda p: model.save(p))
     entry: dict[str, Any] = {"step": step, "model": model_path.name, "vecnorm": None}
     if vecnorm is not None:
@@ -110,20 +113,23 @@ def save_checkpoint(run_dir: Path, model: Any, vecnorm: Any | None) -> Path:
         atomic_write(norm_path, lambda p: vecnorm.save(str(p)))
         entry["vecnorm"] = norm_path.name
     atomic_write_text(folder / "latest.json", json.dumps(entry) + "\n")
-    _prune(folder, keep={model_path.name, entry["vecnorm"]})
+    _prune(folder, {model_path.name, entry["vecnorm"]}, suffix)
     return model_path
 
 
-def _prune(folder: Path, keep: set[str | None]) -> None:
-    steps = sorted((int(p.stem.split("_")[1]) for p in folder.glob("step_*.zip")), reverse=True)
+def _prune(folder: Path, keep: set[str | None], suffix: str) -> None:
+    steps = sorted(
+        (int(p.stem.split("_")[1]) for p in folder.glob(f"step_*{suffix}")), reverse=True
+    )
     for step in steps[KEEP_CHECKPOINTS:]:
-        for path in (folder / f"step_{step}.zip", folder / f"step_{step}.vecnorm.pkl"):
+        for path in (folder / f"step_{step}{suffix}", folder / f"step_{step}.vecnorm.pkl"):
             if path.name not in keep and path.exists():
                 path.unlink()
 
 
-def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int]:
-    """``(model, vecnorm or None, step)`` of the newest complete checkpoint."""
+def latest_checkpoint(run_dir: Path, suffix: str = ".zip") -> tuple[Path, Path | None, int]:
+    """``(model, vecnorm or None, step)`` of the newest complete checkpoint (model files
+    ``step_<N><suffix>``)."""
     pointer = run_dir / "checkpoints" / "latest.json"
     if not pointer.is_file():
         raise CheckpointError(f"{run_dir}: no checkpoint to resume from (missing {pointer})")
@@ -132,7 +138,7 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int]:
         step = entry["step"]
         if isinstance(step, bool) or not isinstance(step, int) or step < 0:
             raise ValueError(f"step must be an integer >= 0, got {step!r}")
-        names = {"model": f"step_{step}.zip", "vecnorm": f"step_{step}.vecnorm.pkl"}
+        names = {"model": f"step_{step}{suffix}", "vecnorm": f"step_{step}.vecnorm.pkl"}
         for key in ("model", "vecnorm"):  # only this run's own files, nothing elsewhere
             if entry.get(key) not in (names[key], None if key == "vecnorm" else names[key]):
                 raise ValueError(f"{key} must be {names[key]!r}, got {entry.get(key)!r}")

@@ -70,10 +70,14 @@ SAC_KEYS = {
 }
 """SAC constructor arguments that may be set from the config (``sac:``)."""
 
-ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS}
-"""stable-baselines3 algorithm of a run (``algo:``) and the keys of its section."""
+ARS_KEYS = {"directions", "top_directions", "noise", "step_size", "seeds_per_direction"}
+"""Settings of augmented random search (``ars:``, :mod:`rcdpr_train.ars`)."""
 
-SECTIONS = {"ppo": "ppo", "sac": "sac", "mappo": "ppo"}
+ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS, "ars": ARS_KEYS}
+"""The algorithm of a run (``algo:``) and the keys of its section: stable-baselines3's
+PPO and SAC, or augmented random search of a linear policy."""
+
+SECTIONS = {"ppo": "ppo", "sac": "sac", "mappo": "ppo", "ars": "ars"}
 """The config section holding each algorithm's settings: mappo (PPO with a centralised
 critic, :mod:`rcdpr_agents.mappo`) is PPO and reads ``ppo:``."""
 
@@ -117,6 +121,11 @@ _RANGES: dict[str, tuple[str, float, float, bool]] = {
     "tau": ("float", 0.0, 1.0, True),
     "gradient_steps": ("int", -1, 1e9, False),
     "sde_sample_freq": ("int", -1, 1e9, False),
+    "directions": ("int", 1, 1e6, False),
+    "top_directions": ("int", 1, 1e6, False),
+    "noise": ("float", 0.0, 1e3, True),
+    "step_size": ("float", 0.0, 1e3, True),
+    "seeds_per_direction": ("int", 1, 1e6, False),
 }
 
 
@@ -173,7 +182,8 @@ def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict
             out[key] = number(value, path)
             if out[key] < 0:
                 raise ConfigError(path, f"must be >= 0, got {value!r}")
-    _check_policy_kwargs(section, settings.get("policy_kwargs"))
+    if section in ("ppo", "sac"):
+        _check_policy_kwargs(section, settings.get("policy_kwargs"))
     return out
 
 
@@ -183,7 +193,7 @@ class TrainConfig:
 
     task: str = "balance"
     mode: str = "single"  # single policy (Gymnasium) or one policy shared by drones (PettingZoo)
-    algo: str = "ppo"  # ppo | sac | mappo (stable-baselines3); settings in SECTIONS[algo]
+    algo: str = "ppo"  # ppo | sac | mappo (stable-baselines3) | ars; settings in SECTIONS[algo]
     env: Mapping[str, Any] = field(default_factory=dict)  # overrides for the task
     total_timesteps: int = 100_000
     n_envs: int = 2
@@ -200,6 +210,7 @@ class TrainConfig:
     torch_threads: int = 1  # PyTorch's CPU threads (the envs use the other cores)
     ppo: Mapping[str, Any] = field(default_factory=dict)
     sac: Mapping[str, Any] = field(default_factory=dict)
+    ars: Mapping[str, Any] = field(default_factory=dict)  # algo: ars; keys ARS_KEYS
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
     init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
     lr_schedule: str = "constant"  # constant | linear (to 0 at total_timesteps), LR_SCHEDULES
@@ -210,6 +221,7 @@ class TrainConfig:
     def __post_init__(self) -> None:
         self._check_logistics()
         self._check_algorithm()
+        self._check_ars()
         self._check_residual()
         self._check_engine()
 
@@ -253,7 +265,7 @@ class TrainConfig:
 
         choice(self.algo, tuple(ALGOS), "train.algo")
         choice(self.lr_schedule, LR_SCHEDULES, "train.lr_schedule")
-        for name in ("env", "ppo", "sac", "pretrain", "rllib"):
+        for name in ("env", "ppo", "sac", "ars", "pretrain", "rllib"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(
                     f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
@@ -285,6 +297,35 @@ class TrainConfig:
                     "train.init_from", "one warm start at a time: drop pretrain or init_from"
                 )
 
+    def _check_ars(self) -> None:
+        """What augmented random search of a linear policy shared by the drones needs: it
+        acts on the raw observations and scales its steps by the spread of the returns
+        (so no normalisation), and has no learning rate to schedule nor weights to load."""
+        if self.algo != "ars":
+            return
+        needs = {
+            "train.mode": (self.mode == "shared", "shared (one linear policy per drone)"),
+            "train.normalize_obs": (not self.normalize_obs, "false"),
+            "train.normalize_reward": (
+                not self.normalize_reward,
+                "false (the step is scaled by the spread of the returns)",
+            ),
+            "train.lr_schedule": (self.lr_schedule == "constant", "constant"),
+            "train.init_from": (self.init_from is None, "unset"),
+        }
+        for path, (ok, wanted) in needs.items():
+            if not ok:
+                raise ConfigError(path, f"must be {wanted} with algo: ars")
+        from rcdpr_train.ars import DEFAULT_ARS
+
+        directions = self.ars.get("directions", DEFAULT_ARS["directions"])
+        top = self.ars.get("top_directions", DEFAULT_ARS["top_directions"])
+        if top > directions:
+            raise ConfigError(
+                "train.ars.top_directions",
+                f"must be at most ars.directions ({directions}), got {top}",
+            )
+
     def _check_residual(self) -> None:
         """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task
         runs, in the rate interface the laws act in, stepped in this process (``vec_env:
@@ -304,7 +345,7 @@ class TrainConfig:
                 f"the feedback laws command polar rates: needs env.action_mode in "
                 f"{RESIDUAL_ACTION_MODES}, got {mode!r}",
             )
-        if self.vec_env != "batched":
+        if self.vec_env != "batched" and self.algo != "ars":  # ars runs whole episodes
             raise ConfigError("train.residual", "needs vec_env: batched")
         if self.pretrain:
             raise ConfigError(
@@ -359,6 +400,7 @@ class TrainConfig:
         out = asdict(self)
         out["eval_baselines"] = list(self.eval_baselines)
         out["env"], out["ppo"], out["sac"] = dict(self.env), dict(self.ppo), dict(self.sac)
+        out["ars"] = dict(self.ars)
         out["pretrain"], out["rllib"] = dict(self.pretrain), dict(self.rllib)
         return out
 

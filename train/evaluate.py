@@ -23,7 +23,12 @@ import numpy as np
 
 from rcdpr_agents.base import EpisodeStats, Policy, run_episode
 from rcdpr_agents.baselines import BASELINES, make_baseline
-from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, norm_from_vecnormalize
+from rcdpr_agents.learned import (
+    LearnedPolicy,
+    PolicyLoadError,
+    model_file,
+    norm_from_vecnormalize,
+)
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_train.checkpoints import atomic_write, atomic_write_text, save_obs_norm
@@ -127,10 +132,12 @@ def _reward(entry: Mapping[str, Any]) -> float:
     return float(value) if isinstance(value, (int, float)) else -math.inf
 
 
-def _save_best(run_dir: Path, model: Any, vecnorm: Any, step: int, reward: float) -> None:
+def _save_best(
+    run_dir: Path, model: Any, vecnorm: Any, step: int, reward: float, algo: str
+) -> None:
     """``run_dir/best/``: the policy, its normalisation and the run config, then best.json."""
     best = run_dir / "best"
-    atomic_write(best / "model.zip", lambda p: model.save(p))
+    atomic_write(best / model_file(algo), lambda p: model.save(p))
     save_obs_norm(best / "obs_norm.npz", vecnorm)
     config = run_dir / "config.yaml"
     if config.is_file():
@@ -340,7 +347,7 @@ def evaluation_during_training(
         best = max((_reward(entry) for entry in history), default=-math.inf)
         history.append({"num_timesteps": step, "policies": results})
         if _reward(history[-1]) > best:
-            _save_best(run_dir, model, vecnorm, step, _reward(history[-1]))
+            _save_best(run_dir, model, vecnorm, step, _reward(history[-1]), cfg.algo)
         atomic_write_text(run_dir / "eval.json", json.dumps(history, indent=2) + "\n")
         return results
 

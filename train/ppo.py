@@ -1,5 +1,8 @@
 """PPO or SAC (stable-baselines3) on the transport task: one policy, or one shared by drones.
 
+(``algo: ars``, random search of a linear policy, is :mod:`rcdpr_train.ars`; ``train`` and
+``resume`` hand such runs to it.)
+
 ``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``; ``mappo``,
 PPO with a centralised critic (:mod:`rcdpr_agents.mappo`), reads ``ppo:``) the settings on top of
 the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
@@ -122,7 +125,7 @@ class AppendingCSVOutputFormat(CSVOutputFormat):
         self.quotechar = '"'
 
 
-def _logger(run_dir: Path) -> Logger:
+def training_logger(run_dir: Path) -> Logger:
     """stdout table (keys up to 64 characters: ``eval/<policy>/<metric>`` would collide
     when truncated to SB3's default 36), ``tb/progress.csv`` (continued on resume) and
     TensorBoard."""
@@ -166,7 +169,7 @@ def _learn(
     progress_bar: bool,
 ) -> bool:
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
-    model.set_logger(_logger(run_dir))
+    model.set_logger(training_logger(run_dir))
     completed = True
     try:
         model.learn(
@@ -232,6 +235,10 @@ def _zero_correction(model: BaseAlgorithm) -> None:
 def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
     one holding anything else, which the run's files could overwrite)."""
+    if cfg.algo == "ars":
+        from rcdpr_train import ars
+
+        return ars.train(cfg, run_dir, progress_bar)
     check_new_run_dir(run_dir)
     return _start(cfg, run_dir, progress_bar)
 
@@ -308,6 +315,10 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
     failed before its first checkpoint starts again from its saved config."""
     cfg = load_run_config(run_dir)
+    if cfg.algo == "ars":
+        from rcdpr_train import ars
+
+        return ars.resume(run_dir, progress_bar)
     remove_stale_temporaries(run_dir)
     if not (run_dir / "checkpoints" / "latest.json").exists():
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))

@@ -25,6 +25,19 @@ from tests.train.train_cli_testlib import (
 )
 
 
+def _eval_config() -> SimpleNamespace:
+    """The fields of a training config that evaluation during training reads."""
+    return SimpleNamespace(
+        task="balance",
+        algo="ppo",
+        env={},
+        eval_episodes=1,
+        eval_seed=0,
+        eval_baselines=(),
+        residual=None,
+    )
+
+
 def test_a_new_run_refuses_a_folder_of_other_files(tmp_path: Path) -> None:
     folder = tmp_path / "mine"
     folder.mkdir()
@@ -96,9 +109,7 @@ def test_evaluations_before_the_resumed_checkpoint_are_kept(
     (tmp_path / "eval.json").write_text(json.dumps(entries))
     monkeypatch.setattr(evaluate_module, "evaluate", lambda *args, **kwargs: [])
     monkeypatch.setattr(evaluate_module, "summarize", lambda stats: {"new": True})
-    cfg = SimpleNamespace(
-        task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=(), residual=None
-    )
+    cfg = _eval_config()
     run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
     run(SimpleNamespace(num_timesteps=250))
     steps = [e["num_timesteps"] for e in json.loads((tmp_path / "eval.json").read_text())]
@@ -128,9 +139,7 @@ def test_the_best_evaluated_policy_is_kept_in_best(
             saved.append(self.num_timesteps)
             Path(path).write_bytes(b"model")
 
-    cfg = SimpleNamespace(
-        task="balance", env={}, eval_episodes=1, eval_seed=0, eval_baselines=(), residual=None
-    )
+    cfg = _eval_config()
     run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
     for step in (200, 300, 400):
         run(Model(step))

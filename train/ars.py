@@ -1,0 +1,370 @@
+"""Augmented random search (ARS) of a linear policy shared by the drones (``algo: ars``).
+
+Mania, Guy and Recht (2018), *Simple random search of static linear policies is
+competitive for reinforcement learning*, version V1-t: each iteration perturbs the weights
+``W`` of the policy ``a_i = clip(W o_i, -1, 1)`` (:mod:`rcdpr_agents.linear`, with
+``train.residual`` added to a feedback law) along ``directions`` Gaussian directions
+``δ_k``, both ways (``W ± noise δ_k``), scores each perturbed policy by its mean return over
+``seeds_per_direction`` whole deterministic episodes (the same seeds for every
+perturbation of an iteration), keeps the ``top_directions`` directions with the best
+``max(r+, r-)`` and steps
+
+    W += step_size / (top_directions σ_R) Σ_k (r+_k − r-_k) δ_k,
+
+σ_R the standard deviation of the kept returns. No observation normalisation (the
+observations are O(1) by design, docs/learning.md); the step's scaling by σ_R takes the
+place of reward normalisation.
+
+Why it is here: the return of a whole deterministic episode is what the task asks for,
+and on ``formation`` PPO's noisy per-step updates walk away from a good feedback law,
+while random search on that return improves it (docs/learning.md).
+
+Each iteration's directions and episode seeds come from ``(seed, iteration)`` alone, so a
+run is the same bit for bit however many processes step it and whether or not it was
+interrupted and resumed. Training episodes use seeds at or above
+:data:`TRAINING_SEED_BASE`, away from the tuning (``eval_seed``, 10000 by default) and
+report (1000-1004) seeds. With ``vec_env: subproc`` the episodes run in ``n_envs``
+processes; otherwise in this one. ``total_timesteps``, ``checkpoint_every`` and
+``eval_every`` count drone steps (m per env step), as in shared PPO.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter, defaultdict
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from rcdpr_agents.base import run_episode
+from rcdpr_agents.learned import LearnedPolicy
+from rcdpr_agents.linear import ACTION_DIM, LinearModel
+from rcdpr_env import MAX_EPISODE_STEPS
+from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
+from rcdpr_env.envs.rewards import info_key
+from rcdpr_train.config import TrainConfig
+
+DEFAULT_ARS: dict[str, Any] = {
+    "directions": 8,
+    "top_directions": 4,
+    "noise": 0.003,
+    "step_size": 0.001,
+    "seeds_per_direction": 4,
+}
+"""Settings of ``ars:`` when unset (those of the formation search in docs/learning.md)."""
+
+TRAINING_SEED_BASE = 100_000
+"""Training episodes draw their seeds from ``[TRAINING_SEED_BASE, 2**31)``."""
+
+_SEED_HIGH = 2**31
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """What an iteration needs of one training episode."""
+
+    total_reward: float
+    steps: int
+    termination: str  # "time_limit" when it ran whole
+    term_sums: Mapping[str, float] = field(default_factory=dict)  # weighted reward terms
+
+
+@dataclass(frozen=True)
+class RolloutJob:
+    """Episodes of one linear policy on given seeds (what a worker process runs)."""
+
+    task: str
+    env: Mapping[str, Any]
+    residual: str | None
+    weights: NDArray[np.float64]
+    seeds: tuple[int, ...]
+
+
+def ars_update(
+    weights: NDArray[np.float64],
+    deltas: NDArray[np.float64],
+    returns_plus: NDArray[np.float64],
+    returns_minus: NDArray[np.float64],
+    top_directions: int,
+    step_size: float,
+) -> tuple[NDArray[np.float64], float]:
+    """One ARS V1-t step (module docstring): the new weights and σ_R. ``deltas`` are
+    ``(directions, *weights.shape)``; returns ``(directions,)``. Equal kept returns
+    (σ_R = 0) carry no direction: the weights stay."""
+    scores = np.maximum(returns_plus, returns_minus)
+    kept = np.argsort(-scores, kind="stable")[:top_directions]
+    sigma = float(np.std(np.concatenate([returns_plus[kept], returns_minus[kept]])))
+    if sigma == 0.0:
+        return weights.copy(), sigma
+    differences = returns_plus[kept] - returns_minus[kept]
+    step = np.tensordot(differences, deltas[kept], axes=1)
+    return weights + step_size / (top_directions * sigma) * step, sigma
+
+
+def iteration_draws(
+    seed: int, iteration: int, directions: int, shape: tuple[int, ...], episodes: int
+) -> tuple[NDArray[np.float64], tuple[int, ...]]:
+    """An iteration's Gaussian directions and its training episodes' seeds, from
+    ``(seed, iteration)`` alone (so resuming repeats them exactly)."""
+    rng = np.random.default_rng([seed, iteration])
+    deltas = rng.standard_normal((directions, *shape))
+    seeds = rng.integers(TRAINING_SEED_BASE, _SEED_HIGH, size=episodes)
+    return deltas, tuple(int(s) for s in seeds)
+
+
+_CORES: dict[str, TransportCore] = {}
+"""Each process's cores, by task and overrides (built once, reset per episode)."""
+
+
+def _core(task: str, env: Mapping[str, Any]) -> TransportCore:
+    key = json.dumps([task, env], sort_keys=True, default=str)
+    if key not in _CORES:
+        _CORES[key] = TransportCore(task, **env)
+    return _CORES[key]
+
+
+def _term_adder(sums: defaultdict[str, float]) -> Callable[..., None]:
+    """An ``on_step`` that adds each step's weighted reward terms to ``sums``."""
+
+    def add(_core: TransportCore, _actions: Any, outcome: Any) -> None:
+        for name in REWARD_TERMS:
+            key = info_key(name)
+            if key in outcome.info:
+                sums[name] += float(outcome.info[key])
+
+    return add
+
+
+def run_rollout(job: RolloutJob) -> list[EpisodeResult]:
+    """The job's episodes, whole and deterministic, with their weighted reward terms."""
+    core = _core(job.task, job.env)
+    policy = LearnedPolicy(LinearModel(job.weights), None, "ars", job.task, residual=job.residual)
+    results = []
+    for seed in job.seeds:
+        sums: defaultdict[str, float] = defaultdict(float)
+        stats = run_episode(core, policy, seed, MAX_EPISODE_STEPS, on_step=_term_adder(sums))
+        reason = stats.termination_reason or "time_limit"
+        results.append(EpisodeResult(stats.total_reward, stats.steps, reason, dict(sums)))
+    return results
+
+
+Runner = Callable[[Sequence[RolloutJob]], list[list[EpisodeResult]]]
+"""Runs rollout jobs and returns their results in order."""
+
+
+@contextmanager
+def rollout_runner(processes: int) -> Iterator[Runner]:
+    """``run(jobs)``: the jobs' results in order, in ``processes`` worker processes (spawned:
+    nothing of this process's state is forked) or, for 1, in this process."""
+    if processes <= 1:
+        yield lambda jobs: [run_rollout(job) for job in jobs]
+        return
+    pool = ProcessPoolExecutor(max_workers=processes, mp_context=get_context("spawn"))
+    try:
+        yield lambda jobs: list(pool.map(run_rollout, jobs))
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+@dataclass
+class SearchState:
+    """Where a search stands: its weights, drone steps and iterations so far."""
+
+    weights: NDArray[np.float64]
+    num_timesteps: int = 0
+    iteration: int = 0
+
+    def model(self) -> LinearModel:
+        """The policy at this point."""
+        return LinearModel(self.weights, self.num_timesteps)
+
+    def save(self, path: str | Path) -> None:
+        """A checkpoint: the keys of ``model.npz`` and ``iteration``."""
+        with open(path, "wb") as fh:
+            np.savez(
+                fh,
+                weights=self.weights,
+                num_timesteps=np.int64(self.num_timesteps),
+                iteration=np.int64(self.iteration),
+            )
+
+    @classmethod
+    def load(cls, path: Path) -> SearchState:
+        """From :meth:`save`'s file; ``ValueError`` when it is not one."""
+        model = LinearModel.load(path)
+        try:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
+                iteration = int(data["iteration"])
+        except (OSError, KeyError, ValueError) as err:
+            raise ValueError(f"{path}: not an ARS checkpoint ({err})") from None
+        return cls(model.weights, model.num_timesteps, iteration)
+
+
+class Search:
+    """An ARS run in a run folder: iterations, logging, checkpoints, evaluations."""
+
+    def __init__(self, cfg: TrainConfig, run_dir: Path, state: SearchState) -> None:
+        self.cfg, self.run_dir, self.state = cfg, run_dir, state
+        self.settings = {**DEFAULT_ARS, **dict(cfg.ars)}
+        self.num_drones = _core(cfg.task, dict(cfg.env)).num_agents
+
+    def iterate(self, run: Runner) -> dict[str, float]:
+        """One iteration: perturbed episodes, the update, the counts; its log record."""
+        s, state, cfg = self.settings, self.state, self.cfg
+        deltas, seeds = iteration_draws(
+            cfg.seed,
+            state.iteration,
+            s["directions"],
+            state.weights.shape,
+            s["seeds_per_direction"],
+        )
+        env = dict(cfg.env)
+        jobs = [
+            RolloutJob(cfg.task, env, cfg.residual, state.weights + sign * s["noise"] * d, seeds)
+            for d in deltas
+            for sign in (1.0, -1.0)
+        ]
+        results = run(jobs)
+        means = np.array([np.mean([e.total_reward for e in r]) for r in results]).reshape(-1, 2)
+        weights, sigma = ars_update(
+            state.weights, deltas, means[:, 0], means[:, 1], s["top_directions"], s["step_size"]
+        )
+        episodes = [e for r in results for e in r]
+        steps = sum(e.steps for e in episodes)
+        record = _episode_record(episodes)
+        record.update(
+            {
+                "ars/return_std": sigma,
+                "ars/update_norm": float(np.linalg.norm(weights - state.weights)),
+                "ars/weights_norm": float(np.linalg.norm(weights)),
+            }
+        )
+        drone_steps = state.num_timesteps + steps * self.num_drones
+        self.state = SearchState(weights, drone_steps, state.iteration + 1)
+        return record
+
+
+def _episode_record(episodes: Sequence[EpisodeResult]) -> dict[str, float]:
+    """SB3-style rollout keys over an iteration's episodes: mean return and length, each
+    reward term's mean per env step, the count of each way they ended."""
+    steps = sum(e.steps for e in episodes)
+    record: dict[str, float] = {
+        "rollout/ep_rew_mean": float(np.mean([e.total_reward for e in episodes])),
+        "rollout/ep_len_mean": float(np.mean([e.steps for e in episodes])),
+    }
+    for name in REWARD_TERMS:
+        if any(name in e.term_sums for e in episodes):
+            record[f"reward_terms/{name}"] = (
+                sum(e.term_sums.get(name, 0.0) for e in episodes) / steps
+            )
+    for reason, count in Counter(e.termination for e in episodes).items():
+        record[f"termination/{reason}"] = count
+    return record
+
+
+def _processes(cfg: TrainConfig) -> int:
+    return int(cfg.n_envs) if cfg.vec_env == "subproc" else 1
+
+
+def _next_multiple(step: int, every: int) -> int:
+    return (step // every + 1) * every
+
+
+def _loop(search: Search) -> bool:
+    """Iterate to ``total_timesteps``; False if interrupted. Checkpoints and evaluations
+    when their counts are crossed, the final policy (``model.npz``) either way."""
+    from rcdpr_train.checkpoints import atomic_write, save_checkpoint
+    from rcdpr_train.evaluate import evaluation_during_training
+    from rcdpr_train.ppo import training_logger
+
+    cfg, run_dir = search.cfg, search.run_dir
+    evaluate = evaluation_during_training(cfg, run_dir, None) if cfg.eval_episodes > 0 else None
+    next_checkpoint = _next_multiple(search.state.num_timesteps, cfg.checkpoint_every)
+    next_eval = _next_multiple(search.state.num_timesteps, cfg.eval_every)
+    logger = training_logger(run_dir)
+    start = time.perf_counter()
+    completed = True
+    try:
+        with rollout_runner(_processes(cfg)) as run:
+            while search.state.num_timesteps < cfg.total_timesteps:
+                record = search.iterate(run)
+                step = search.state.num_timesteps
+                for key, value in record.items():
+                    logger.record(key, value)
+                if evaluate is not None and step >= next_eval:
+                    for policy, summary in evaluate(search.state.model()).items():
+                        for key, value in summary.items():
+                            if isinstance(value, (int, float)):
+                                logger.record(f"eval/{policy}/{key}", value)
+                    next_eval = _next_multiple(step, cfg.eval_every)
+                elapsed = time.perf_counter() - start
+                logger.record("time/iterations", search.state.iteration)
+                logger.record("time/total_timesteps", step)
+                logger.record("time/time_elapsed", int(elapsed))
+                logger.dump(step=step)
+                if step >= next_checkpoint:
+                    save_checkpoint(run_dir, search.state, None, ".npz")
+                    next_checkpoint = _next_multiple(step, cfg.checkpoint_every)
+    except KeyboardInterrupt:
+        completed = False
+    finally:
+        logger.close()
+    save_checkpoint(run_dir, search.state, None, ".npz")
+    atomic_write(run_dir / "model.npz", search.state.model().save)
+    return completed
+
+
+def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = False) -> bool:
+    """Start a new ARS run in ``run_dir`` (a new or empty folder), from ``W = 0``: the
+    residual law's actions, or eq. (29)'s without one. ``progress_bar`` is unused (the
+    log prints a table per iteration)."""
+    from rcdpr_train.checkpoints import atomic_write_text, check_new_run_dir
+
+    del progress_bar
+    check_new_run_dir(run_dir)
+    obs_dim = _core(cfg.task, dict(cfg.env)).obs_dim
+    search = Search(cfg, run_dir, SearchState(np.zeros((ACTION_DIM, obs_dim))))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config = yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
+    atomic_write_text(run_dir / "config.yaml", config)
+    return _loop(search)
+
+
+def resume(run_dir: Path, progress_bar: bool = False) -> bool:
+    """Continue an ARS run from its latest checkpoint up to its ``total_timesteps``; one
+    that failed before its first checkpoint starts again."""
+    from rcdpr_train.checkpoints import (
+        CheckpointError,
+        latest_checkpoint,
+        remove_stale_temporaries,
+    )
+    from rcdpr_train.ppo import load_run_config
+
+    del progress_bar
+    cfg = load_run_config(run_dir)
+    remove_stale_temporaries(run_dir)
+    if not (run_dir / "checkpoints" / "latest.json").exists():
+        print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
+        obs_dim = _core(cfg.task, dict(cfg.env)).obs_dim
+        return _loop(Search(cfg, run_dir, SearchState(np.zeros((ACTION_DIM, obs_dim)))))
+    path, _, step = latest_checkpoint(run_dir, ".npz")
+    try:
+        state = SearchState.load(path)
+    except ValueError as err:
+        raise CheckpointError(f"{path}: cannot load checkpoint ({err})") from None
+    if state.num_timesteps != step:
+        raise CheckpointError(
+            f"{run_dir}: latest.json says step {step}, its checkpoint has "
+            f"{state.num_timesteps}; the checkpoint index is corrupt"
+        )
+    return _loop(Search(cfg, run_dir, state))
