@@ -4,6 +4,7 @@
 # iteration scores 8 directions both ways on 4 whole deterministic episodes and steps along
 # the best 4: 64 episodes, 204,800 drone steps. The search that lifted the law's reward at
 # its formation error in docs/learning.md; 2 worker processes.
+# policies/formation_ars is this run (seed 0, 54 minutes on 2 cores; README, docs/learning.md).
 # Run: rcdpr-train --config formation_ars --run-dir runs/formation_ars
 train:
   task: formation
@@ -12,7 +13,7 @@ train:
   residual: radius-feedback
   env:
     action_mode: polar_rate
-  total_timesteps: 12288000           # drone steps: 60 iterations
+  total_timesteps: 24576000           # drone steps: about 128 iterations
   n_envs: 2                           # worker processes
   vec_env: subproc
   seed: 0

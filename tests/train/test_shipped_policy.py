@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from rcdpr_agents import FixedFrame, run_episode
+from rcdpr_agents.baselines import make_baseline
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.envs.core import TransportCore
 
@@ -63,3 +64,38 @@ def test_shipped_gap_policy_passes_the_window_where_eq29_hits_it() -> None:
     assert fixed.termination_reason == "wall_collision"
     assert learned.steps == 400 and learned.termination_reason is None
     assert learned.total_reward > fixed.total_reward + 100
+
+
+def test_shipped_ars_policy_is_the_law_plus_its_linear_correction() -> None:
+    """``policies/formation_ars``: a linear ``W`` shared by the drones on the radius-feedback
+    law in the polar-rate interface; its action is ``clip(law + clip(W o), -1, 1)``."""
+    policy = LearnedPolicy.load(POLICIES / "formation_ars")
+    assert policy.task == "formation" and policy.residual == "radius-feedback"
+    assert policy.env_overrides == {"action_mode": "polar_rate"}
+    core = TransportCore("formation", **policy.env_overrides)
+    law = make_baseline("radius-feedback", "formation")
+    obs, _ = core.reset(np.random.default_rng(0))
+    policy.reset(core, 0)
+    law.reset(core, 0)
+    for _ in range(20):
+        actions = policy.act(obs, core)
+        correction = np.clip(np.asarray(obs, dtype=np.float64) @ policy.model.weights.T, -1, 1)
+        expected = np.clip(law.act(obs, core) + correction, -1.0, 1.0)
+        np.testing.assert_allclose(actions, expected, atol=1e-12)
+        obs = core.step(actions).observations
+    assert np.abs(policy.model.weights).max() > 0  # the search moved away from the law
+    core.close()
+
+
+@pytest.mark.slow
+def test_shipped_ars_policy_beats_its_law_on_a_held_out_seed() -> None:
+    """Seed 1004 (an evaluation seed): the whole episode, a higher reward than the law it
+    corrects at nearly the law's formation error."""
+    policy = LearnedPolicy.load(POLICIES / "formation_ars")
+    learned = run_episode(TransportCore("formation", **policy.env_overrides), policy, 1004)
+    law = run_episode(
+        TransportCore("formation"), make_baseline("radius-feedback", "formation"), 1004
+    )
+    assert learned.steps == law.steps == 400 and learned.termination_reason is None
+    assert learned.total_reward > law.total_reward + 30
+    assert learned.mean_formation_error < 1.05 * law.mean_formation_error
