@@ -35,6 +35,10 @@ across seeds. Points of ``eval.json`` (deterministic evaluation during training)
 as markers (mean across seeds, min–max error bars; wall time read off the run's log), its
 baselines as dashed lines.
 
+``--metric reward`` draws the episode reward instead of the task cost: the log's
+``rollout/ep_rew_mean`` and the evaluations' ``episode_reward_mean``, written as
+``learning_<task>_reward.png`` and ``learning_curves_reward.md``.
+
 Outputs in ``--out``: ``learning_<task>.png`` (2×2: cost and episode length against env
 steps and wall minutes) and ``learning_curves.md``, one row per group: seeds, env steps and
 wall minutes (means), final cost and episode length as mean ± std across seeds (population
@@ -73,6 +77,8 @@ from rcdpr_train.plots import DPI, _colors
 
 __all__ = [
     "COSTS",
+    "EPISODE_REWARD",
+    "METRICS",
     "Curve",
     "GroupResult",
     "Run",
@@ -84,6 +90,7 @@ __all__ = [
     "main",
     "make_curves",
     "markdown_table",
+    "metric_spec",
     "run_label",
     "unique_baselines",
 ]
@@ -96,12 +103,14 @@ DEFAULT_NUM_DRONES = 8  # configs/systems/default.yaml
 
 @dataclass(frozen=True)
 class TaskCost:
-    """How a task's cost is read: reward term, scale, eval.json key, axis label."""
+    """How a curve's quantity is read: reward term, scale, eval.json key, axis label; a
+    ``log_key`` is a ``progress.csv`` column read as it is (no term, no weight)."""
 
     term: str
     scale: float  # cost = -term / weight * scale
     eval_key: str
     label: str
+    log_key: str | None = None
 
 
 _TENSION = TaskCost("tension_balance", 1.0, "tension_balance_cost_mean", "tension-balance cost")
@@ -111,6 +120,19 @@ COSTS: dict[str, TaskCost] = {
     "formation": TaskCost("formation", 0.1, "formation_err_mean", "formation error [m]"),
 }
 """The task cost each task's curves show."""
+
+EPISODE_REWARD = TaskCost("", 1.0, "episode_reward_mean", "episode reward", "rollout/ep_rew_mean")
+"""``--metric reward``: the episode reward (the training log's, as stable-baselines3's
+Monitor and the ARS trainer record it, and the deterministic evaluation's)."""
+
+METRICS = ("cost", "reward")
+
+
+def metric_spec(task: str, metric: str) -> TaskCost:
+    """What ``metric`` (one of :data:`METRICS`) reads for ``task``."""
+    if metric not in METRICS:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    return COSTS[task] if metric == "cost" else EPISODE_REWARD
 
 
 @dataclass
@@ -136,6 +158,7 @@ class Run:
     algo: str
     num_drones: int
     weight: float
+    spec: TaskCost  # the quantity in ``cost`` and the evaluations' ``cost``
     env_steps: np.ndarray
     wall_min: np.ndarray
     cost: np.ndarray
@@ -268,8 +291,9 @@ def _learned_key(policies: Mapping[str, Any], algo: str) -> str | None:
     return None
 
 
-def load_run(path: str | Path, label_from: str = "task") -> Run:
-    """Read a run folder and convert its log to env steps, wall minutes and task cost."""
+def load_run(path: str | Path, label_from: str = "task", metric: str = "cost") -> Run:
+    """Read a run folder and convert its log to env steps, wall minutes and task cost
+    (``metric="reward"``: the episode reward)."""
     path = Path(path)
     raw = yaml.safe_load((path / "config.yaml").read_text()) or {}
     train = raw.get("train", raw)
@@ -281,8 +305,8 @@ def load_run(path: str | Path, label_from: str = "task") -> Run:
     mode = str(train.get("mode", "single"))
     algo = str(train.get("algo", "ppo"))
     env = dict(train.get("env") or {})
-    spec = COSTS[task]
-    weight = _weight(task, env, spec.term)
+    spec = metric_spec(task, metric)
+    weight = _weight(task, env, spec.term) if spec.log_key is None else 1.0
     n_drones = _num_drones(task, env)
     per_step = n_drones if mode == "shared" else 1
 
@@ -293,7 +317,9 @@ def load_run(path: str | Path, label_from: str = "task") -> Run:
     keep, wall_s = _resume_clean(log["time/total_timesteps"], log["time/time_elapsed"])
     n = len(keep)
     term = log.get(f"reward_terms/{spec.term}", np.full(n, math.nan))
-    if weight == 0.0:
+    if spec.log_key is not None:
+        cost = log.get(spec.log_key, np.full(n, math.nan))
+    elif weight == 0.0:
         warnings.warn(f"{path}: {spec.term} has weight 0, no task cost", stacklevel=2)
         cost = np.full(n, math.nan)
     else:
@@ -309,13 +335,15 @@ def load_run(path: str | Path, label_from: str = "task") -> Run:
         algo=algo,
         num_drones=n_drones,
         weight=weight,
+        spec=spec,
         env_steps=env_steps[keep],
         wall_min=wall_min[keep],
         cost=cost[keep],
         ep_len=log.get("rollout/ep_len_mean", np.full(n, math.nan))[keep],
     )
     _read_evals(run, path / "eval.json", spec, per_step)
-    _check_scale(run, spec)
+    if spec.log_key is None:
+        _check_scale(run, spec)
     return run
 
 
@@ -398,6 +426,8 @@ def group_runs(runs: Iterable[Run]) -> dict[str, list[Run]]:
         tasks = {r.task for r in members}
         if len(tasks) > 1:
             raise ValueError(f"group {label!r} mixes tasks {sorted(tasks)}")
+        if len({r.spec for r in members}) > 1:
+            raise ValueError(f"group {label!r} mixes metrics")
         out[label] = members
     return out
 
@@ -484,6 +514,7 @@ class GroupResult:
 
     label: str
     task: str
+    spec: TaskCost
     seeds: tuple[int, ...]
     env_steps: float
     wall_min: float
@@ -503,6 +534,7 @@ def final_results(groups: Mapping[str, Sequence[Run]]) -> list[GroupResult]:
             GroupResult(
                 label=label,
                 task=runs[0].task,
+                spec=runs[0].spec,
                 seeds=tuple(r.seed for r in runs),
                 env_steps=_mean_std([r.env_steps[-1] for r in runs if r.env_steps.size])[0],
                 wall_min=_mean_std([r.wall_min[-1] for r in runs if r.wall_min.size])[0],
@@ -545,14 +577,15 @@ def markdown_table(results: Sequence[GroupResult]) -> str:
         "(population) across seeds. Env steps and wall minutes: means over seeds.\n",
     ]
     for task in sorted({r.task for r in results}):
-        spec = COSTS[task]
-        parts.append(f"## {task} (cost: {spec.label})\n")
+        rows = [r for r in results if r.task == task]
+        spec = rows[0].spec
+        word = "cost" if spec.log_key is None else "reward"
+        parts.append(f"## {task} ({word}: {spec.label})\n")
         parts.append(
-            "| group | seeds | env steps | wall min | final cost (log) | final cost (eval) "
+            f"| group | seeds | env steps | wall min | final {word} (log) | final {word} (eval) "
             "| final episode length (log) | final episode length (eval) |\n"
             "|---|---|---|---|---|---|---|---|"
         )
-        rows = [r for r in results if r.task == task]
         for r in rows:
             n = len(r.seeds)
             parts.append(
@@ -560,7 +593,7 @@ def markdown_table(results: Sequence[GroupResult]) -> str:
                 f"| {_pm(r.eval_cost, n)} | {_pm(r.ep_len, n)} | {_pm(r.eval_steps, n)} |"
             )
         notes = [
-            f"{name}: cost {cost:.4g}, episode length {steps:.4g}"
+            f"{name}: {word} {cost:.4g}, episode length {steps:.4g}"
             for name, cost, steps in unique_baselines({r.label: r.baselines for r in rows})
         ]
         parts.append("")
@@ -618,10 +651,12 @@ def unique_baselines(
 def plot_task(
     task: str, groups: Mapping[str, Sequence[Run]], out_dir: Path, points: int = GRID_POINTS
 ) -> Path:
-    """``learning_<task>.png``: 2×2 panels, every group's mean and min–max band, eval
-    markers, baselines dashed; returns its path."""
-    spec = COSTS[task]
-    path = out_dir / f"learning_{task}.png"
+    """``learning_<task>.png`` (``learning_<task>_reward.png`` for the episode reward): 2×2
+    panels, every group's mean and min–max band, eval markers, baselines dashed; returns
+    its path."""
+    spec = next(iter(groups.values()))[0].spec
+    suffix = "_reward" if spec == EPISODE_REWARD else ""
+    path = out_dir / f"learning_{task}{suffix}.png"
     fig, axes = plt.subplots(2, 2, figsize=(12.0, 8.0), layout="constrained")
     try:
         colors = _colors(len(groups))
@@ -701,11 +736,14 @@ def make_curves(
     out_dir: str | Path,
     label_from: str = "task",
     points: int = GRID_POINTS,
+    metric: str = "cost",
 ) -> list[Path]:
-    """Find, read and group the runs; write the figures and the table; return the paths."""
+    """Find, read and group the runs; write the figures and the table
+    (``learning_curves.md``, ``learning_curves_reward.md`` for the reward); return the
+    paths."""
     if label_from not in LABEL_FROM:
         raise ValueError(f"label_from must be one of {LABEL_FROM}, got {label_from!r}")
-    runs = [load_run(p, label_from) for p in find_runs(paths)]
+    runs = [load_run(p, label_from, metric) for p in find_runs(paths)]
     groups = group_runs(runs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -713,7 +751,7 @@ def make_curves(
     for task in sorted({r.task for r in runs}):
         of_task = {label: rs for label, rs in groups.items() if rs[0].task == task}
         written.append(plot_task(task, of_task, out, points))
-    table = out / "learning_curves.md"
+    table = out / ("learning_curves.md" if metric == "cost" else "learning_curves_reward.md")
     table.write_text(markdown_table(final_results(groups)))
     written.append(table)
     return written
@@ -738,13 +776,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--points", type=int, default=GRID_POINTS, help="grid points of the aggregated curves"
     )
+    parser.add_argument(
+        "--metric",
+        choices=METRICS,
+        default="cost",
+        help="the task cost (default) or the episode reward",
+    )
     args = parser.parse_args(argv)
     if args.points < 1:
         parser.error("--points must be >= 1")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            written = make_curves(args.paths, args.out, args.label_from, args.points)
+            written = make_curves(args.paths, args.out, args.label_from, args.points, args.metric)
     except (ConfigError, FileNotFoundError, ValueError, yaml.YAMLError) as err:
         print(f"rcdpr-curves: {err}", file=sys.stderr)
         return 2

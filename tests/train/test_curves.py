@@ -308,3 +308,32 @@ def test_missing_cost_column_gives_nan_not_crash(tmp_path: Path) -> None:
     assert all(math.isnan(c) for c in run.cost)
     (result,) = final_results({"g": [run]})
     assert result.cost[2] == 0
+
+
+def test_reward_metric_reads_the_logged_and_evaluated_episode_reward(tmp_path: Path) -> None:
+    """``--metric reward``: the log's ``rollout/ep_rew_mean`` as it is (no term weight) and
+    the evaluations' ``episode_reward_mean``, in files of their own beside the cost's."""
+    rows = [
+        {**row, "rollout/ep_rew_mean": 100.0 + 0.01 * row["time/total_timesteps"] / 8}
+        for row in balance_rows(0)
+    ]
+    evals = balance_evals(0)
+    for k, entry in enumerate(evals):
+        entry["policies"]["ppo"]["episode_reward_mean"] = 500.0 + k
+        entry["policies"]["fixed-frame"] = {"episode_reward_mean": 170.0, "steps_mean": 400}
+    folder = write_run(tmp_path / "runs" / "balance_shared-seed0", rows=rows, evals=evals)
+    run = load_run(folder, metric="reward")
+    np.testing.assert_allclose(run.cost, 100.0 + 0.01 * env_steps())
+    assert [e.cost for e in run.evals] == [500.0, 501.0]
+    assert run.baselines == {"fixed-frame": (170.0, 400.0)}
+    assert load_run(folder).cost[0] == pytest.approx(C0[0] + K * env_steps()[0])  # the cost
+
+    out = tmp_path / "out"
+    assert main([str(tmp_path / "runs"), "--out", str(out), "--metric", "reward"]) == 0
+    assert (out / "learning_balance_reward.png").read_bytes()[:8] == PNG_SIGNATURE
+    table = (out / "learning_curves_reward.md").read_text()
+    assert "## balance (reward: episode reward)" in table
+    assert "fixed-frame: reward 170, episode length 400" in table
+    assert not (out / "learning_curves.md").exists()
+    with pytest.raises(ValueError, match="metric must be one of"):
+        load_run(folder, metric="return")
