@@ -324,14 +324,12 @@ def _loop(search: Search) -> bool:
     return completed
 
 
-def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = False) -> bool:
-    """Start a new ARS run in ``run_dir`` (a new or empty folder), from ``W = 0``: the
-    residual law's actions, or eq. (29)'s without one. ``progress_bar`` is unused (the
-    log prints a table per iteration)."""
-    from rcdpr_train.checkpoints import atomic_write_text, check_new_run_dir
+def start(cfg: TrainConfig, run_dir: Path) -> bool:
+    """Train ``cfg`` from ``W = 0`` (the residual law's actions, or eq. (29)'s without one)
+    in ``run_dir``, writing or rewriting its config; :func:`rcdpr_train.ppo.train` and
+    ``resume`` (of a run with no checkpoint yet) call it."""
+    from rcdpr_train.checkpoints import atomic_write_text
 
-    del progress_bar
-    check_new_run_dir(run_dir)
     obs_dim = _core(cfg.task, dict(cfg.env)).obs_dim
     search = Search(cfg, run_dir, SearchState(np.zeros((ACTION_DIM, obs_dim))))
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -340,23 +338,11 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = False) -> bool:
     return _loop(search)
 
 
-def resume(run_dir: Path, progress_bar: bool = False) -> bool:
-    """Continue an ARS run from its latest checkpoint up to its ``total_timesteps``; one
-    that failed before its first checkpoint starts again."""
-    from rcdpr_train.checkpoints import (
-        CheckpointError,
-        latest_checkpoint,
-        remove_stale_temporaries,
-    )
-    from rcdpr_train.ppo import load_run_config
+def resume(cfg: TrainConfig, run_dir: Path) -> bool:
+    """Continue the ARS run ``cfg`` in ``run_dir`` from its latest checkpoint up to its
+    ``total_timesteps`` (:func:`rcdpr_train.ppo.resume` calls it once there is one)."""
+    from rcdpr_train.checkpoints import CheckpointError, latest_checkpoint
 
-    del progress_bar
-    cfg = load_run_config(run_dir)
-    remove_stale_temporaries(run_dir)
-    if not (run_dir / "checkpoints" / "latest.json").exists():
-        print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
-        obs_dim = _core(cfg.task, dict(cfg.env)).obs_dim
-        return _loop(Search(cfg, run_dir, SearchState(np.zeros((ACTION_DIM, obs_dim)))))
     path, _, step = latest_checkpoint(run_dir, ".npz")
     try:
         state = SearchState.load(path)

@@ -316,14 +316,14 @@ def load_run(path: str | Path, label_from: str = "task", metric: str = "cost") -
             raise ValueError(f"{path / 'tb' / 'progress.csv'} has no column {key}")
     keep, wall_s = _resume_clean(log["time/total_timesteps"], log["time/time_elapsed"])
     n = len(keep)
-    term = log.get(f"reward_terms/{spec.term}", np.full(n, math.nan))
+    missing = np.full(n, math.nan)
     if spec.log_key is not None:
-        cost = log.get(spec.log_key, np.full(n, math.nan))
+        cost = log.get(spec.log_key, missing)
     elif weight == 0.0:
         warnings.warn(f"{path}: {spec.term} has weight 0, no task cost", stacklevel=2)
-        cost = np.full(n, math.nan)
+        cost = missing
     else:
-        cost = -term / weight * spec.scale
+        cost = -log.get(f"reward_terms/{spec.term}", missing) / weight * spec.scale
     env_steps = log["time/total_timesteps"] / per_step
     wall_min = wall_s / 60.0
     run = Run(

@@ -235,16 +235,16 @@ def _zero_correction(model: BaseAlgorithm) -> None:
 def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
     """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
     one holding anything else, which the run's files could overwrite)."""
-    if cfg.algo == "ars":
-        from rcdpr_train import ars
-
-        return ars.train(cfg, run_dir, progress_bar)
     check_new_run_dir(run_dir)
     return _start(cfg, run_dir, progress_bar)
 
 
 def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
     """Train ``cfg`` from scratch in ``run_dir`` (writing or rewriting its config)."""
+    if cfg.algo == "ars":
+        from rcdpr_train import ars
+
+        return ars.start(cfg, run_dir)
     # The env and the model are built before anything is written, so bad settings leave
     # no half-made run folder behind (one that --run-dir would then refuse).
     torch.set_num_threads(cfg.torch_threads)
@@ -315,14 +315,14 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
     failed before its first checkpoint starts again from its saved config."""
     cfg = load_run_config(run_dir)
-    if cfg.algo == "ars":
-        from rcdpr_train import ars
-
-        return ars.resume(run_dir, progress_bar)
     remove_stale_temporaries(run_dir)
     if not (run_dir / "checkpoints" / "latest.json").exists():
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
         return _start(cfg, run_dir, progress_bar)
+    if cfg.algo == "ars":
+        from rcdpr_train import ars
+
+        return ars.resume(cfg, run_dir)
     torch.set_num_threads(cfg.torch_threads)
     model_path, norm_path, step = latest_checkpoint(run_dir)
     venv: VecEnv = make_vec_env(cfg)
