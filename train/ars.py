@@ -2,7 +2,8 @@
 
 Mania, Guy and Recht (2018), *Simple random search of static linear policies is
 competitive for reinforcement learning*, version V1-t: each iteration perturbs the weights
-``W`` of the policy ``a_i = clip(W o_i, -1, 1)`` (:mod:`rcdpr_agents.linear`, with
+``W`` of the policy ``a_i = clip(W φ(o_i), -1, 1)`` (:mod:`rcdpr_agents.linear`: ``φ`` is
+the observation, with ``ars.harmonics`` drone-identity features after it; with
 ``train.residual`` added to a feedback law) along ``directions`` Gaussian directions
 ``δ_k``, both ways (``W ± noise δ_k``), scores each perturbed policy by its mean return over
 ``seeds_per_direction`` whole deterministic episodes (the same seeds for every
@@ -47,11 +48,12 @@ from numpy.typing import NDArray
 
 from rcdpr_agents.base import run_episode
 from rcdpr_agents.learned import LearnedPolicy
-from rcdpr_agents.linear import ACTION_DIM, LinearModel
+from rcdpr_agents.linear import ACTION_DIM, LinearModel, feature_count
 from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import TrainConfig
 
 DEFAULT_ARS: dict[str, Any] = {
@@ -60,6 +62,7 @@ DEFAULT_ARS: dict[str, Any] = {
     "noise": 0.003,
     "step_size": 0.001,
     "seeds_per_direction": 4,
+    "harmonics": 0,
 }
 """Settings of ``ars:`` when unset (those of the formation search in docs/learning.md)."""
 
@@ -87,6 +90,7 @@ class RolloutJob:
     env: Mapping[str, Any]
     residual: str | None
     weights: NDArray[np.float64]
+    harmonics: int
     seeds: tuple[int, ...]
 
 
@@ -148,7 +152,8 @@ def _term_adder(sums: defaultdict[str, float]) -> Callable[..., None]:
 def run_rollout(job: RolloutJob) -> list[EpisodeResult]:
     """The job's episodes, whole and deterministic, with their weighted reward terms."""
     core = _core(job.task, job.env)
-    policy = LearnedPolicy(LinearModel(job.weights), None, "ars", job.task, residual=job.residual)
+    model = LinearModel(job.weights, harmonics=job.harmonics)
+    policy = LearnedPolicy(model, None, "ars", job.task, residual=job.residual)
     results = []
     for seed in job.seeds:
         sums: defaultdict[str, float] = defaultdict(float)
@@ -178,15 +183,17 @@ def rollout_runner(processes: int) -> Iterator[Runner]:
 
 @dataclass
 class SearchState:
-    """Where a search stands: its weights, drone steps and iterations so far."""
+    """Where a search stands: its weights (over ``harmonics``' features), drone steps and
+    iterations so far."""
 
     weights: NDArray[np.float64]
     num_timesteps: int = 0
     iteration: int = 0
+    harmonics: int = 0
 
     def model(self) -> LinearModel:
         """The policy at this point."""
-        return LinearModel(self.weights, self.num_timesteps)
+        return LinearModel(self.weights, self.num_timesteps, self.harmonics)
 
     def save(self, path: str | Path) -> None:
         """A checkpoint: the keys of ``model.npz`` and ``iteration``."""
@@ -196,6 +203,7 @@ class SearchState:
                 weights=self.weights,
                 num_timesteps=np.int64(self.num_timesteps),
                 iteration=np.int64(self.iteration),
+                harmonics=np.int64(self.harmonics),
             )
 
     @classmethod
@@ -207,7 +215,7 @@ class SearchState:
                 iteration = int(data["iteration"])
         except (OSError, KeyError, ValueError) as err:
             raise ValueError(f"{path}: not an ARS checkpoint ({err})") from None
-        return cls(model.weights, model.num_timesteps, iteration)
+        return cls(model.weights, model.num_timesteps, iteration, model.harmonics)
 
 
 class Search:
@@ -230,7 +238,14 @@ class Search:
         )
         env = dict(cfg.env)
         jobs = [
-            RolloutJob(cfg.task, env, cfg.residual, state.weights + sign * s["noise"] * d, seeds)
+            RolloutJob(
+                cfg.task,
+                env,
+                cfg.residual,
+                state.weights + sign * s["noise"] * d,
+                state.harmonics,
+                seeds,
+            )
             for d in deltas
             for sign in (1.0, -1.0)
         ]
@@ -250,7 +265,7 @@ class Search:
             }
         )
         drone_steps = state.num_timesteps + steps * self.num_drones
-        self.state = SearchState(weights, drone_steps, state.iteration + 1)
+        self.state = SearchState(weights, drone_steps, state.iteration + 1, state.harmonics)
         return record
 
 
@@ -324,14 +339,60 @@ def _loop(search: Search) -> bool:
     return completed
 
 
+def initial_weights(cfg: TrainConfig, obs_dim: int, harmonics: int) -> NDArray[np.float64]:
+    """``init_from``'s weights (a run folder's ``model.npz`` or an ``.npz``) as a start for
+    ``cfg``: the same observation, residual law and env settings, at most ``harmonics``
+    harmonics (the features it lacks start at weight 0, so the first policy acts as it)."""
+    from rcdpr_env.config import config_dir
+
+    path = Path(str(cfg.init_from))
+    if not path.is_absolute() and not path.exists():
+        path = config_dir().parent / path
+    model_path = path / "model.npz" if path.is_dir() else path
+    try:
+        source = LinearModel.load(model_path)
+    except ValueError as err:
+        raise ConfigError("train.init_from", f"{cfg.init_from}: {err}") from None
+    config = path / "config.yaml"
+    if path.is_dir() and config.is_file():
+        trained = (yaml.safe_load(config.read_text()) or {}).get("train", {})
+        for key, wanted in (("task", cfg.task), ("residual", cfg.residual), ("env", dict(cfg.env))):
+            if trained.get(key, {} if key == "env" else None) != wanted:
+                raise ConfigError(
+                    "train.init_from",
+                    f"{cfg.init_from} was trained with {key} {trained.get(key)!r}, "
+                    f"this run has {wanted!r}",
+                )
+    extra = feature_count(0, source.harmonics)
+    if source.weights.shape[1] - extra != obs_dim or source.harmonics > harmonics:
+        raise ConfigError(
+            "train.init_from",
+            f"{cfg.init_from}: weights {source.weights.shape} with {source.harmonics} "
+            f"harmonics do not fit observations of {obs_dim} with {harmonics} harmonics",
+        )
+    weights = np.zeros((ACTION_DIM, feature_count(obs_dim, harmonics)))
+    weights[:, :obs_dim] = source.weights[:, :obs_dim]
+    if source.harmonics:
+        old = source.harmonics
+        weights[:, obs_dim] = source.weights[:, obs_dim]  # the constant
+        cosines, sines = obs_dim + 1, obs_dim + 1 + harmonics
+        weights[:, cosines : cosines + old] = source.weights[:, obs_dim + 1 : obs_dim + 1 + old]
+        weights[:, sines : sines + old] = source.weights[:, obs_dim + 1 + old :]
+    return weights
+
+
 def start(cfg: TrainConfig, run_dir: Path) -> bool:
     """Train ``cfg`` from ``W = 0`` (the residual law's actions, or eq. (29)'s without one)
-    in ``run_dir``, writing or rewriting its config; :func:`rcdpr_train.ppo.train` and
-    ``resume`` (of a run with no checkpoint yet) call it."""
+    or from ``init_from``'s weights in ``run_dir``, writing or rewriting its config;
+    :func:`rcdpr_train.ppo.train` and ``resume`` (of a run with no checkpoint yet) call it."""
     from rcdpr_train.checkpoints import atomic_write_text
 
     obs_dim = _core(cfg.task, dict(cfg.env)).obs_dim
-    search = Search(cfg, run_dir, SearchState(np.zeros((ACTION_DIM, obs_dim))))
+    harmonics = int({**DEFAULT_ARS, **dict(cfg.ars)}["harmonics"])
+    weights = np.zeros((ACTION_DIM, feature_count(obs_dim, harmonics)))
+    if cfg.init_from is not None:
+        weights = initial_weights(cfg, obs_dim, harmonics)
+    search = Search(cfg, run_dir, SearchState(weights, harmonics=harmonics))
     run_dir.mkdir(parents=True, exist_ok=True)
     config = yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
     atomic_write_text(run_dir / "config.yaml", config)

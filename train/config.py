@@ -70,7 +70,14 @@ SAC_KEYS = {
 }
 """SAC constructor arguments that may be set from the config (``sac:``)."""
 
-ARS_KEYS = {"directions", "top_directions", "noise", "step_size", "seeds_per_direction"}
+ARS_KEYS = {
+    "directions",
+    "top_directions",
+    "noise",
+    "step_size",
+    "seeds_per_direction",
+    "harmonics",
+}
 """Settings of augmented random search (``ars:``, :mod:`rcdpr_train.ars`)."""
 
 ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS, "ars": ARS_KEYS}
@@ -126,6 +133,7 @@ _RANGES: dict[str, tuple[str, float, float, bool]] = {
     "noise": ("float", 0.0, 1e3, True),
     "step_size": ("float", 0.0, 1e3, True),
     "seeds_per_direction": ("int", 1, 1e6, False),
+    "harmonics": ("int", 0, 64, False),
 }
 
 
@@ -290,7 +298,8 @@ class TrainConfig:
         if self.init_from is not None:
             if not isinstance(self.init_from, str) or not self.init_from:
                 raise ConfigError(
-                    "train.init_from", f"must be a run folder or .zip path, got {self.init_from!r}"
+                    "train.init_from",
+                    f"must be a run folder or .zip (.npz: ars) path, got {self.init_from!r}",
                 )
             if self.pretrain:
                 raise ConfigError(
@@ -300,7 +309,7 @@ class TrainConfig:
     def _check_ars(self) -> None:
         """What augmented random search of a linear policy shared by the drones needs: it
         acts on the raw observations and scales its steps by the spread of the returns
-        (so no normalisation), and has no learning rate to schedule nor weights to load."""
+        (so no normalisation) and has no learning rate to schedule."""
         if self.algo != "ars":
             return
         needs = {
@@ -311,7 +320,6 @@ class TrainConfig:
                 "false (the step is scaled by the spread of the returns)",
             ),
             "train.lr_schedule": (self.lr_schedule == "constant", "constant"),
-            "train.init_from": (self.init_from is None, "unset"),
         }
         for path, (ok, wanted) in needs.items():
             if not ok:

@@ -288,6 +288,21 @@ def write_results(
     atomic_write_text(out_dir / "results.md", _with_note(markdown_table(results), note))
 
 
+def write_episodes(
+    episodes: Mapping[str, Sequence[EpisodeStats]], seed: int, out_dir: Path
+) -> None:
+    """``episodes.csv``: one row per policy and episode (its seed, every metric, how it
+    ended), for paired comparisons across policies on the same seeds."""
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(["policy", "seed", *(c for c, _ in METRICS), "termination"])
+    for name, stats in episodes.items():
+        for k, s in enumerate(stats):
+            values = [getattr(s, attr) for _, attr in METRICS]
+            writer.writerow([name, seed + k, *values, s.termination_reason or "time_limit"])
+    atomic_write_text(out_dir / "episodes.csv", buf.getvalue())
+
+
 def _with_note(table: str, note: str) -> str:
     """The table, then a blank line and the note (so Markdown keeps it out of the table)."""
     return f"{table}\n{note}" if note else table
@@ -429,7 +444,8 @@ def run_evaluation(
     out_dir: Path,
     video: bool | Sequence[str] = False,
 ) -> str:
-    """``rcdpr-eval``: evaluate every policy, write tables and per-policy episode plots.
+    """``rcdpr-eval``: evaluate every policy, write tables (``results.*``, the summaries;
+    ``episodes.csv``, every episode) and per-policy episode plots.
 
     ``video``: True renders the first episode of every policy to MP4, a sequence of
     policy labels only those (rendering costs about 0.1 s a frame).
@@ -475,6 +491,7 @@ def run_evaluation(
             policy.check_spaces(num_agents, obs_dim)
         bounds[label] = (t_min, t_max)
     results: dict[str, dict[str, Any]] = {}
+    per_episode: dict[str, list[EpisodeStats]] = {}
     for label, policy in resolved:
         frames: list[np.ndarray] = []
         filmed = video is True or (not isinstance(video, bool) and label in video)
@@ -492,6 +509,7 @@ def run_evaluation(
             on_step=_frame_recorder(frames) if filmed else None,
         )
         results[label] = summarize(stats)
+        per_episode[label] = stats
         plot_episode(
             episode_timeseries(stats[0], *bounds[label]),
             out_dir / f"episode_{label}.png",
@@ -511,4 +529,5 @@ def run_evaluation(
         "env_differences": differences,
     }
     write_results(results, out_dir, meta, note)
+    write_episodes(per_episode, seed, out_dir)
     return _with_note(markdown_table(results), note)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rcdpr_agents import linear
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_agents.linear import LinearModel
 from rcdpr_agents.residual import residual_actions, residual_law
@@ -236,3 +237,89 @@ def test_a_linear_model_file_that_is_not_one_is_refused(tmp_path: Path) -> None:
     bad.write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a linear policy"):
         LinearModel.load(bad)
+
+
+# ---------------------------------------------------------------- drone-identity features
+
+
+def test_harmonic_features_are_those_of_each_drones_attachment_azimuth() -> None:
+    """φ(o_i) ends with 1, cos kθ_i, sin kθ_i, θ_i the azimuth of b_i^L taken from the
+    system (not from the observation); with H = m/2 on the ring the 8 drones' extra
+    features have rank 8, so any per-drone constant command is some W's output."""
+    core = TransportCore("formation", action_mode="polar_rate")
+    obs, _ = core.reset(np.random.default_rng(3))
+    attach = core.system.attach_points
+    theta = np.arctan2(attach[:, 1], attach[:, 0])
+    phi = linear.features(obs.astype(np.float64), 4)
+    k = np.arange(1, 5)
+    np.testing.assert_array_equal(phi[:, :36], obs)
+    np.testing.assert_allclose(phi[:, 36], 1.0)
+    np.testing.assert_allclose(phi[:, 37:41], np.cos(np.outer(theta, k)), atol=1e-6)
+    np.testing.assert_allclose(phi[:, 41:45], np.sin(np.outer(theta, k)), atol=1e-6)
+    extra = phi[:, 36:]
+    assert np.linalg.matrix_rank(extra) == 8
+    pattern = np.random.default_rng(4).uniform(-0.5, 0.5, 8)  # any stagger of the team
+    w, *_ = np.linalg.lstsq(extra, pattern, rcond=None)
+    weights = np.zeros((2, 45))
+    weights[1, 36:] = w
+    actions, _ = LinearModel(weights, harmonics=4).predict(obs)
+    np.testing.assert_allclose(actions[:, 1], pattern, atol=1e-9)
+    np.testing.assert_allclose(actions[:, 0], 0.0, atol=1e-12)
+    core.close()
+
+
+def test_a_model_with_harmonics_round_trips_and_an_older_file_loads_with_none(
+    tmp_path: Path,
+) -> None:
+    weights = np.random.default_rng(5).normal(size=(2, 36 + 1 + 2 * 3))
+    LinearModel(weights, 7, harmonics=3).save(tmp_path / "model.npz")
+    loaded = LinearModel.load(tmp_path / "model.npz")
+    assert loaded.harmonics == 3 and loaded.num_timesteps == 7
+    assert loaded.observation_space.shape == (36,)
+    np.testing.assert_array_equal(loaded.weights, weights)
+    np.savez(tmp_path / "old.npz", weights=weights[:, :36], num_timesteps=np.int64(0))
+    assert LinearModel.load(tmp_path / "old.npz").harmonics == 0
+    with pytest.raises(ValueError, match=r"\(2, obs_dim \+ 7\) with 3 harmonics"):
+        LinearModel(weights[:, :7], harmonics=3)  # no column left for the observation
+
+
+def _acts_alike(first: Path | LinearModel, second: LinearModel) -> None:
+    one = LinearModel.load(first) if isinstance(first, Path) else first
+    core = TransportCore("formation", action_mode="polar_rate")
+    obs, _ = core.reset(np.random.default_rng(6))
+    np.testing.assert_allclose(one.predict(obs)[0], second.predict(obs)[0], atol=1e-12)
+    core.close()
+
+
+def test_init_from_starts_a_richer_search_where_the_source_acts(tiny_run: Path) -> None:
+    """The start of a search with more harmonics acts as init_from's policy: its weights
+    in place, the new features at 0 (source without harmonics, and with 2 of 4)."""
+    cfg = _tiny(f"init_from={tiny_run}", "ars.harmonics=4")
+    start = LinearModel(ars.initial_weights(cfg, 36, 4), harmonics=4)
+    _acts_alike(tiny_run / "model.npz", start)
+    rng = np.random.default_rng(7)
+    two = LinearModel(rng.normal(scale=0.1, size=(2, 36 + 5)), harmonics=2)
+    two.save(tiny_run.parent / "two.npz")
+    cfg = _tiny(f"init_from={tiny_run.parent / 'two.npz'}", "ars.harmonics=4")
+    _acts_alike(two, LinearModel(ars.initial_weights(cfg, 36, 4), harmonics=4))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "needle"),
+    [
+        (["ars.harmonics=0", "init_from=TWO"], "2 harmonics do not fit"),
+        (["residual=null"], "trained with residual 'radius-feedback'"),
+        (["env.max_offset=0.8"], "trained with env"),
+        (["init_from=nowhere"], "not a linear policy"),
+    ],
+)
+def test_an_init_from_that_does_not_fit_names_the_field(
+    tiny_run: Path, overrides: list[str], needle: str
+) -> None:
+    two = tiny_run.parent / "two.npz"
+    LinearModel(np.zeros((2, 36 + 5)), harmonics=2).save(two)
+    extra = [o.replace("TWO", str(two)) for o in overrides]
+    cfg = _tiny(f"init_from={tiny_run}", *extra)
+    with pytest.raises(ConfigError) as err:
+        ars.initial_weights(cfg, 36, int(cfg.ars.get("harmonics", 0)))
+    assert "train.init_from" in str(err.value) and needle in str(err.value)

@@ -113,6 +113,16 @@ def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_p
         ends = dict(item.split("=") for item in row["terminations"].split(";"))
         assert {k: int(v) for k, v in ends.items()} == summary["terminations"]
 
+    # episodes.csv: one row per policy and episode, the summaries' inputs
+    with open(out / "episodes.csv", newline="") as fh:
+        episodes = list(csv.DictReader(fh))
+    assert [(r["policy"], int(r["seed"])) for r in episodes] == [(label, 7) for label in labels]
+    for row in episodes:
+        summary = data["policies"][row["policy"]]
+        assert float(row["episode_reward"]) == pytest.approx(summary["episode_reward_mean"])
+        assert float(row["steps"]) == summary["steps_mean"]
+        assert summary["terminations"] == {row["termination"]: 1}
+
     # results.md: a Markdown table, one row per policy (also printed)
     md = (out / "results.md").read_text().splitlines()
     assert md[0].startswith("| policy | episode_reward |") and md[1].startswith("|---")
