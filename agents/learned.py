@@ -50,8 +50,10 @@ uses nothing else):
     The name of a feedback law the model's action is a correction to: the policy's
     action is ``clip(law(obs) + model action, -1, 1)`` per drone, the law with its
     defaults for the task (``radius-feedback``: ``(0, -2.0 (r - r*) / max_rate)`` from
-    observation entry 23; ``tension-feedback``: ``(0, -0.3 o[18])``). Absent or null:
-    the model's action alone.
+    observation entry 23; ``tension-feedback``: ``(0, -0.3 o[18])``), or a trained run
+    folder (its policy's action in place of the law's, e.g. ``policies/formation_mappo``,
+    loaded from the path as given or relative to the checkout). Absent or null: the
+    model's action alone.
 
 ``algo: mappo`` (PPO with a centralised critic, shared mode; :mod:`rcdpr_agents.mappo`)
     The model observes, per drone, ``[obs_i | state]`` with ``state`` all drones'
@@ -305,6 +307,17 @@ class LearnedPolicy:
         if self._law is None:
             return own
         return residual_actions(own, self._law.act(observations, core))
+
+
+def resolve_run_path(source: str | Path) -> Path:
+    """A run folder or policy file named in a config (``init_from``, ``residual``): as
+    given when it exists there, else relative to the checkout (``policies/...``)."""
+    from rcdpr_env.config import config_dir
+
+    path = Path(source)
+    if not path.is_absolute() and not path.exists():
+        path = config_dir().parent / path
+    return path
 
 
 def _load_linear(model_path: Path, source: str | Path) -> Any:

@@ -1,8 +1,9 @@
-"""Residual policies: a learned correction added to a decentralised feedback law.
+"""Residual policies: a learned correction added to a decentralised feedback law or policy.
 
 A residual policy acts ``a_i = clip(law_i(o_i) + π(o_i), −1, 1)``: the law (one of
-:data:`RESIDUAL_LAWS`) already does the task, and the learner only has to find what to
-add to it. The trainer zeroes a fresh model's action layer (``train.residual``), so the
+:data:`RESIDUAL_LAWS`, or a trained run folder: a policy already trained on the task,
+e.g. ``policies/formation_mappo``) already does the task, and the learner only has to
+find what to add to it. The trainer zeroes a fresh model's action layer (``train.residual``), so the
 correction starts at exactly zero and training starts from the law's behaviour instead
 of eq. 29's, without a cloning phase whose fit PPO's first updates can undo.
 
@@ -13,6 +14,9 @@ same :func:`residual_actions` is applied while training (``train.residual``,
 """
 
 from __future__ import annotations
+
+import functools
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,12 +41,32 @@ def residual_actions(
     return np.clip(np.asarray(law, dtype=float) + np.asarray(learned, dtype=float), -1.0, 1.0)
 
 
+def is_trained_base(name: str) -> bool:
+    """Whether ``name`` names a trained run folder rather than a law of :data:`RESIDUAL_LAWS`."""
+    return name not in RESIDUAL_LAWS and ("/" in name or name.startswith("."))
+
+
+@functools.lru_cache(maxsize=4)
+def _trained_base(name: str) -> Any:
+    """The run folder's policy, loaded once per process (it holds no episode state)."""
+    from rcdpr_agents.learned import LearnedPolicy, resolve_run_path
+
+    return LearnedPolicy.load(resolve_run_path(name))
+
+
 def residual_law(name: str, task: str) -> Policy:
-    """The law ``name`` of :data:`RESIDUAL_LAWS` with its defaults for ``task``; a name
-    that is not one, or a law ``task`` cannot run, raises ``ValueError``."""
+    """The law ``name`` of :data:`RESIDUAL_LAWS` with its defaults for ``task``, or the
+    policy of the run folder ``name`` (trained on ``task``; it acts in its training
+    configuration, which the residual run must share). A name that is neither, a law
+    ``task`` cannot run, or a folder that does not load raises ``ValueError``."""
+    if is_trained_base(name):
+        base = _trained_base(name)
+        if base.task != task:
+            raise ValueError(f"{name} was trained on task {base.task!r}, not {task!r}")
+        return base
     if name not in RESIDUAL_LAWS:
         raise ValueError(
             f"a residual policy is built on one of {RESIDUAL_LAWS} (decentralised laws that "
-            f"read the drone's own observation), not {name!r}"
+            f"read the drone's own observation) or a trained run folder, not {name!r}"
         )
     return make_baseline(name, task)

@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 from rcdpr_agents.base import run_episode
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_agents.linear import ACTION_DIM, LinearModel, feature_count
+from rcdpr_agents.residual import is_trained_base
 from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
@@ -152,6 +153,10 @@ def _term_adder(sums: defaultdict[str, float]) -> Callable[..., None]:
 def run_rollout(job: RolloutJob) -> list[EpisodeResult]:
     """The job's episodes, whole and deterministic, with their weighted reward terms."""
     core = _core(job.task, job.env)
+    if job.residual is not None and is_trained_base(job.residual):
+        import torch
+
+        torch.set_num_threads(1)  # one process per core steps the episodes
     model = LinearModel(job.weights, harmonics=job.harmonics)
     policy = LearnedPolicy(model, None, "ars", job.task, residual=job.residual)
     results = []
@@ -343,11 +348,9 @@ def initial_weights(cfg: TrainConfig, obs_dim: int, harmonics: int) -> NDArray[n
     """``init_from``'s weights (a run folder's ``model.npz`` or an ``.npz``) as a start for
     ``cfg``: the same observation, residual law and env settings, at most ``harmonics``
     harmonics (the features it lacks start at weight 0, so the first policy acts as it)."""
-    from rcdpr_env.config import config_dir
+    from rcdpr_agents.learned import resolve_run_path
 
-    path = Path(str(cfg.init_from))
-    if not path.is_absolute() and not path.exists():
-        path = config_dir().parent / path
+    path = resolve_run_path(str(cfg.init_from))
     model_path = path / "model.npz" if path.is_dir() else path
     try:
         source = LinearModel.load(model_path)

@@ -337,15 +337,27 @@ class TrainConfig:
     def _check_residual(self) -> None:
         """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task
         runs, in the rate interface the laws act in, stepped in this process (``vec_env:
-        batched``, where the wrapper reads each env's task), with no cloning warm start."""
-        from rcdpr_agents.residual import RESIDUAL_ACTION_MODES, residual_law
+        batched``, where the wrapper reads each env's task), with no cloning warm start;
+        or (``algo: ars``) a run folder trained on the task, in its training env."""
+        from rcdpr_agents.residual import RESIDUAL_ACTION_MODES, is_trained_base, residual_law
 
         if self.residual is None:
             return
         try:
-            residual_law(self.residual, self.task)
+            base = residual_law(self.residual, self.task)
         except ValueError as err:
             raise ConfigError("train.residual", str(err)) from None
+        if is_trained_base(self.residual):
+            if self.algo != "ars":
+                raise ConfigError("train.residual", "a trained run folder is a base for algo: ars")
+            trained = getattr(base, "env_overrides", {})
+            if dict(self.env) != trained:
+                raise ConfigError(
+                    "train.residual",
+                    f"{self.residual} acts in its training env {trained}: set train.env to it "
+                    f"(got {dict(self.env)})",
+                )
+            return
         mode = self.env.get("action_mode", "rate")
         if mode not in RESIDUAL_ACTION_MODES:
             raise ConfigError(

@@ -36,7 +36,7 @@ from stable_baselines3.common.logger import (
 from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from rcdpr_env.config import ConfigError, config_dir
+from rcdpr_env.config import ConfigError
 from rcdpr_train.callbacks import EpisodeInfoLogger, PeriodicCheckpoint, PeriodicEvaluation
 from rcdpr_train.checkpoints import (
     CheckpointError,
@@ -193,11 +193,9 @@ def _learn(
 def _initial_weights_path(source: str) -> Path:
     """The ``model.zip`` that ``init_from`` names: a run folder or a ``.zip``, relative to
     the working directory or, in a checkout, to the repository (``policies/...``)."""
-    from rcdpr_agents.learned import read_obs_norm
+    from rcdpr_agents.learned import read_obs_norm, resolve_run_path
 
-    path = Path(source)
-    if not path.is_absolute() and not path.exists():
-        path = config_dir().parent / path
+    path = resolve_run_path(source)
     model = path / "model.zip" if path.is_dir() else path
     if not model.is_file():
         raise ConfigError("train.init_from", f"{source}: no run folder with model.zip, nor a .zip")

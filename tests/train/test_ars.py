@@ -323,3 +323,47 @@ def test_an_init_from_that_does_not_fit_names_the_field(
     with pytest.raises(ConfigError) as err:
         ars.initial_weights(cfg, 36, int(cfg.ars.get("harmonics", 0)))
     assert "train.init_from" in str(err.value) and needle in str(err.value)
+
+
+# ---------------------------------------------------------------- a trained run as the base
+
+
+def test_a_search_on_a_trained_run_acts_as_that_runs_policy_plus_w_o(
+    tiny_run: Path, tmp_path: Path
+) -> None:
+    """residual: a run folder. One iteration on top of tiny_run (itself the law plus a
+    correction); the result acts clip(base + clip(W o)) with the base loaded on its own."""
+    cfg = _tiny(f"residual={tiny_run}", f"total_timesteps={ITERATION}")
+    run_dir = tmp_path / "run"
+    assert train(cfg, run_dir)
+    policy = LearnedPolicy.load(run_dir)
+    base = LearnedPolicy.load(tiny_run)
+    core = TransportCore("formation", **policy.env_overrides)
+    obs, _ = core.reset(np.random.default_rng(8))
+    policy.reset(core, 8)
+    base.reset(core, 8)
+    weights = LinearModel.load(run_dir / "model.npz").weights
+    assert np.any(weights != 0.0)
+    for _ in range(5):
+        correction = np.clip(obs.astype(np.float64) @ weights.T, -1.0, 1.0)
+        expected = np.clip(base.act(obs, core) + correction, -1.0, 1.0)
+        actions = policy.act(obs, core)
+        np.testing.assert_array_equal(actions, expected)
+        obs = core.step(actions).observations
+    core.close()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "needle"),
+    [
+        (["algo=ppo", "vec_env=batched"], "a base for algo: ars"),
+        (["env.action_mode=rate"], "acts in its training env"),
+        (["task=balance", "eval_baselines=[]"], "trained on task 'formation'"),
+    ],
+)
+def test_a_trained_base_that_does_not_fit_names_the_field(
+    tiny_run: Path, overrides: list[str], needle: str
+) -> None:
+    with pytest.raises(ConfigError) as err:
+        _tiny(f"residual={tiny_run}", *overrides)
+    assert "train.residual" in str(err.value) and needle in str(err.value)

@@ -99,3 +99,26 @@ def test_shipped_ars_policy_beats_its_law_on_a_held_out_seed() -> None:
     assert learned.steps == law.steps == 400 and learned.termination_reason is None
     assert learned.total_reward > law.total_reward + 30
     assert learned.mean_formation_error < 1.05 * law.mean_formation_error
+
+
+def test_mappo_with_radius_feedback_is_mappo_plus_one_gain() -> None:
+    """``policies/formation_mappo_radius`` (made by hand, the start of the
+    formation_ars_mappo search): MAPPO's action plus ``clip(-2 (r - r*))`` on the polar
+    channel, computed here from MAPPO loaded on its own and observation entry 23."""
+    policy = LearnedPolicy.load(POLICIES / "formation_mappo_radius")
+    mappo = LearnedPolicy.load(POLICIES / "formation_mappo")
+    assert policy.residual == "policies/formation_mappo"
+    assert policy.env_overrides == mappo.env_overrides
+    weights = policy.model.weights
+    assert weights[1, 23] == -2.0 and np.count_nonzero(weights) == 1
+    core = TransportCore("formation", **policy.env_overrides)
+    obs, _ = core.reset(np.random.default_rng(2))
+    policy.reset(core, 2)
+    for _ in range(20):
+        actions = policy.act(obs, core)
+        feedback = np.zeros_like(actions)
+        feedback[:, 1] = np.clip(-2.0 * obs[:, 23].astype(np.float64), -1.0, 1.0)
+        expected = np.clip(mappo.act(obs, core) + feedback, -1.0, 1.0)
+        np.testing.assert_allclose(actions, expected, atol=1e-12)
+        obs = core.step(actions).observations
+    core.close()
