@@ -10,11 +10,14 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rcdpr_env.config import ConfigError
 
@@ -130,6 +133,28 @@ def _fail(prog: str, err: BaseException) -> int:
     return 2
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """While training: SIGTERM (a scheduler's stop, ``kill``) and SIGINT, even where the
+    shell started the run with SIGINT ignored (a background job), end it as Ctrl-C does:
+    the run saves a checkpoint and its policy, and ``--resume`` continues it. The previous
+    handlers come back after; outside the main thread nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous_term = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
+
+
 def train_main(argv: Sequence[str] | None = None) -> int:
     """Train PPO from a config (``--config``), or continue a run (``--resume RUN_DIR``)."""
     parser = argparse.ArgumentParser(
@@ -180,13 +205,14 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
             if not (run_dir / "config.yaml").exists():  # else train() names the run it holds
                 check_writable(run_dir, "--run-dir")
-        if cfg.engine == "rllib":
+        if cfg.engine == "rllib":  # it stops on SIGINT its own way (rcdpr_train.rllib)
             done = _train_rllib(cfg, run_dir, args.resume is not None, args.address)
         else:
             from rcdpr_train.ppo import resume, train
 
             progress = not args.no_progress
-            done = resume(run_dir, progress) if args.resume else train(cfg, run_dir, progress)
+            with stop_on_signals():
+                done = resume(run_dir, progress) if args.resume else train(cfg, run_dir, progress)
     except (ConfigError, FileNotFoundError, ValueError, CheckpointError) as err:
         return _fail("rcdpr-train", err)
     status = "finished" if done else "interrupted (checkpoint saved; continue with --resume)"

@@ -7,23 +7,15 @@ folders are only read. Helpers live in ``train_cli_testlib.py`` beside this file
 from __future__ import annotations
 
 import signal
-import subprocess
-import time
-from pathlib import Path
 
 import pytest
 
 from tests.train.train_cli_testlib import (
-    INTERRUPT_TARGET,
-    REPO,
     SHARED_STEPS,
     SINGLE_STEPS,
-    TIMEOUT_S,
     Run,
     assert_ok,
-    cli_command,
-    cli_env,
-    describe,
+    interrupt_run,
     run_cli,
     tiny_demo,
 )
@@ -80,44 +72,7 @@ def single_run(tmp_path_factory: pytest.TempPathFactory) -> Run:
     return Run(run_dir, result)
 
 
-def _progress_rows(run_dir: Path) -> int:
-    path = run_dir / "tb" / "progress.csv"
-    return max(len(path.read_text().splitlines()) - 1, 0) if path.is_file() else 0
-
-
 @pytest.fixture(scope="session")
 def interrupted_run(tmp_path_factory: pytest.TempPathFactory) -> Run:
-    """``demo`` aiming at 4096 slots, interrupted (SIGINT, i.e. Ctrl-C) once its first
-    checkpoint and first progress.csv row exist."""
-    run_dir = tmp_path_factory.mktemp("interrupted") / "interrupted-run"
-    command = cli_command(*tiny_demo(run_dir, INTERRUPT_TARGET))
-    proc = subprocess.Popen(
-        command,
-        cwd=REPO,
-        env=cli_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        # A shell without job control starts background jobs with SIGINT ignored, and
-        # Python then never raises KeyboardInterrupt: give the child the default handler.
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
-    deadline = time.monotonic() + TIMEOUT_S
-    try:
-        while not ((run_dir / "checkpoints" / "latest.json").is_file() and _progress_rows(run_dir)):
-            if proc.poll() is not None:
-                out, err = proc.communicate()
-                pytest.fail(
-                    "the run ended before it could be interrupted:\n"
-                    + describe(subprocess.CompletedProcess(command, proc.returncode, out, err))
-                )
-            if time.monotonic() > deadline:
-                pytest.fail("no checkpoint appeared in time")
-            time.sleep(0.02)
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=TIMEOUT_S)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    return Run(run_dir, subprocess.CompletedProcess(command, proc.returncode, out, err))
+    """A tiny ``demo`` run stopped by SIGINT (Ctrl-C) after its first checkpoint."""
+    return interrupt_run(tmp_path_factory.mktemp("interrupted") / "interrupted-run", signal.SIGINT)

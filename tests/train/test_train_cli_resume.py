@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pickle
 import shutil
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from tests.train.train_cli_testlib import (
     Run,
     assert_ok,
     describe,
+    interrupt_run,
     latest,
     progress_steps,
     read_progress,
@@ -52,6 +54,16 @@ def test_sigint_saves_a_checkpoint_and_exits_130(interrupted_run: Run) -> None:
     )
     assert progress_steps(run_dir), "no progress.csv row before the interruption"
     assert not [p for p in run_dir.rglob(".*") if p.is_file()], "temporary files left behind"
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path) -> None:
+    """A scheduler's SIGTERM: exit 130, a checkpoint before the end, no traceback."""
+    run = interrupt_run(tmp_path / "terminated", signal.SIGTERM)
+    run_dir, result = run.run_dir, run.result
+    assert result.returncode == 130, describe(result)
+    assert "interrupted (checkpoint saved; continue with --resume)" in result.stdout
+    assert "Traceback" not in result.stderr, describe(result)
+    assert 256 <= latest(run_dir)["step"] < INTERRUPT_TARGET
 
 
 def test_interrupted_checkpoint_loads_and_acts(interrupted_run: Run) -> None:

@@ -11,11 +11,15 @@ import csv
 import hashlib
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 TIMEOUT_S = 300
@@ -192,3 +196,43 @@ def tensorboard_scalar_tags(run_dir: Path) -> set[str]:
         acc.Reload()
         tags.update(acc.Tags()["scalars"])
     return tags
+
+
+def _progress_rows(run_dir: Path) -> int:
+    path = run_dir / "tb" / "progress.csv"
+    return max(len(path.read_text().splitlines()) - 1, 0) if path.is_file() else 0
+
+
+def interrupt_run(run_dir: Path, signum: int) -> Run:
+    """``demo`` aiming at INTERRUPT_TARGET slots, started with SIGINT ignored (as a shell
+    without job control starts a background job: the CLI must restore it) and sent
+    ``signum`` once its first checkpoint and first progress.csv row exist."""
+    command = cli_command(*tiny_demo(run_dir, INTERRUPT_TARGET))
+    proc = subprocess.Popen(
+        command,
+        cwd=REPO,
+        env=cli_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
+    deadline = time.monotonic() + TIMEOUT_S
+    try:
+        while not ((run_dir / "checkpoints" / "latest.json").is_file() and _progress_rows(run_dir)):
+            if proc.poll() is not None:
+                out, err = proc.communicate()
+                pytest.fail(
+                    "the run ended before it could be interrupted:\n"
+                    + describe(subprocess.CompletedProcess(command, proc.returncode, out, err))
+                )
+            if time.monotonic() > deadline:
+                pytest.fail("no checkpoint appeared in time")
+            time.sleep(0.02)
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return Run(run_dir, subprocess.CompletedProcess(command, proc.returncode, out, err))
