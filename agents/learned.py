@@ -43,8 +43,9 @@ uses nothing else):
 
 ``algo: ars`` (augmented random search, a linear policy shared by the drones)
     The folder holds ``model.npz`` instead of ``model.zip`` and ``obs_norm.npz``: the
-    weights ``W`` ``(2, obs_dim)``, each drone acting ``clip(W o_i, -1, 1)`` on its raw
-    observation (format in :mod:`rcdpr_agents.linear`); a bare ``.npz`` loads too.
+    weights ``W``, each drone acting ``clip(W φ(o_i), -1, 1)`` on features of its raw
+    observation (``φ(o) = o``, or with drone-identity harmonics appended; format in
+    :mod:`rcdpr_agents.linear`); a bare ``.npz`` loads too.
 
 ``train.residual`` (optional; :mod:`rcdpr_agents.residual`)
     The name of a feedback law the model's action is a correction to: the policy's
