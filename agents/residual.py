@@ -3,12 +3,14 @@
 A residual policy acts ``a_i = clip(law_i(o_i) + π(o_i), −1, 1)``: the law (one of
 :data:`RESIDUAL_LAWS`, or a trained run folder: a policy already trained on the task,
 e.g. ``policies/formation_mappo``) already does the task, and the learner only has to
-find what to add to it. The trainer zeroes a fresh model's action layer (``train.residual``), so the
-correction starts at exactly zero and training starts from the law's behaviour instead
-of eq. 29's, without a cloning phase whose fit PPO's first updates can undo.
+find what to add to it. The trainer zeroes a fresh model's action layer
+(``train.residual``), so the correction starts at exactly zero and training starts from
+the law's behaviour instead of eq. 29's, without a cloning phase whose fit PPO's first
+updates can undo.
 
-Only laws that read the drone's own observation qualify, so the residual policy stays
-decentralised: each drone acts on its own observation, as the shipped policies do. The
+Only laws that read the drone's own observation qualify (and trained policies shared by
+the drones, ``mode: shared``), so the residual policy stays decentralised: each drone acts
+on its own observation, as the shipped policies do. The
 same :func:`residual_actions` is applied while training (``train.residual``,
 :mod:`rcdpr_train.vec`) and when acting (:class:`~rcdpr_agents.learned.LearnedPolicy`).
 """
@@ -63,6 +65,8 @@ def residual_law(name: str, task: str) -> Policy:
         base = _trained_base(name)
         if base.task != task:
             raise ValueError(f"{name} was trained on task {base.task!r}, not {task!r}")
+        if not base.shared:
+            raise ValueError(f"{name} acts for the whole team (mode: single), not per drone")
         return base
     if name not in RESIDUAL_LAWS:
         raise ValueError(

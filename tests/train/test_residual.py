@@ -172,3 +172,18 @@ def test_a_trained_residual_run_folder_acts_as_law_plus_its_model(tmp_path: Path
 
     with pytest.raises(ValueError, match=r"residual policy.*LearnedPolicy"):
         _example().load_run(tmp_path / "run")
+
+
+def test_a_trained_base_must_act_per_drone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run folder as the base: a team policy (one action for all drones, mode: single)
+    would make the residual policy centralised, so it is refused; a shared one is kept."""
+    from rcdpr_agents import residual
+
+    team = LearnedPolicy(_ConstantModel((0.0, 0.0)), task="formation")
+    team.model.action_space = spaces.Box(-1, 1, (16,), np.float32)
+    monkeypatch.setattr(residual, "_trained_base", lambda name: team)
+    with pytest.raises(ValueError, match="whole team"):
+        residual_law("runs/team", "formation")
+    shared = LearnedPolicy(_ConstantModel((0.0, 0.0)), task="formation")
+    monkeypatch.setattr(residual, "_trained_base", lambda name: shared)
+    assert residual_law("runs/shared", "formation") is shared
