@@ -18,7 +18,15 @@ POLICIES = Path(__file__).resolve().parents[2] / "policies"
 
 
 @pytest.mark.parametrize(
-    "name", ["balance_shared", "balance_mappo", "formation_shared", "formation_mappo", "gap_mappo"]
+    "name",
+    [
+        "balance_shared",
+        "balance_mappo",
+        "formation_shared",
+        "formation_mappo",
+        "gap_mappo",
+        "formation_ars_mappo",
+    ],
 )
 def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
     """Its config names its task; it is a shared policy whose spaces fit the task's env
@@ -122,3 +130,42 @@ def test_mappo_with_radius_feedback_is_mappo_plus_one_gain() -> None:
         np.testing.assert_allclose(actions, expected, atol=1e-12)
         obs = core.step(actions).observations
     core.close()
+
+
+def test_shipped_ars_on_mappo_is_mappo_plus_its_linear_correction() -> None:
+    """``policies/formation_ars_mappo``: the search's W on MAPPO's actor, in MAPPO's offset
+    interface; its action is ``clip(mappo + clip(W o), -1, 1)``, MAPPO loaded on its own."""
+    policy = LearnedPolicy.load(POLICIES / "formation_ars_mappo")
+    mappo = LearnedPolicy.load(POLICIES / "formation_mappo")
+    assert policy.residual == "policies/formation_mappo"
+    assert policy.env_overrides == mappo.env_overrides
+    weights = policy.model.weights
+    start = LearnedPolicy.load(POLICIES / "formation_mappo_radius").model.weights
+    assert np.count_nonzero(weights) > 1 and not np.array_equal(weights, start)
+    core = TransportCore("formation", **policy.env_overrides)
+    obs, _ = core.reset(np.random.default_rng(4))
+    policy.reset(core, 4)
+    for _ in range(20):
+        actions = policy.act(obs, core)
+        correction = np.clip(obs.astype(np.float64) @ weights.T, -1.0, 1.0)
+        expected = np.clip(mappo.act(obs, core) + correction, -1.0, 1.0)
+        np.testing.assert_allclose(actions, expected, atol=1e-12)
+        obs = core.step(actions).observations
+    core.close()
+
+
+@pytest.mark.slow
+def test_shipped_ars_on_mappo_beats_mappo_and_the_law_on_a_held_out_seed() -> None:
+    """Seed 1004 (an evaluation seed): the whole episode, a higher reward than MAPPO and
+    the law, a lower formation error than MAPPO's and within 5 % of the law's."""
+    policy = LearnedPolicy.load(POLICIES / "formation_ars_mappo")
+    mappo = LearnedPolicy.load(POLICIES / "formation_mappo")
+    learned = run_episode(TransportCore("formation", **policy.env_overrides), policy, 1004)
+    base = run_episode(TransportCore("formation", **mappo.env_overrides), mappo, 1004)
+    law = run_episode(
+        TransportCore("formation"), make_baseline("radius-feedback", "formation"), 1004
+    )
+    assert learned.steps == 400 and learned.termination_reason is None
+    assert learned.total_reward > max(base.total_reward + 10, law.total_reward + 50)
+    assert learned.mean_formation_error < base.mean_formation_error
+    assert learned.mean_formation_error < 1.05 * law.mean_formation_error
