@@ -15,7 +15,7 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
-  total_timesteps: 12288000           # drone steps: about 64 iterations
+  total_timesteps: 12288000           # drone steps: about 60 iterations
   n_envs: 2                           # worker processes
   vec_env: subproc
   seed: 0
