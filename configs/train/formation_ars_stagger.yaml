@@ -4,6 +4,7 @@
 # give each drone its own constant command, a fixed stagger of the team like the one MAPPO
 # learned, which a function linear in the observation cannot. The new weights start at 0,
 # so the search starts at the shipped policy. Scored as formation_ars; 10 tuning episodes.
+# A negative result kept to reproduce it: 38 iterations gained nothing (docs/learning.md).
 # Run: rcdpr-train --config formation_ars_stagger --run-dir runs/formation_ars_stagger
 train:
   task: formation
