@@ -98,6 +98,22 @@ class LinearModel:
         x = features(np.asarray(observation, dtype=np.float64), self.harmonics)
         return np.clip(x @ self.weights.T, -1.0, 1.0), None
 
+    def widened(self, harmonics: int) -> LinearModel:
+        """The same policy over ``harmonics >= self.harmonics`` harmonics: the features it
+        lacks get weight 0, so it acts exactly as this one."""
+        if harmonics < self.harmonics:
+            raise ValueError(f"cannot narrow {self.harmonics} harmonics to {harmonics}")
+        obs_dim = self.observation_space.shape[0]
+        weights = np.zeros((ACTION_DIM, feature_count(obs_dim, harmonics)))
+        weights[:, :obs_dim] = self.weights[:, :obs_dim]
+        if self.harmonics:
+            old, constant = self.harmonics, obs_dim
+            weights[:, constant] = self.weights[:, constant]
+            cosines, sines = constant + 1, constant + 1 + harmonics
+            weights[:, cosines : cosines + old] = self.weights[:, constant + 1 : constant + 1 + old]
+            weights[:, sines : sines + old] = self.weights[:, constant + 1 + old :]
+        return LinearModel(weights, self.num_timesteps, harmonics)
+
     def save(self, path: str | Path) -> None:
         """``model.npz`` (see the module docstring); ``path`` is written as given."""
         with open(path, "wb") as fh:

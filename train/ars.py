@@ -366,22 +366,13 @@ def initial_weights(cfg: TrainConfig, obs_dim: int, harmonics: int) -> NDArray[n
                     f"{cfg.init_from} was trained with {key} {trained.get(key)!r}, "
                     f"this run has {wanted!r}",
                 )
-    extra = feature_count(0, source.harmonics)
-    if source.weights.shape[1] - extra != obs_dim or source.harmonics > harmonics:
+    if source.observation_space.shape != (obs_dim,) or source.harmonics > harmonics:
         raise ConfigError(
             "train.init_from",
             f"{cfg.init_from}: weights {source.weights.shape} with {source.harmonics} "
             f"harmonics do not fit observations of {obs_dim} with {harmonics} harmonics",
         )
-    weights = np.zeros((ACTION_DIM, feature_count(obs_dim, harmonics)))
-    weights[:, :obs_dim] = source.weights[:, :obs_dim]
-    if source.harmonics:
-        old = source.harmonics
-        weights[:, obs_dim] = source.weights[:, obs_dim]  # the constant
-        cosines, sines = obs_dim + 1, obs_dim + 1 + harmonics
-        weights[:, cosines : cosines + old] = source.weights[:, obs_dim + 1 : obs_dim + 1 + old]
-        weights[:, sines : sines + old] = source.weights[:, obs_dim + 1 + old :]
-    return weights
+    return source.widened(harmonics).weights
 
 
 def start(cfg: TrainConfig, run_dir: Path) -> bool:
