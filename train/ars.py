@@ -12,7 +12,10 @@ perturbation of an iteration), keeps the ``top_directions`` directions with the 
 
     W += step_size / (top_directions σ_R) Σ_k (r+_k − r-_k) δ_k,
 
-σ_R the standard deviation of the kept returns. No observation normalisation (the
+σ_R the standard deviation of the kept returns. ``ars.reward_weights`` (term -> weight,
+on top of the task's) changes the return the directions are scored by, and only that:
+the policy's env, its evaluations and ``eval/`` curves keep the task's reward, while
+``rollout/`` logs the search's. No observation normalisation (the
 observations are O(1) by design, docs/learning.md); the step's scaling by σ_R takes the
 place of reward normalisation.
 
@@ -64,6 +67,7 @@ DEFAULT_ARS: dict[str, Any] = {
     "step_size": 0.001,
     "seeds_per_direction": 4,
     "harmonics": 0,
+    "reward_weights": None,
 }
 """Settings of ``ars:`` when unset (those of the formation search in docs/learning.md)."""
 
@@ -241,7 +245,7 @@ class Search:
             state.weights.shape,
             s["seeds_per_direction"],
         )
-        env = dict(cfg.env)
+        env = search_env(cfg)
         jobs = [
             RolloutJob(
                 cfg.task,
@@ -272,6 +276,17 @@ class Search:
         drone_steps = state.num_timesteps + steps * self.num_drones
         self.state = SearchState(weights, drone_steps, state.iteration + 1, state.harmonics)
         return record
+
+
+def search_env(cfg: TrainConfig) -> dict[str, Any]:
+    """The env the search scores directions in: ``train.env`` with ``ars.reward_weights``
+    over its reward weights (a training objective, e.g. a price on disturbing the payload,
+    that the task's reward, and so every evaluation, leaves out)."""
+    env = dict(cfg.env)
+    extra = {**DEFAULT_ARS, **dict(cfg.ars)}["reward_weights"]
+    if extra:
+        env["reward_weights"] = {**dict(env.get("reward_weights", {})), **dict(extra)}
+    return env
 
 
 def _episode_record(episodes: Sequence[EpisodeResult]) -> dict[str, float]:

@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from rcdpr_env.config import config_dir
+from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.validation import (
     ConfigError,
     boolean,
@@ -28,6 +29,7 @@ from rcdpr_env.validation import (
     load_yaml,
     number,
     parse_override,
+    positive,
     store,
 )
 
@@ -77,6 +79,7 @@ ARS_KEYS = {
     "step_size",
     "seeds_per_direction",
     "harmonics",
+    "reward_weights",
 }
 """Settings of augmented random search (``ars:``, :mod:`rcdpr_train.ars`)."""
 
@@ -333,6 +336,19 @@ class TrainConfig:
                 "train.ars.top_directions",
                 f"must be at most ars.directions ({directions}), got {top}",
             )
+        self._check_search_weights()
+
+    def _check_search_weights(self) -> None:
+        """``ars.reward_weights``: reward terms and weights >= 0, as the task's."""
+        weights = self.ars.get("reward_weights")
+        if weights is None:
+            return
+        path = "train.ars.reward_weights"
+        if not isinstance(weights, Mapping):
+            raise ConfigError(path, f"must be a mapping of reward term to weight, got {weights!r}")
+        check_keys(weights, set(REWARD_TERMS), path)
+        for term, value in weights.items():
+            positive(value, f"{path}.{term}", allow_zero=True)
 
     def _check_residual(self) -> None:
         """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task

@@ -221,12 +221,35 @@ def test_worker_processes_give_the_same_weights(tiny_run: Path, tmp_path: Path) 
         ("ars.noise=0", "train.ars.noise", "must be in (0"),
         ("ars.directions=0", "train.ars.directions", "must be in [1"),
         ("ars.seeds=4", "train.ars.seeds", "unknown key"),
+        ("ars.reward_weights=3", "train.ars.reward_weights", "must be a mapping"),
+        ("ars.reward_weights.speed=1", "train.ars.reward_weights", "unknown key"),
+        ("ars.reward_weights.tracking=-1", "train.ars.reward_weights.tracking", ">= 0"),
     ],
 )
 def test_bad_ars_settings_name_their_field(override: str, field: str, needle: str) -> None:
     with pytest.raises(ConfigError) as err:
         load_train_config("formation_ars", [override])
     assert field in str(err.value) and needle in str(err.value)
+
+
+def test_the_search_scores_by_its_reward_weights_and_leaves_the_task_reward() -> None:
+    """With ``ars.reward_weights`` the search's return of an episode is the task's with
+    those terms reweighted (same trajectory, so the terms sum up again), while the env
+    the policy is trained for and evaluated in keeps the task's weights."""
+    cfg = _tiny("ars.reward_weights.tracking=5.0", "ars.reward_weights.alive=0")
+    env = ars.search_env(cfg)
+    assert "reward_weights" not in cfg.env
+    task_weights = TransportCore("formation", **cfg.env).weights
+    weights = np.zeros((2, linear.feature_count(36, 0)))
+    job = ars.RolloutJob("formation", dict(cfg.env), cfg.residual, weights, 0, (7,))
+    (task,) = ars.run_rollout(job)
+    (search,) = ars.run_rollout(ars.RolloutJob(**{**job.__dict__, "env": env}))
+    assert search.steps == task.steps
+    tracking = task.term_sums["tracking"] / task_weights["tracking"]
+    reweighted = (5.0 - task_weights["tracking"]) * tracking
+    expected = task.total_reward - task.term_sums["alive"] + reweighted
+    assert search.total_reward == pytest.approx(expected, rel=1e-12, abs=1e-9)
+    assert abs(search.total_reward - task.total_reward) > 100.0  # the weights did change it
 
 
 def test_a_linear_model_file_that_is_not_one_is_refused(tmp_path: Path) -> None:
