@@ -59,6 +59,7 @@ from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import TrainConfig
+from rcdpr_train.interrupt import ignore_signals, stop_requested
 
 DEFAULT_ARS: dict[str, Any] = {
     "directions": 8,
@@ -181,13 +182,30 @@ def rollout_runner(processes: int) -> Iterator[Runner]:
     """``run(jobs)``: the jobs' results in order, in ``processes`` worker processes (spawned:
     nothing of this process's state is forked) or, for 1, in this process."""
     if processes <= 1:
-        yield lambda jobs: [run_rollout(job) for job in jobs]
+        yield lambda jobs: _until_stopped(map(run_rollout, jobs))
         return
-    pool = ProcessPoolExecutor(max_workers=processes, mp_context=get_context("spawn"))
+    pool = ProcessPoolExecutor(
+        max_workers=processes, mp_context=get_context("spawn"), initializer=ignore_signals
+    )
     try:
-        yield lambda jobs: list(pool.map(run_rollout, jobs))
+        yield lambda jobs: _until_stopped(pool.map(run_rollout, jobs))
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+class StopRequestError(Exception):
+    """A signal asked for a stop during an iteration's rollouts: the iteration is dropped
+    (the search state stays at the last whole one) and the run saves its checkpoint."""
+
+
+def _until_stopped(results: Iterator[list[EpisodeResult]]) -> list[list[EpisodeResult]]:
+    """The results in order, checking for a stop request after each job."""
+    out = []
+    for result in results:
+        out.append(result)
+        if stop_requested():
+            raise StopRequestError
+    return out
 
 
 @dataclass
@@ -328,10 +346,9 @@ def _loop(search: Search) -> bool:
     next_eval = _next_multiple(search.state.num_timesteps, cfg.eval_every)
     logger = training_logger(run_dir)
     start = time.perf_counter()
-    completed = True
     try:
         with rollout_runner(_processes(cfg)) as run:
-            while search.state.num_timesteps < cfg.total_timesteps:
+            while search.state.num_timesteps < cfg.total_timesteps and not stop_requested():
                 record = search.iterate(run)
                 step = search.state.num_timesteps
                 for key, value in record.items():
@@ -350,10 +367,11 @@ def _loop(search: Search) -> bool:
                 if step >= next_checkpoint:
                     save_checkpoint(run_dir, search.state, None, ".npz")
                     next_checkpoint = _next_multiple(step, cfg.checkpoint_every)
-    except KeyboardInterrupt:
-        completed = False
+    except (StopRequestError, KeyboardInterrupt):  # KeyboardInterrupt: a second signal
+        pass  # the state is the last whole iteration's
     finally:
         logger.close()
+    completed = search.state.num_timesteps >= cfg.total_timesteps
     save_checkpoint(run_dir, search.state, None, ".npz")
     atomic_write(run_dir / "model.npz", search.state.model().save)
     return completed

@@ -10,16 +10,14 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import signal
 import sys
-import threading
 import time
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from rcdpr_env.config import ConfigError
+from rcdpr_train.interrupt import stop_on_signals
 
 if TYPE_CHECKING:
     from rcdpr_train.config import TrainConfig
@@ -131,28 +129,6 @@ def _fail(prog: str, err: BaseException) -> int:
     message = " ".join(str(err).split())  # one line, whatever the exception says
     print(f"{prog}: error: {message}", file=sys.stderr)
     return 2
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
-@contextmanager
-def stop_on_signals() -> Iterator[None]:
-    """While training: SIGTERM (a scheduler's stop, ``kill``) and SIGINT, even where the
-    shell started the run with SIGINT ignored (a background job), end it as Ctrl-C does:
-    the run saves a checkpoint and its policy, and ``--resume`` continues it. The previous
-    handlers come back after; outside the main thread nothing changes."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    previous_term = signal.signal(signal.SIGTERM, _interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        signal.signal(signal.SIGTERM, previous_term)
 
 
 def train_main(argv: Sequence[str] | None = None) -> int:

@@ -9,7 +9,8 @@ the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
 ``resume(run_dir)`` continues one from its latest checkpoint with the same step count,
 optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
 run refills it). ``init_from`` fine-tunes: a new run (its own step count, settings and
-reward normalisation) that starts from another run's weights. Ctrl-C (KeyboardInterrupt)
+reward normalisation) that starts from another run's weights. A stop request (Ctrl-C or
+SIGTERM under :func:`rcdpr_train.interrupt.stop_on_signals`, or a KeyboardInterrupt)
 saves a checkpoint before returning.
 """
 
@@ -37,7 +38,12 @@ from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rcdpr_env.config import ConfigError
-from rcdpr_train.callbacks import EpisodeInfoLogger, PeriodicCheckpoint, PeriodicEvaluation
+from rcdpr_train.callbacks import (
+    EpisodeInfoLogger,
+    PeriodicCheckpoint,
+    PeriodicEvaluation,
+    StopOnRequest,
+)
 from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write,
@@ -49,6 +55,7 @@ from rcdpr_train.checkpoints import (
     save_obs_norm,
 )
 from rcdpr_train.config import SECTIONS, TrainConfig, train_config_from_dict
+from rcdpr_train.interrupt import stop_requested
 from rcdpr_train.vec import make_vec_env
 
 DEFAULT_PPO: dict[str, Any] = {
@@ -145,6 +152,7 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
     from rcdpr_train.evaluate import evaluation_during_training
 
     callbacks = [
+        StopOnRequest(),
         EpisodeInfoLogger(),
         PeriodicCheckpoint(run_dir, cfg.checkpoint_every, _vecnorm(venv)),
     ]
@@ -179,10 +187,11 @@ def _learn(
             progress_bar=progress_bar,
             tb_log_name=cfg.algo,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # a second signal (rcdpr_train.interrupt)
         completed = False
     finally:
         model.logger.close()
+    completed = completed and not stop_requested()
     # The deployable policy is refreshed on interruption too, so an interrupted run
     # can be evaluated; resuming continues from the checkpoint.
     save_checkpoint(run_dir, model, _vecnorm(venv))

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ from rcdpr_env.validation import ConfigError
 from rcdpr_train import ars
 from rcdpr_train.config import TrainConfig, load_train_config
 from rcdpr_train.curves import load_run
+from rcdpr_train.interrupt import stop_on_signals
 from rcdpr_train.ppo import resume, train
 
 # ---------------------------------------------------------------- the update
@@ -194,6 +197,36 @@ def test_an_interrupted_run_resumes_to_the_same_weights_bit_for_bit(
     assert final.num_timesteps == 2 * ITERATION
     np.testing.assert_array_equal(final.weights, reference.weights)
     assert [int(r["time/total_timesteps"]) for r in _rows(run_dir)] == [ITERATION, 2 * ITERATION]
+
+
+def test_a_signal_during_an_iterations_rollouts_stops_the_run_at_the_last_whole_one(
+    tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """SIGTERM while the second iteration's episodes run (compiled env ticks: the signal
+    is a stop request, rcdpr_train.interrupt): the run drops that iteration, saves the
+    first one's checkpoint and reports itself unfinished; resuming ends where a straight
+    run does, bit for bit."""
+    real = ars.run_rollout
+    jobs = []
+
+    def rollout(job: ars.RolloutJob) -> list[ars.EpisodeResult]:
+        jobs.append(job)
+        if len(jobs) == 3:  # the second iteration's first job (2 jobs per iteration)
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(job)
+
+    monkeypatch.setattr(ars, "run_rollout", rollout)
+    run_dir = tmp_path / "run"
+    with stop_on_signals():
+        assert not train(_tiny(), run_dir)
+    assert len(jobs) == 3
+    assert LinearModel.load(run_dir / "model.npz").num_timesteps == ITERATION
+    monkeypatch.setattr(ars, "run_rollout", real)
+    assert resume(run_dir)
+    np.testing.assert_array_equal(
+        LinearModel.load(run_dir / "model.npz").weights,
+        LinearModel.load(tiny_run / "model.npz").weights,
+    )
 
 
 @pytest.mark.slow

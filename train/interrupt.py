@@ -1,0 +1,58 @@
+"""Stop requests for training: SIGINT and SIGTERM set a flag the loops read at safe points.
+
+Why a flag and not ``KeyboardInterrupt`` from the handler: Python runs a signal handler
+when control comes back to the interpreter, which during a compiled (numba) env tick is
+the dispatcher's return. An exception raised there surfaces as ``SystemError: ...
+returned a result with an exception set``, not as an interrupt, and the run ends without
+its checkpoint. The flag is read between env steps (stable-baselines3: a callback,
+:class:`rcdpr_train.callbacks.StopOnRequest`) and between rollouts (ARS), where stopping
+loses nothing. A second signal raises ``KeyboardInterrupt`` at once, for a loop that
+never reads the flag (e.g. a warm start's cloning).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+_STOP = threading.Event()
+
+
+def stop_requested() -> bool:
+    """Whether a signal asked the training under way to stop."""
+    return _STOP.is_set()
+
+
+def ignore_signals() -> None:
+    """For worker processes: leave SIGINT and SIGTERM to the process that runs them (a
+    Ctrl-C reaches the whole process group), so only it decides when to stop."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """While inside, the first SIGINT or SIGTERM (a Ctrl-C, ``kill``, a scheduler's stop)
+    requests a stop, even where the shell started the process with SIGINT ignored (a
+    background job); a second one raises ``KeyboardInterrupt``. The previous handlers come
+    back after, and the request is cleared; outside the main thread nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request(signum: int, frame: Any) -> None:
+        if _STOP.is_set():
+            raise KeyboardInterrupt(f"signal {signum}")
+        _STOP.set()
+
+    _STOP.clear()
+    previous = {s: signal.signal(s, request) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        _STOP.clear()
