@@ -59,7 +59,7 @@ from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import TrainConfig
-from rcdpr_train.interrupt import ignore_signals, stop_requested
+from rcdpr_train.interrupt import ignore_signals, is_interrupt, stop_requested
 
 DEFAULT_ARS: dict[str, Any] = {
     "directions": 8,
@@ -182,13 +182,13 @@ def rollout_runner(processes: int) -> Iterator[Runner]:
     """``run(jobs)``: the jobs' results in order, in ``processes`` worker processes (spawned:
     nothing of this process's state is forked) or, for 1, in this process."""
     if processes <= 1:
-        yield lambda jobs: _until_stopped(map(run_rollout, jobs))
+        yield lambda jobs: _until_stopped(map(run_rollout, jobs), len(jobs))
         return
     pool = ProcessPoolExecutor(
         max_workers=processes, mp_context=get_context("spawn"), initializer=ignore_signals
     )
     try:
-        yield lambda jobs: _until_stopped(pool.map(run_rollout, jobs))
+        yield lambda jobs: _until_stopped(pool.map(run_rollout, jobs), len(jobs))
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -198,12 +198,13 @@ class StopRequestError(Exception):
     (the search state stays at the last whole one) and the run saves its checkpoint."""
 
 
-def _until_stopped(results: Iterator[list[EpisodeResult]]) -> list[list[EpisodeResult]]:
-    """The results in order, checking for a stop request after each job."""
+def _until_stopped(results: Iterator[list[EpisodeResult]], jobs: int) -> list[list[EpisodeResult]]:
+    """The ``jobs`` results in order, checking for a stop request after each job but the
+    last (a whole iteration is kept)."""
     out = []
     for result in results:
         out.append(result)
-        if stop_requested():
+        if len(out) < jobs and stop_requested():
             raise StopRequestError
     return out
 
@@ -367,8 +368,9 @@ def _loop(search: Search) -> bool:
                 if step >= next_checkpoint:
                     save_checkpoint(run_dir, search.state, None, ".npz")
                     next_checkpoint = _next_multiple(step, cfg.checkpoint_every)
-    except (StopRequestError, KeyboardInterrupt):  # KeyboardInterrupt: a second signal
-        pass  # the state is the last whole iteration's
+    except (StopRequestError, KeyboardInterrupt, SystemError) as err:  # a 2nd signal: KI
+        if not (isinstance(err, StopRequestError) or is_interrupt(err)):
+            raise  # the state is the last whole iteration's
     finally:
         logger.close()
     completed = search.state.num_timesteps >= cfg.total_timesteps

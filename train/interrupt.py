@@ -6,8 +6,12 @@ the dispatcher's return. An exception raised there surfaces as ``SystemError: ..
 returned a result with an exception set``, not as an interrupt, and the run ends without
 its checkpoint. The flag is read between env steps (stable-baselines3: a callback,
 :class:`rcdpr_train.callbacks.StopOnRequest`) and between rollouts (ARS), where stopping
-loses nothing. A second signal raises ``KeyboardInterrupt`` at once, for a loop that
-never reads the flag (e.g. a warm start's cloning).
+loses nothing; a warm start's cloning does not read it and finishes first. A second
+signal raises ``KeyboardInterrupt`` at once, which the loops catch, also in the
+``SystemError`` it becomes during compiled code (:func:`is_interrupt`). Worker processes
+(SB3's ``SubprocVecEnv``, ARS's pool) ignore both signals (:func:`ignore_signals`): a
+Ctrl-C reaches the whole process group, and a worker that died of it would break the
+pipe the run's last checkpoint is saved after.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import signal
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from types import FrameType
 
 _STOP = threading.Event()
 
@@ -24,6 +28,15 @@ _STOP = threading.Event()
 def stop_requested() -> bool:
     """Whether a signal asked the training under way to stop."""
     return _STOP.is_set()
+
+
+def is_interrupt(err: BaseException) -> bool:
+    """A ``KeyboardInterrupt``, or the ``SystemError`` a compiled call turns one raised
+    by a signal handler into (``... returned a result with an exception set``, caused by
+    it)."""
+    if isinstance(err, KeyboardInterrupt):
+        return True
+    return isinstance(err, SystemError) and isinstance(err.__cause__, KeyboardInterrupt)
 
 
 def ignore_signals() -> None:
@@ -43,7 +56,7 @@ def stop_on_signals() -> Iterator[None]:
         yield
         return
 
-    def request(signum: int, frame: Any) -> None:
+    def request(signum: int, frame: FrameType | None) -> None:
         if _STOP.is_set():
             raise KeyboardInterrupt(f"signal {signum}")
         _STOP.set()

@@ -55,7 +55,7 @@ from rcdpr_train.checkpoints import (
     save_obs_norm,
 )
 from rcdpr_train.config import SECTIONS, TrainConfig, train_config_from_dict
-from rcdpr_train.interrupt import stop_requested
+from rcdpr_train.interrupt import is_interrupt
 from rcdpr_train.vec import make_vec_env
 
 DEFAULT_PPO: dict[str, Any] = {
@@ -178,7 +178,7 @@ def _learn(
 ) -> bool:
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
     model.set_logger(training_logger(run_dir))
-    completed = True
+    target = model.num_timesteps + remaining
     try:
         model.learn(
             total_timesteps=remaining,
@@ -187,11 +187,12 @@ def _learn(
             progress_bar=progress_bar,
             tb_log_name=cfg.algo,
         )
-    except KeyboardInterrupt:  # a second signal (rcdpr_train.interrupt)
-        completed = False
+    except (KeyboardInterrupt, SystemError) as err:  # a second signal (rcdpr_train.interrupt)
+        if not is_interrupt(err):
+            raise
     finally:
         model.logger.close()
-    completed = completed and not stop_requested()
+    completed = model.num_timesteps >= target
     # The deployable policy is refreshed on interruption too, so an interrupted run
     # can be evaluated; resuming continues from the checkpoint.
     save_checkpoint(run_dir, model, _vecnorm(venv))

@@ -33,6 +33,7 @@ from rcdpr_agents.residual import residual_actions, residual_law
 from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from rcdpr_train.config import TrainConfig
+from rcdpr_train.interrupt import ignore_signals
 
 
 class StackedAgentsEnv(gym.Env):
@@ -317,6 +318,17 @@ def _stacked_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.En
     return make
 
 
+def _ignoring_signals(make: Callable[[], gym.Env]) -> Callable[[], gym.Env]:
+    """``make`` for a ``SubprocVecEnv`` worker that leaves SIGINT and SIGTERM to the
+    training process (:func:`rcdpr_train.interrupt.ignore_signals`)."""
+
+    def build() -> gym.Env:
+        ignore_signals()
+        return make()
+
+    return build
+
+
 def _per_agent(venv: VecEnv, cfg: TrainConfig) -> VecEnv:
     """Shared mode: drone slots (with the global state for mappo's critic)."""
     if cfg.mode != "shared":
@@ -344,7 +356,7 @@ def make_vec_env(cfg: TrainConfig, n_envs: int | None = None) -> VecEnv:
         # Build one env here first: bad task settings then raise their ConfigError in
         # this process instead of crashing a worker (a broken pipe and two tracebacks).
         fns[0]().close()
-        venv = SubprocVecEnv(fns)
+        venv = SubprocVecEnv([_ignoring_signals(fn) for fn in fns])
     else:
         venv = DummyVecEnv(fns)
     venv.seed(cfg.seed)

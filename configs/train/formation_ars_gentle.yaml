@@ -1,21 +1,23 @@
-# formation, augmented random search (train/ars.py) continuing policies/formation_ars (a
-# linear correction W o_i on the radius-feedback law, polar-rate interface) with a search
-# objective that prices what the task's reward barely sees: ars.reward_weights scores
-# the directions with the formation term at 3x the task's weight and the payload tracking
-# term at 100x (a millimetre of payload position error then costs as much as 3.3 mm of
-# radius error, against 0.1 mm in the task's reward; docs/learning.md). The policy's env,
-# its evaluations and the eval/ curves keep the task's reward. 8 directions both ways on
-# 4 whole episodes per iteration.
+# formation, augmented random search (train/ars.py) of a linear correction W o_i on the
+# radius-feedback law (polar-rate interface), from policies/formation_ars_radius
+# (policies/formation_ars's W with more radius feedback, by hand), with a search objective
+# that prices what the task's reward barely sees: ars.reward_weights scores the
+# directions with the formation term at 3x the task's weight and the payload tracking term
+# at 100x (a millimetre of payload position error then costs as much as 3.3 mm of radius
+# error, against 0.1 mm in the task's reward), so that the search keeps the start's
+# formation error and payload error while it looks for reward (docs/learning.md). The
+# policy's env, its evaluations and the eval/ curves keep the task's reward. 8 directions
+# both ways on 4 whole episodes per iteration, 2 worker processes.
 # Run: rcdpr-train --config formation_ars_gentle --run-dir runs/formation_ars_gentle
 train:
   task: formation
   mode: shared
   algo: ars
   residual: radius-feedback
-  init_from: policies/formation_ars
+  init_from: policies/formation_ars_radius
   env:
     action_mode: polar_rate
-  total_timesteps: 24576000           # drone steps: 120 iterations
+  total_timesteps: 8192000            # drone steps: 40 iterations
   n_envs: 2                           # worker processes
   vec_env: subproc
   seed: 0

@@ -202,8 +202,8 @@ def test_an_interrupted_run_resumes_to_the_same_weights_bit_for_bit(
 def test_a_signal_during_an_iterations_rollouts_stops_the_run_at_the_last_whole_one(
     tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """SIGTERM while the second iteration's episodes run (compiled env ticks: the signal
-    is a stop request, rcdpr_train.interrupt): the run drops that iteration, saves the
+    """SIGTERM as the second iteration's first job starts (a stop request,
+    rcdpr_train.interrupt): the job runs, the run then drops that iteration, saves the
     first one's checkpoint and reports itself unfinished; resuming ends where a straight
     run does, bit for bit."""
     real = ars.run_rollout
@@ -283,6 +283,14 @@ def test_the_search_scores_by_its_reward_weights_and_leaves_the_task_reward() ->
     expected = task.total_reward - task.term_sums["alive"] + reweighted
     assert search.total_reward == pytest.approx(expected, rel=1e-12, abs=1e-9)
     assert abs(search.total_reward - task.total_reward) > 100.0  # the weights did change it
+    given: list[ars.RolloutJob] = []
+
+    def record(jobs: list[ars.RolloutJob]) -> list[list[ars.EpisodeResult]]:
+        given.extend(jobs)
+        return [[search] for _ in jobs]
+
+    ars.Search(cfg, Path("unused"), ars.SearchState(weights)).iterate(record)
+    assert given and all(job.env == env for job in given)  # what the iterations score
 
 
 def test_a_linear_model_file_that_is_not_one_is_refused(tmp_path: Path) -> None:

@@ -132,6 +132,40 @@ def test_mappo_with_radius_feedback_is_mappo_plus_one_gain() -> None:
     core.close()
 
 
+def test_ars_with_more_radius_feedback_is_formation_ars_with_a_higher_law_gain() -> None:
+    """``policies/formation_ars_radius`` (made by hand, the start of the
+    formation_ars_gentle search): formation_ars's W but for ``W[1, 23]`` lowered by 1, so
+    that, while the correction is within its clip, it acts as formation_ars's correction on
+    the radius-feedback law at gain 2.5 instead of 2 (``a = -gain (r - r*) / max_rate``)."""
+    policy = LearnedPolicy.load(POLICIES / "formation_ars_radius")
+    source = LearnedPolicy.load(POLICIES / "formation_ars")
+    assert policy.residual == source.residual == "radius-feedback"
+    assert policy.env_overrides == source.env_overrides
+    change = policy.model.weights - source.model.weights
+    assert change[1, 23] == -1.0 and np.count_nonzero(change) == 1
+    core = TransportCore("formation", **policy.env_overrides)
+    law = make_baseline("radius-feedback", "formation", gain=2.5)
+    obs, _ = core.reset(np.random.default_rng(3))
+    policy.reset(core, 3)
+    law.reset(core, 3)
+    checked = 0
+    for _ in range(40):
+        actions = policy.act(obs, core)
+        o = np.asarray(obs, dtype=np.float64)
+        own = o @ source.model.weights.T  # formation_ars's correction
+        inside = (  # no clip acts: the two sums are then the same
+            np.all(np.abs(o @ policy.model.weights.T) < 1.0, axis=1)
+            & np.all(np.abs(own) < 1.0, axis=1)
+            & (np.abs(5.0 * o[:, 23]) < 1.0)
+        )
+        expected = np.clip(law.act(obs, core) + own, -1.0, 1.0)
+        np.testing.assert_allclose(actions[inside], expected[inside], atol=1e-9)
+        checked += int(inside.sum())
+        obs = core.step(actions).observations
+    assert checked > 100  # most drone steps had the correction inside its clip
+    core.close()
+
+
 def test_shipped_ars_on_mappo_is_mappo_plus_its_linear_correction() -> None:
     """``policies/formation_ars_mappo``: the search's W on MAPPO's actor, in MAPPO's offset
     interface; its action is ``clip(mappo + clip(W o), -1, 1)``, MAPPO loaded on its own."""
