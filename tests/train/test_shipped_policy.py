@@ -13,6 +13,7 @@ from rcdpr_agents import FixedFrame, run_episode
 from rcdpr_agents.baselines import make_baseline
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_train.config import TrainConfig, load_train_config
 
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 
@@ -48,6 +49,28 @@ def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
     core.close()
 
 
+TRAINED = sorted(p.name for p in POLICIES.iterdir() if (p / "progress.csv").is_file())
+"""The shipped policies made by one ``rcdpr-train`` run (the hand-made ones log none)."""
+
+NOT_TRAINING = {"eval_baselines", "eval_every", "eval_episodes", "checkpoint_every", "vec_env"}
+"""Settings that do not change what a run learns: what it is evaluated against and when,
+how often it checkpoints, how its envs are stepped (the same trajectories either way)."""
+
+
+@pytest.mark.parametrize("name", TRAINED)
+def test_a_shipped_run_is_its_committed_config(name: str) -> None:
+    """``rcdpr-train --config NAME`` (configs/train/NAME.yaml, seed and all) would train
+    what ``policies/NAME`` holds: every setting that shapes the training is the same, and
+    keys the run's config predates are at their defaults."""
+    shipped = yaml.safe_load((POLICIES / name / "config.yaml").read_text())["train"]
+    committed = load_train_config(name, []).to_dict()
+    defaults = TrainConfig().to_dict()
+    for key, value in committed.items():
+        if key in NOT_TRAINING:
+            continue
+        assert shipped.get(key, defaults[key]) == value, key
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["balance_shared", "balance_mappo"])
 def test_shipped_balance_policy_beats_eq29_on_a_held_out_seed(name: str) -> None:
@@ -74,10 +97,12 @@ def test_shipped_gap_policy_passes_the_window_where_eq29_hits_it() -> None:
     assert learned.total_reward > fixed.total_reward + 100
 
 
-def test_shipped_ars_policy_is_the_law_plus_its_linear_correction() -> None:
-    """``policies/formation_ars``: a linear ``W`` shared by the drones on the radius-feedback
-    law in the polar-rate interface; its action is ``clip(law + clip(W o), -1, 1)``."""
-    policy = LearnedPolicy.load(POLICIES / "formation_ars")
+@pytest.mark.parametrize("name", ["formation_ars", "formation_ars_gentle"])
+def test_shipped_ars_policy_is_the_law_plus_its_linear_correction(name: str) -> None:
+    """``policies/formation_ars`` and ``formation_ars_gentle``: a linear ``W`` shared by the
+    drones on the radius-feedback law in the polar-rate interface; the action is
+    ``clip(law + clip(W o), -1, 1)``."""
+    policy = LearnedPolicy.load(POLICIES / name)
     assert policy.task == "formation" and policy.residual == "radius-feedback"
     assert policy.env_overrides == {"action_mode": "polar_rate"}
     core = TransportCore("formation", **policy.env_overrides)
@@ -107,6 +132,24 @@ def test_shipped_ars_policy_beats_its_law_on_a_held_out_seed() -> None:
     assert learned.steps == law.steps == 400 and learned.termination_reason is None
     assert learned.total_reward > law.total_reward + 30
     assert learned.mean_formation_error < 1.05 * law.mean_formation_error
+
+
+@pytest.mark.slow
+def test_shipped_formation_policy_beats_the_laws_on_a_held_out_seed() -> None:
+    """``policies/formation_ars_gentle`` on seed 1004 (an evaluation seed): the whole
+    episode, a higher reward and a lower formation error than the radius-feedback law and
+    shrink/bloom, and a payload error within 1.5x shrink/bloom's (README)."""
+    policy = LearnedPolicy.load(POLICIES / "formation_ars_gentle")
+    learned = run_episode(TransportCore("formation", **policy.env_overrides), policy, 1004)
+    laws = [
+        run_episode(TransportCore("formation"), make_baseline(name, "formation"), 1004)
+        for name in ("radius-feedback", "shrink-bloom")
+    ]
+    assert learned.steps == 400 and learned.termination_reason is None
+    for law in laws:
+        assert learned.total_reward > law.total_reward + 30
+        assert learned.mean_formation_error < law.mean_formation_error
+    assert learned.mean_position_error < 1.5 * laws[1].mean_position_error
 
 
 def test_mappo_with_radius_feedback_is_mappo_plus_one_gain() -> None:

@@ -66,6 +66,19 @@ def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path) -> None:
     assert 256 <= latest(run_dir)["step"] < INTERRUPT_TARGET
 
 
+def test_sigterm_to_the_process_group_stops_a_run_with_worker_processes(tmp_path: Path) -> None:
+    """``vec_env: subproc``: the workers get the signal too and leave it to the run (had
+    one died, the run's next step would break its pipe before the last checkpoint)."""
+    extra = ("-o", "vec_env=subproc", "-o", "n_envs=2")
+    run = interrupt_run(tmp_path / "group", signal.SIGTERM, extra, group=True)
+    run_dir, result = run.run_dir, run.result
+    assert result.returncode == 130, describe(result)
+    assert "Traceback" not in result.stderr, describe(result)
+    step = latest(run_dir)["step"]
+    assert 256 <= step < INTERRUPT_TARGET
+    assert PPO.load(run_dir / "model.zip", device="cpu").num_timesteps == step
+
+
 def test_interrupted_checkpoint_loads_and_acts(interrupted_run: Run) -> None:
     run_dir = interrupted_run.run_dir
     entry = latest(run_dir)

@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -203,11 +204,15 @@ def _progress_rows(run_dir: Path) -> int:
     return max(len(path.read_text().splitlines()) - 1, 0) if path.is_file() else 0
 
 
-def interrupt_run(run_dir: Path, signum: int) -> Run:
-    """``demo`` aiming at INTERRUPT_TARGET slots, started with SIGINT ignored (as a shell
-    without job control starts a background job: the CLI must restore it) and sent
-    ``signum`` once its first checkpoint and first progress.csv row exist."""
-    command = cli_command(*tiny_demo(run_dir, INTERRUPT_TARGET))
+def interrupt_run(
+    run_dir: Path, signum: int, extra: Sequence[str] = (), group: bool = False
+) -> Run:
+    """``demo`` aiming at INTERRUPT_TARGET slots (``extra`` overrides on top), started with
+    SIGINT ignored (as a shell without job control starts a background job: the CLI must
+    restore it) and sent ``signum`` once its first checkpoint and first progress.csv row
+    exist; with ``group``, in a session of its own, to its whole process group (as a
+    terminal's Ctrl-C or a scheduler's stop reaches every worker process too)."""
+    command = cli_command(*tiny_demo(run_dir, INTERRUPT_TARGET), *extra)
     proc = subprocess.Popen(
         command,
         cwd=REPO,
@@ -216,6 +221,7 @@ def interrupt_run(run_dir: Path, signum: int) -> Run:
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+        start_new_session=group,
     )
     deadline = time.monotonic() + TIMEOUT_S
     try:
@@ -229,7 +235,10 @@ def interrupt_run(run_dir: Path, signum: int) -> Run:
             if time.monotonic() > deadline:
                 pytest.fail("no checkpoint appeared in time")
             time.sleep(0.02)
-        proc.send_signal(signum)
+        if group:
+            os.killpg(proc.pid, signum)
+        else:
+            proc.send_signal(signum)
         out, err = proc.communicate(timeout=TIMEOUT_S)
     finally:
         if proc.poll() is None:
