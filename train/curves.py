@@ -20,8 +20,10 @@ Curves (from ``tb/progress.csv``, one row per rollout):
 * task cost, unweighted from the logged weighted reward term: ``balance`` and ``gap``:
   tension-balance cost = −``reward_terms/tension_balance`` / w; ``formation``: formation
   error [m] = −``reward_terms/formation`` / w × 0.1 (the term is −error / 0.1 m, see
-  ``rcdpr_env/envs/rewards.py``); w is the run's weight (its ``train.env`` overrides on the
-  task defaults, :func:`rcdpr_env.envs.tasks.make_task_config`). ``config.yaml`` records
+  ``rcdpr_env/envs/rewards.py``); w is the weight the log was written with (the run's
+  ``train.env`` overrides on the task defaults, :func:`rcdpr_env.envs.tasks.make_task_config`,
+  and an ARS run's ``ars.reward_weights`` on top: its search scores with those).
+  ``config.yaml`` records
   the overrides only, so a default weight changed in ``configs/tasks/`` after training
   rescales a run's logged cost: a warning names runs whose logged cost and evaluated cost
   differ by more than 2× at the same steps;
@@ -37,7 +39,9 @@ baselines as dashed lines.
 
 ``--metric reward`` draws the episode reward instead of the task cost: the log's
 ``rollout/ep_rew_mean`` and the evaluations' ``episode_reward_mean``, written as
-``learning_<task>_reward.png`` and ``learning_curves_reward.md``.
+``learning_<task>_reward.png`` and ``learning_curves_reward.md``. An ARS run with
+``ars.reward_weights`` logs the search's objective there, not the task's reward (its
+evaluations are the task's).
 
 Outputs in ``--out``: ``learning_<task>.png`` (2×2: cost and episode length against env
 steps and wall minutes) and ``learning_curves.md``, one row per group: seeds, env steps and
@@ -273,6 +277,15 @@ def _weight(task: str, env: Mapping[str, Any], term: str) -> float:
         return float(given) if given is not None else make_task_config(task).weight(term)
 
 
+def _logged_env(train: Mapping[str, Any], env: Mapping[str, Any]) -> dict[str, Any]:
+    """``env`` with the reward weights the run's log was written with: an ARS search's
+    ``ars.reward_weights`` over its own (:func:`rcdpr_train.ars.search_env`)."""
+    search = (train.get("ars") or {}).get("reward_weights") if train.get("algo") == "ars" else None
+    if not search:
+        return dict(env)
+    return {**env, "reward_weights": {**dict(env.get("reward_weights") or {}), **dict(search)}}
+
+
 def _num_drones(task: str, env: Mapping[str, Any]) -> int:
     if env.get("num_drones") is not None:
         return int(env["num_drones"])
@@ -306,7 +319,7 @@ def load_run(path: str | Path, label_from: str = "task", metric: str = "cost") -
     algo = str(train.get("algo", "ppo"))
     env = dict(train.get("env") or {})
     spec = metric_spec(task, metric)
-    weight = _weight(task, env, spec.term) if spec.log_key is None else 1.0
+    weight = _weight(task, _logged_env(train, env), spec.term) if spec.log_key is None else 1.0
     n_drones = _num_drones(task, env)
     per_step = n_drones if mode == "shared" else 1
 

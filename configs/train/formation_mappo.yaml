@@ -1,6 +1,7 @@
-# The shipped formation policy (policies/formation_mappo): MAPPO-style PPO (centralised
-# critic), offset action interface, team reward, from scratch. Highest episode reward and
-# lowest formation error on the evaluation seeds; its payload error is 2x shrink/bloom's.
+# policies/formation_mappo (the base of policies/formation_ars_mappo): MAPPO-style PPO
+# (centralised critic), offset action interface, team reward, from scratch. A higher
+# episode reward than every baseline on the evaluation seeds, a formation error above the
+# radius-feedback law's, and 1.8x shrink/bloom's payload error (README).
 # Reproduce: rcdpr-train --config formation_mappo --run-dir runs/formation_mappo
 # (the shipped run went to 1.6 M drone steps, then on to 2.4 M with --resume).
 train:

@@ -1,4 +1,4 @@
-# The shipped formation policy: PPO shared by the 8 drones, team reward, offset action
+# policies/formation_shared: PPO shared by the 8 drones, team reward, offset action
 # interface, warm-started by cloning the closed-loop shrink/bloom baseline (its rates
 # relabelled as offsets and replayed in the offset interface), then improved by PPO on the
 # task reward. It does not beat shrink/bloom's formation error (README). The shipped run

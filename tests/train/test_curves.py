@@ -179,6 +179,32 @@ def test_env_steps_in_shared_and_single_mode(tmp_path: Path, runs_root: Path) ->
     assert shared.baselines == {"fixed-frame": (0.28, 400.0)}
 
 
+def test_an_ars_runs_cost_is_read_at_the_weights_its_search_logged(tmp_path: Path) -> None:
+    """``ars.reward_weights`` rescale the logged terms (the search's objective): the cost
+    divides by the weight the term was logged with, not the task's."""
+    err = 0.05 - 1e-6 * env_steps()
+    folder = write_run(
+        tmp_path / "ars",
+        task="formation",
+        algo="ars",
+        rows=[
+            {
+                "time/total_timesteps": 8 * xi,
+                "time/time_elapsed": xi / 100.0,
+                "reward_terms/formation": -e / 0.1 * 3.0,
+                "rollout/ep_len_mean": 400.0,
+            }
+            for xi, e in zip(env_steps(), err, strict=True)
+        ],
+    )
+    config = yaml.safe_load((folder / "config.yaml").read_text())
+    config["train"]["ars"] = {"reward_weights": {"formation": 3.0, "tracking": 5.0}}
+    (folder / "config.yaml").write_text(yaml.safe_dump(config))
+    run = load_run(folder)
+    assert run.weight == 3.0 != FORMATION_WEIGHT
+    np.testing.assert_allclose(run.cost, err)
+
+
 def test_wall_time_is_summed_over_resumes(tmp_path: Path) -> None:
     rows = [
         {"time/total_timesteps": 8.0 * s, "time/time_elapsed": t}
