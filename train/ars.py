@@ -15,7 +15,7 @@ perturbation of an iteration), keeps the ``top_directions`` directions with the 
 σ_R the standard deviation of the kept returns. ``ars.reward_weights`` (term -> weight,
 on top of the task's) changes the return the directions are scored by, and only that:
 the policy's env, its evaluations and ``eval/`` curves keep the task's reward, while
-``rollout/`` logs the search's. No observation normalisation (the
+``rollout/`` and ``reward_terms/`` log the search's. No observation normalisation (the
 observations are O(1) by design, docs/learning.md); the step's scaling by σ_R takes the
 place of reward normalisation.
 
@@ -368,9 +368,10 @@ def _loop(search: Search) -> bool:
                 if step >= next_checkpoint:
                     save_checkpoint(run_dir, search.state, None, ".npz")
                     next_checkpoint = _next_multiple(step, cfg.checkpoint_every)
-    except (StopRequestError, KeyboardInterrupt, SystemError) as err:  # a 2nd signal: KI
+    except (StopRequestError, KeyboardInterrupt, SystemError) as err:
+        # a stop request, or a second signal: the state is the last whole iteration's
         if not (isinstance(err, StopRequestError) or is_interrupt(err)):
-            raise  # the state is the last whole iteration's
+            raise
     finally:
         logger.close()
     completed = search.state.num_timesteps >= cfg.total_timesteps

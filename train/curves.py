@@ -23,10 +23,9 @@ Curves (from ``tb/progress.csv``, one row per rollout):
   ``rcdpr_env/envs/rewards.py``); w is the weight the log was written with (the run's
   ``train.env`` overrides on the task defaults, :func:`rcdpr_env.envs.tasks.make_task_config`,
   and an ARS run's ``ars.reward_weights`` on top: its search scores with those).
-  ``config.yaml`` records
-  the overrides only, so a default weight changed in ``configs/tasks/`` after training
-  rescales a run's logged cost: a warning names runs whose logged cost and evaluated cost
-  differ by more than 2× at the same steps;
+  ``config.yaml`` records the overrides only, so a default weight changed in
+  ``configs/tasks/`` after training rescales a run's logged cost: a warning names runs
+  whose logged cost and evaluated cost differ by more than 2× at the same steps;
 * episode length ``rollout/ep_len_mean`` (SB3's mean over the last 100 episodes);
 
 against env steps (``time/total_timesteps``, divided by the number of drones in ``shared``
