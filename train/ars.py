@@ -302,7 +302,7 @@ def search_env(cfg: TrainConfig) -> dict[str, Any]:
     over its reward weights (a training objective, e.g. a price on disturbing the payload,
     that the task's reward, and so every evaluation, leaves out)."""
     env = dict(cfg.env)
-    extra = {**DEFAULT_ARS, **dict(cfg.ars)}["reward_weights"]
+    extra = cfg.ars.get("reward_weights")
     if extra:
         env["reward_weights"] = {**dict(env.get("reward_weights", {})), **dict(extra)}
     return env

@@ -19,7 +19,7 @@ from typing import Any
 import yaml
 
 from rcdpr_env.config import config_dir
-from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
+from rcdpr_env.envs.tasks import parse_reward_weights
 from rcdpr_env.validation import (
     ConfigError,
     boolean,
@@ -29,7 +29,6 @@ from rcdpr_env.validation import (
     load_yaml,
     number,
     parse_override,
-    positive,
     store,
 )
 
@@ -341,14 +340,8 @@ class TrainConfig:
     def _check_search_weights(self) -> None:
         """``ars.reward_weights``: reward terms and weights >= 0, as the task's."""
         weights = self.ars.get("reward_weights")
-        if weights is None:
-            return
-        path = "train.ars.reward_weights"
-        if not isinstance(weights, Mapping):
-            raise ConfigError(path, f"must be a mapping of reward term to weight, got {weights!r}")
-        check_keys(weights, set(REWARD_TERMS), path)
-        for term, value in weights.items():
-            positive(value, f"{path}.{term}", allow_zero=True)
+        if weights is not None:
+            parse_reward_weights(weights, "train.ars.reward_weights")
 
     def _check_residual(self) -> None:
         """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task

@@ -58,6 +58,17 @@ REWARD_TERMS = tuple(TERMS)
 """Named reward terms; ``info["reward_<term>"]`` is each weighted term, summing to the reward."""
 
 
+def parse_reward_weights(weights: object, path: str) -> dict[str, float]:
+    """Reward term -> weight: terms of :data:`REWARD_TERMS`, weights finite and >= 0;
+    errors name ``path`` (the task's ``reward_weights``, an ARS search's)."""
+    if not isinstance(weights, Mapping):
+        raise ConfigError(path, f"must be a mapping, got {weights!r}")
+    check_keys(weights, set(REWARD_TERMS), path)
+    return {
+        key: positive(value, f"{path}.{key}", allow_zero=True) for key, value in weights.items()
+    }
+
+
 @dataclass(frozen=True)
 class TerminationConfig:
     """When an episode ends early (each reason is reported in ``info``)."""
@@ -135,12 +146,9 @@ class TaskConfig:
         for name in ("reference", "goal", "reward_weights", "randomize"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(f"task.{name}", f"must be a mapping, got {getattr(self, name)!r}")
-        check_keys(self.reward_weights, set(REWARD_TERMS), "task.reward_weights")
-        weights = {
-            key: positive(value, f"task.reward_weights.{key}", allow_zero=True)
-            for key, value in self.reward_weights.items()
-        }
-        store(self, "reward_weights", weights)
+        store(
+            self, "reward_weights", parse_reward_weights(self.reward_weights, "task.reward_weights")
+        )
         check_keys(self.randomize, set(RANDOMIZE_LIMITS), "task.randomize")
         spreads = {}
         for key, value in self.randomize.items():
