@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_env import MAX_EPISODE_STEPS
-from rcdpr_env.envs.core import ACTION_DIM, StepOutcome, TransportCore
+from rcdpr_env.envs.core import StepOutcome, TransportCore
+from rcdpr_env.envs.spaces import ACTION_DIM
 from rcdpr_env.envs.terminations import termination_reason
 
 __all__ = [

@@ -26,17 +26,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_agents.base import Policy
-from rcdpr_agents.feedback import RADIUS_FEEDBACK_TASKS, RadiusFeedback, TensionFeedback
+from rcdpr_agents.feedback import RadiusFeedback, TensionFeedback
 from rcdpr_agents.greedy import GreedyTension
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.scenes import formation_radius
+from rcdpr_env.envs.scenes import formation_radius, task_names, task_spec
 from rcdpr_env.envs.tasks import TaskConfig
 from rcdpr_env.sim.references import quintic_smoothstep
 
 __all__ = [
     "BASELINES",
-    "SHRINK_BLOOM_DEFAULTS",
+    "TASK_SPECIFIC",
     "FixedFrame",
     "ShrinkBloom",
     "ZeroWorld",
@@ -44,6 +44,7 @@ __all__ = [
     "default_lead",
     "make_baseline",
     "rates_to_actions",
+    "tasks_running",
 ]
 
 
@@ -209,14 +210,6 @@ class ShrinkBloom(_LeadMixin):
         self.lead = lead
         self._lead = 0.0
 
-    @classmethod
-    def for_task(cls, task_name: str, **options: Any) -> ShrinkBloom:
-        """A sensible default per task: scheduled shrink/bloom (gap, balance) or the
-        closed-loop radius controller (formation); ``options`` override it."""
-        if task_name not in SHRINK_BLOOM_DEFAULTS:
-            raise ValueError(f"no ShrinkBloom default for task {task_name!r}")
-        return cls(**{**SHRINK_BLOOM_DEFAULTS[task_name], **options})
-
     def reset(self, core: TransportCore, seed: int | None) -> None:
         """Resolve the lead and the frame for this core; plan the window schedule."""
         self._resolve_lead(core)
@@ -332,26 +325,11 @@ class ShrinkBloom(_LeadMixin):
         return rates_to_actions(core, self.omega(core, t + self._lead), self._lead)
 
 
-SHRINK_BLOOM_DEFAULTS: dict[str, dict[str, Any]] = {
-    # Gap: planned per episode from the window and the reference (ShrinkBloom.window_schedule):
-    # shrink at 0.2 rad/s (faster when time is short) just enough to pass the window with
-    # 6 cm to spare, hold, bloom back by as much at 0.2 rad/s once the team is clear of it.
-    "gap": {"window_alpha": 0.2, "window_margin": 0.06},
-    # (t_start, t_end, alpha) in s, s, rad/s.
-    # Balance: a mild shrink and bloom back while the payload moves.
-    "balance": {"schedule": [(2.0, 6.0, 0.1), (10.0, 14.0, -0.1)], "ramp": 1.0},
-    # Formation: eq. (30) with the closed-loop α = k (r − r_target); k = 4 1/s with the
-    # default max_alpha 0.4 rad/s has the highest episode reward of k in {2, 4, 6, 8} and
-    # max_alpha in {0.4, 0.7, 1.0} on the tuning seeds 10000–10009 (docs/learning.md).
-    "formation": {"radius_gain": 4.0},
-}
-"""Keyword arguments of :meth:`ShrinkBloom.for_task` per task."""
-
-
 BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback", "radius-feedback")
 
-_TASKS_OF = {"radius-feedback": RADIUS_FEEDBACK_TASKS}
-"""Baselines that read a goal only some tasks have (the others run on every task)."""
+TASK_SPECIFIC = ("shrink-bloom", "radius-feedback")
+"""Baselines that run only on the tasks whose scene gives their settings
+(:attr:`rcdpr_env.envs.scenes.Scene.baseline_options`); the others run on every task."""
 
 _CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback")
 """Baselines whose class takes keyword options (:func:`make_baseline`)."""
@@ -359,13 +337,15 @@ _CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback")
 
 def baselines_for(task: str) -> tuple[str, ...]:
     """The :data:`BASELINES` that ``task`` can run, in that order."""
-    return tuple(name for name in BASELINES if task in _TASKS_OF.get(name, (task,)))
+    options = task_spec(task).scene.baseline_options
+    return tuple(name for name in BASELINES if name not in TASK_SPECIFIC or name in options)
 
 
 def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
     """Baseline ``name`` (one of :data:`BASELINES`) with its defaults for ``task``.
 
-    ``options`` override the defaults (keyword arguments of the baseline's class, e.g.
+    The defaults are the task scene's :attr:`~rcdpr_env.envs.scenes.Scene.baseline_options`;
+    ``options`` override them (keyword arguments of the baseline's class, e.g.
     ``window_margin`` of shrink-bloom); a wrong one raises ``ValueError`` naming it, as
     does a baseline that ``task`` cannot run (:func:`baselines_for`).
     """
@@ -373,7 +353,7 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
     factories: dict[str, Callable[..., Policy]] = {
         "zero": ZeroWorld,
         "fixed-frame": FixedFrame,
-        "shrink-bloom": lambda **given: ShrinkBloom.for_task(task_name, **given),
+        "shrink-bloom": ShrinkBloom,
         "greedy": GreedyTension,
         "tension-feedback": TensionFeedback,
         "radius-feedback": RadiusFeedback,
@@ -382,12 +362,18 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
         raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")
     if name not in baselines_for(task_name):
         raise ValueError(
-            f"baseline {name!r} runs on {_TASKS_OF[name]} only (it reads a goal entry the "
-            f"other tasks do not have), not on {task_name!r}"
+            f"baseline {name!r} needs settings that task {task_name!r} does not give (its "
+            f"scene's baseline_options); it runs on {tasks_running(name)}"
         )
     if options and name not in _CONFIGURABLE:
         raise ValueError(f"baseline {name!r} takes no options, got {sorted(options)}")
+    defaults = task_spec(task_name).scene.baseline_options.get(name, {})
     try:
-        return factories[name](**options)
+        return factories[name](**{**defaults, **options})
     except TypeError as err:
         raise ValueError(f"bad options for baseline {name!r}: {err}") from None
+
+
+def tasks_running(name: str) -> tuple[str, ...]:
+    """The registered tasks that run baseline ``name``."""
+    return tuple(task for task in task_names() if name in baselines_for(task))

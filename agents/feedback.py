@@ -19,8 +19,8 @@ observes (goal entry 1, observation entry 23)::
 Shrinking the polar angles shrinks the formation, so the law is a proportional loop on
 the radius. All drones command the same rate, so the team stays symmetric as it changes
 radius, and the drones' lags behind their anchors cancel in the net force on the payload
-(``docs/learning.md``). It needs a goal whose entries are (target radius, radius − target):
-``balance`` and ``formation``, not ``gap``.
+(``docs/learning.md``). It needs a goal whose entries are (target radius, radius −
+target): it runs on the tasks whose scene lists it in its ``baseline_options``.
 """
 
 from __future__ import annotations
@@ -43,9 +43,6 @@ DEFAULT_RADIUS_GAIN = 2.0
 """rad/s of polar angle per metre of radius error; the highest episode reward of k in
 {1.5, 2, 2.5} on the tuning seeds 10000–10009 of ``formation`` (2.5 ends seed 10008
 early; never the evaluation seeds)."""
-
-RADIUS_FEEDBACK_TASKS = ("balance", "formation")
-"""The tasks whose goal entries are (target radius, radius − target, ·)."""
 
 
 class _EntryFeedback:

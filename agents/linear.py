@@ -40,9 +40,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rcdpr_env.envs.observations import OBS_LIMIT, OBSERVATION_FIELDS
-
-ACTION_DIM = 2
-"""Each drone commands two numbers: its cable's rate (or offset) in K(N)."""
+from rcdpr_env.envs.spaces import ACTION_DIM
 
 _NAMES = [name for name, _ in OBSERVATION_FIELDS]
 _ATTACH = sum(size for _, size in OBSERVATION_FIELDS[: _NAMES.index("attach_point")])

@@ -7,7 +7,7 @@ model (``control_ticks_per_step × substeps`` steps make one env step), then the
 
 - ``numpy``: the numpy backend, every part in Python (the readable reference);
 - ``numba/py``: the compiled controller, the rest of the step in Python
-  (``compiled_ticks`` and ``compiled_readout`` off: the env step before the compiled step);
+  (``loop.compiled_ticks`` and ``compiled_readout`` off: the env step before the compiled step);
 - ``numba``: the default, one compiled call for the step's ticks (controller and
   ``mj_step``) and one each for the actions and the readout.
 
@@ -44,7 +44,7 @@ def physics_seconds_per_env_step(core: TransportCore) -> float:
 
 def set_path(core: TransportCore, path: str) -> None:
     if path == "numba/py":
-        core.compiled_ticks = core.compiled_readout = False
+        core.loop.compiled_ticks = core.compiled_readout = False
 
 
 def gym_seconds(m: int, path: str) -> tuple[float, float]:

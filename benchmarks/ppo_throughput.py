@@ -5,7 +5,7 @@ of env steps on the balance task (m = 8, one policy for the team), one after the
 one process:
 
 - ``python step``: one env whose step runs in Python around the compiled controller
-  (``compiled_ticks`` and ``compiled_readout`` off: the env step before the compiled step);
+  (``loop.compiled_ticks`` and ``compiled_readout`` off: the env step before the compiled step);
 - ``compiled``: one env, the default compiled step;
 - ``batched``: 8 envs in the batched vector env (:class:`rcdpr_train.vec.BatchedVecEnv`),
   whose cores step on every CPU;
@@ -79,7 +79,7 @@ def ours(python_step: bool = False) -> gym.Env:
     env = gym.make(rcdpr_env.ENV_ID, task="balance")
     if python_step:
         core = env.unwrapped.core  # type: ignore[attr-defined]
-        core.compiled_ticks = core.compiled_readout = False
+        core.loop.compiled_ticks = core.compiled_readout = False
     return env
 
 

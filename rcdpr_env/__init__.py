@@ -41,15 +41,16 @@ if ENV_ID not in gymnasium.envs.registry:  # importlib.reload must not register 
     )
 
 
-def parallel_env(task: str = "balance", **overrides: Any) -> CableTransportParallelEnv:
-    """The PettingZoo Parallel env of ``task`` (``render_mode``, ``max_episode_steps`` and
-    every :class:`rcdpr_env.envs.tasks.TaskConfig` field are accepted as keywords)."""
+def parallel_env(task: str | None = None, **overrides: Any) -> CableTransportParallelEnv:
+    """The PettingZoo Parallel env of ``task`` (None: the default task); ``render_mode``,
+    ``max_episode_steps`` and every :class:`rcdpr_env.envs.tasks.TaskConfig` field are
+    accepted as keywords."""
     from rcdpr_env.envs.parallel_env import CableTransportParallelEnv
 
     return CableTransportParallelEnv(task, **overrides)
 
 
-def env(task: str = "balance", **overrides: Any) -> AECEnv:
+def env(task: str | None = None, **overrides: Any) -> AECEnv:
     """The PettingZoo AEC env of ``task``: :func:`parallel_env` through PettingZoo's
     ``parallel_to_aec`` (drones act in turn; the physics step runs after the last)."""
     from pettingzoo.utils.conversions import parallel_to_aec

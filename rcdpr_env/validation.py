@@ -2,10 +2,12 @@
 ranges and unknown keys, each error naming the field, the value and what is allowed.
 
 Every config entry point (system, task, goal and reference, train, scenario, CLI
-overrides) raises :class:`ConfigError` from these helpers at construction, and stores the
-normalised value they return (a numeric string such as ``"5e-1"``, which YAML 1.1 reads
-as a string where YAML 1.2 reads a float, becomes ``0.5``), so nothing that passes
-validation fails later.
+overrides, the envs' constructor arguments) raises :class:`ConfigError` from these helpers
+at construction, and stores the normalised value they return, so nothing that passes
+validation fails later. A real number may come as a numeric string (``"5e-1"``, which
+YAML 1.1 reads as a string where YAML 1.2 reads a float, becomes ``0.5``); an integer
+never does (every YAML reads ``2`` as an integer, so ``"2"`` was quoted on purpose or
+built by mistake): :func:`integer` refuses strings.
 """
 
 from __future__ import annotations
@@ -93,13 +95,16 @@ def positive(value: object, path: str, allow_zero: bool = False) -> float:
 
 
 def integer(value: object, path: str, low: int | None = None, high: int | None = None) -> int:
-    """An integer in ``[low, high]`` from an int or an integral number (8.0, "8"; not 8.5)."""
+    """An integer in ``[low, high]`` from an int or an integral number (8.0; not 8.5, not
+    the string "8")."""
     if low is not None and high is not None:
         wanted = f"an integer in {low}..{high}"
     elif low is not None or high is not None:
         wanted = f"an integer >= {low}" if low is not None else f"an integer <= {high}"
     else:
         wanted = "an integer"
+    if isinstance(value, str):
+        raise ConfigError(path, f"must be {wanted}, got the string {value!r}")
     try:
         result = number(value, path)
     except ConfigError:

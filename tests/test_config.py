@@ -32,7 +32,7 @@ from rcdpr_env.config import (
     system_config_to_dict,
 )
 
-SHIPPED = ("paper_sim", "paper_experiment", "default")
+SHIPPED = ("paper_sim", "paper_experiment")
 
 
 def raw(name: str = "paper_sim") -> dict[str, Any]:
@@ -281,7 +281,6 @@ def test_paper_sim_values() -> None:
     assert (cfg.timing.physics_dt, cfg.timing.control_dt, cfg.timing.substeps) == (0.001, 0.01, 10)
     assert cfg.drone_controller == "geometric" and cfg.cable_model == "slack"
     assert cfg.drone_radius == cfg.drone.radius == 0.12
-    assert load_system_config("default") == cfg
 
 
 def test_paper_experiment_values() -> None:
@@ -504,10 +503,10 @@ def test_backend_default_comes_from_the_environment(monkeypatch: pytest.MonkeyPa
     """``$RCDPR_BACKEND`` sets the backend of configs that leave it out (how the suite runs
     on both backends); an explicit ``system.backend`` wins; a bad value names the variable."""
     monkeypatch.delenv("RCDPR_BACKEND", raising=False)
-    assert load_system_config("default").backend == "numba"
+    assert load_system_config("paper_sim").backend == "numba"
     monkeypatch.setenv("RCDPR_BACKEND", "numpy")
-    assert load_system_config("default").backend == "numpy"
-    assert load_system_config("default", ["backend=numba"]).backend == "numba"
+    assert load_system_config("paper_sim").backend == "numpy"
+    assert load_system_config("paper_sim", ["backend=numba"]).backend == "numba"
     monkeypatch.setenv("RCDPR_BACKEND", "fortran")
     with pytest.raises(ConfigError, match=r"RCDPR_BACKEND.*'fortran'"):
-        load_system_config("default")
+        load_system_config("paper_sim")

@@ -238,9 +238,9 @@ class TrainConfig:
     def _check_logistics(self) -> None:
         """Task, mode, counts, seeds, switches, device and evaluation baselines."""
         from rcdpr_agents.baselines import baselines_for
-        from rcdpr_env.envs.tasks import TASKS
+        from rcdpr_env.envs.scenes import task_names
 
-        choice(self.task, TASKS, "train.task")
+        choice(self.task, task_names(), "train.task")
         choice(self.mode, MODES, "train.mode")
         choice(self.vec_env, VEC_ENVS, "train.vec_env")
         counts = ("total_timesteps", "n_envs", "checkpoint_every", "eval_every", "torch_threads")

@@ -141,8 +141,8 @@ def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
     polar angle and azimuth arc from the rest direction, in the action frame, divided by
     ``max_offset`` and clipped to [−1, 1]. ``core`` may run either interface.
     """
-    n = core.action_frame_directions()
-    polar0, azimuth0 = core.rest_polar, core.rest_azimuth
+    n = core.frame_directions()
+    polar0, azimuth0 = core.actions.rest_polar, core.actions.rest_azimuth
     polar = np.arccos(np.clip(n[:, 2], -1.0, 1.0))
     turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) - azimuth0)))
     arc = turn * np.maximum(np.sin(polar0), 0.1)
@@ -179,11 +179,11 @@ def polar_rate_actions(core: TransportCore, rate_actions: np.ndarray) -> np.ndar
     off the vertical; ``core`` may run either interface.
     """
     task = core.task
-    n = core.action_frame_directions()
+    n = core.frame_directions()
     sin_polar = np.maximum(np.hypot(n[:, 0], n[:, 1]), 1e-9)
     error = task.max_rate * rate_actions[:, 0] / (task.offset_gain * sin_polar)
-    turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) + error - core.rest_azimuth)))
-    arc = turn * np.maximum(np.sin(core.rest_polar), 0.1) / task.max_offset
+    turn = np.angle(np.exp(1j * (np.arctan2(n[:, 1], n[:, 0]) + error - core.actions.rest_azimuth)))
+    arc = turn * np.maximum(np.sin(core.actions.rest_polar), 0.1) / task.max_offset
     return np.stack([np.clip(arc, -1.0, 1.0), rate_actions[:, 1]], axis=1)
 
 

@@ -1,12 +1,6 @@
 # Formation: track a gentle payload trajectory while reaching a commanded formation radius
 # (mean horizontal distance of the drones from the payload) that jumps every few seconds.
 task:
-  system: default
-  control_ticks_per_step: 5
-  max_rate: 0.5
-  action_frame: payload
-  action_time_constant: 0.15
-  neighbours: 2
   reference:
     amplitude_pos: [0.2, 0.2, 0.1]
     amplitude_rpy_deg: [4, 4, 6]

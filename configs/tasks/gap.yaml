@@ -4,13 +4,8 @@
 # Every episode draws the window and the path from the [low, high] ranges below (see
 # rcdpr_env/envs/scenes/gap.py); a number instead of a pair is a fixed value.
 task:
-  system: default
   system_overrides: ["initial_position=[-1.6, 0.0, 1.0]"]   # start 1.3-1.9 m before the window
-  control_ticks_per_step: 5
-  max_rate: 0.5
   action_frame: world               # zero action = cables held still in the world frame
-  action_time_constant: 0.15
-  neighbours: 2
   reference:                        # [low, high]: drawn per episode; a number: fixed
     x_start: 0.0                    # m, relative to the system's initial position
     x_end: 3.2

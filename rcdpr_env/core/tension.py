@@ -103,8 +103,9 @@ class TensionSolver(Protocol):
     def solve(self, A: Array, f: Array) -> TensionResult: ...
 
 
-class _BoundedProblem:
-    """Shared bounds, sizes and result assembly of the concrete solvers."""
+class BoundedProblem:
+    """The bounds and sizes of the tension distribution problem, and the assembly of its
+    :class:`TensionResult`: shared by the concrete solvers and the compiled tick."""
 
     def __init__(
         self,
@@ -155,9 +156,12 @@ class _BoundedProblem:
         q = -self.t_mid - w * (A.T @ f)
         return box_qp(H, q, self.t_lo, self.t_hi, t0)
 
-    def _result(
+    def result(
         self, A: Array, f: Array, t: Array, feasible: bool, rank_deficient: bool, iterations: int
     ) -> TensionResult:
+        """A solution ``t`` (clipped to the bounds) as a :class:`TensionResult`, with its
+        residual, active bounds and margins: how every solver reports, the compiled
+        tick's included."""
         t = np.clip(t, self.t_lo, self.t_hi)
         lower = t - self.t_min
         upper = self.t_max - t
@@ -175,7 +179,7 @@ class _BoundedProblem:
         )
 
 
-class OsqpTensionSolver(_BoundedProblem):
+class OsqpTensionSolver(BoundedProblem):
     """Reference solver: OSQP, set up once, then ``update`` + warm start every call.
 
     Two OSQP workspaces are built at construction with fixed sparsity patterns:
@@ -290,20 +294,20 @@ class OsqpTensionSolver(_BoundedProblem):
                     refined, _, ok, more = self._exact_dual_newton(A, f, -res.y[: self.n])
                     if ok:
                         t, iters = refined, iters + more
-                return self._result(A, f, t, True, False, iters)
+                return self.result(A, f, t, True, False, iters)
             if status != osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE:
                 t, _, ok, iters = self._exact_dual_newton(A, f, np.zeros(self.n))
                 if ok:
-                    return self._result(A, f, t, True, False, res.info.iter + iters)
+                    return self.result(A, f, t, True, False, res.info.iter + iters)
         self._relaxed.update(
             Ax=np.r_[ax, -np.ones(self.n)], l=np.r_[f, self.t_lo], u=np.r_[f, self.t_hi]
         )
         res = self._relaxed.solve(raise_error=False)
         self._last["_relaxed"] = (res.x, res.y)
         if res.info.status_val == osqp.SolverStatus.OSQP_SOLVED:
-            return self._result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
+            return self.result(A, f, res.x[: self.m], False, rank_deficient, res.info.iter)
         t, iters = self._relaxed_box_qp(A, f, self.t_mid)
-        return self._result(A, f, t, False, rank_deficient, res.info.iter + iters)
+        return self.result(A, f, t, False, rank_deficient, res.info.iter + iters)
 
 
 def dual_newton(
@@ -432,7 +436,7 @@ def box_qp(
     raise RuntimeError("box QP active-set method did not terminate")
 
 
-class DualNewtonTensionSolver(_BoundedProblem):
+class DualNewtonTensionSolver(BoundedProblem):
     """Exact, fast solver: :func:`dual_newton` warm-started from the previous multipliers,
     and :func:`box_qp` warm-started from the previous solution for the relaxed problem."""
 
@@ -462,10 +466,10 @@ class DualNewtonTensionSolver(_BoundedProblem):
             t, lam, ok, iters = self._exact_dual_newton(A, f, self._lam)
             if ok:
                 self._lam = lam
-                return self._result(A, f, t, True, False, iters)
+                return self.result(A, f, t, True, False, iters)
         t, iters = self._relaxed_box_qp(A, f, self._t_relaxed)
         self._t_relaxed = t
-        return self._result(A, f, t, False, rank_deficient, iters)
+        return self.result(A, f, t, False, rank_deficient, iters)
 
 
 def make_tension_solver(

@@ -246,7 +246,7 @@ def solve_tensions(
 
     Returns ``(t, feasible, rank_deficient, iterations, lam, t_relaxed, t_no_td)``; ``lam``
     and ``t_relaxed`` are the warm starts for the next call (unchanged where unused).
-    ``t`` is clipped to the bounds like ``_BoundedProblem._result``.
+    ``t`` is clipped to the bounds like ``BoundedProblem.result``.
     """
     n, m = A.shape
     t_mid = 0.5 * (t_min + t_max)

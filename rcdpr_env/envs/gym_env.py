@@ -2,50 +2,23 @@
 
 from __future__ import annotations
 
-import os
-import sys
 from typing import Any
 
 import gymnasium
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rcdpr_env.envs.card import fill_card
-from rcdpr_env.envs.core import ACTION_DIM, TransportCore, real_actions
-from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
-
-RENDER_MODES = ("human", "rgb_array")
-
-
-def has_display() -> bool:
-    """Whether a window can open: always off Linux; on Linux an X11 or Wayland display."""
-    if not sys.platform.startswith("linux"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def check_render_mode(render_mode: str | None) -> None:
-    """``render_mode`` must be ``None`` or one of :data:`RENDER_MODES`; ``human`` a display.
-
-    Without a display MuJoCo's viewer (GLFW) would end the process when it first
-    renders (e.g. under Gymnasium's ``check_env``), so the env refuses at construction.
-    """
-    if render_mode is not None and render_mode not in RENDER_MODES:
-        raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
-    if render_mode == "human" and not has_display():
-        raise RuntimeError(
-            "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
-            "headless, use render_mode='rgb_array' with MUJOCO_GL=egl"
-        )
-
-
-def team_spaces(core: TransportCore) -> tuple[spaces.Box, spaces.Box]:
-    """Flat action ``(2m,)`` and observation ``(m · obs_dim,)`` spaces of one team."""
-    m = core.num_agents
-    action = spaces.Box(-1.0, 1.0, (ACTION_DIM * m,), np.float32)
-    observation = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (m * core.obs_dim,), np.float32)
-    return action, observation
+from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.observations import observation_structure
+from rcdpr_env.envs.spaces import (
+    ACTION_DIM,
+    RENDER_MODES,
+    check_render_mode,
+    check_seed,
+    real_actions,
+    team_spaces,
+)
 
 
 class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -287,7 +260,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 20}  # noqa: RUF012
 
     def __init__(
-        self, task: str = "balance", render_mode: str | None = None, **overrides: Any
+        self, task: str | None = None, render_mode: str | None = None, **overrides: Any
     ) -> None:
         check_render_mode(render_mode)
         self.core = TransportCore(task, render_mode, **overrides)
@@ -295,7 +268,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
         self.num_agents = self.core.num_agents
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.core.step_dt)}
         # Box's type parameter admits integer dtypes too; these boxes are float32.
-        action_space, observation_space = team_spaces(self.core)
+        action_space, observation_space = team_spaces(self.num_agents, self.core.obs_dim)
         self.action_space = action_space  # type: ignore[assignment]
         self.observation_space = observation_space  # type: ignore[assignment]
 
@@ -326,7 +299,7 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Start an episode; everything random is drawn from ``self.np_random``."""
-        super().reset(seed=seed)
+        super().reset(seed=check_seed(seed))
         obs, info = self.core.reset(self.np_random)
         if self.render_mode == "human":
             self.core.render()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -10,10 +11,18 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
 from rcdpr_env import MAX_EPISODE_STEPS
-from rcdpr_env.config import ConfigError
-from rcdpr_env.envs.core import ACTION_DIM, TransportCore, agent_name, real_actions
-from rcdpr_env.envs.gym_env import RENDER_MODES, check_render_mode
+from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
+from rcdpr_env.envs.spaces import (
+    ACTION_DIM,
+    RENDER_MODES,
+    agent_name,
+    agent_spaces,
+    check_render_mode,
+    check_seed,
+    real_actions,
+)
+from rcdpr_env.validation import ConfigError, integer
 
 AgentID = str
 Observation = NDArray[np.float32]
@@ -119,7 +128,7 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
 
     def __init__(
         self,
-        task: str = "balance",
+        task: str | None = None,
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         max_cycles: int | None = None,
@@ -136,29 +145,17 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
             max_episode_steps = max_cycles
         if max_episode_steps is None:
             max_episode_steps = MAX_EPISODE_STEPS
-        if (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, (int, np.integer))
-            or max_episode_steps < 1
-        ):
-            raise ConfigError(
-                "max_episode_steps", f"must be an integer >= 1, got {max_episode_steps!r}"
-            )
+        steps = integer(max_episode_steps, "max_episode_steps", 1)
         self.core = TransportCore(task, render_mode, **overrides)
         self.render_mode = render_mode
-        self.max_episode_steps = int(max_episode_steps)
+        self.max_episode_steps = steps
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.core.step_dt)}
         m, obs_dim = self.core.num_agents, self.core.obs_dim
         self.possible_agents = [agent_name(i) for i in range(m)]
         self.agents: list[AgentID] = []
-        self._obs_boxes = {
-            agent: spaces.Box(-OBS_LIMIT, OBS_LIMIT, (obs_dim,), np.float32)
-            for agent in self.possible_agents
-        }
-        self._act_boxes = {
-            agent: spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
-            for agent in self.possible_agents
-        }
+        boxes = {agent: agent_spaces(obs_dim) for agent in self.possible_agents}
+        self._act_boxes = {agent: act for agent, (act, _) in boxes.items()}
+        self._obs_boxes = {agent: obs for agent, (_, obs) in boxes.items()}
         # PettingZoo's optional dicts, holding the very same space objects.
         self.observation_spaces = dict[AgentID, spaces.Space](self._obs_boxes)
         self.action_spaces = dict[AgentID, spaces.Space](self._act_boxes)
@@ -200,6 +197,7 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[AgentID, Observation], dict[AgentID, dict[str, Any]]]:
         """Start an episode; ``seed`` reseeds the env's generator (``default_rng(seed)``)."""
+        seed = check_seed(seed)
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         obs, info = self.core.reset(self._rng)
@@ -221,6 +219,10 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         """Advance one env step with one ``(2,)`` action per live agent."""
         if not self.agents:
             raise RuntimeError("no live agents: call reset() before step()")
+        if not isinstance(actions, Mapping):
+            raise ValueError(
+                f"actions must be a dict of agent name -> action, got {type(actions).__name__}"
+            )
         unknown = sorted(set(actions) - set(self.agents), key=str)
         if unknown:
             raise ValueError(f"actions given for unknown or finished agents: {unknown}")

@@ -1,22 +1,26 @@
-"""Task configuration of the learning environments: balance, formation, gap.
+"""Task configuration of the learning environments, and the system each task runs on.
 
-Each task has a YAML file ``configs/tasks/NAME.yaml`` (its ``default_config``);
-keyword overrides given to ``gymnasium.make`` / ``rcdpr_env.parallel_env`` are merged
-into it (nested mappings merge key by key). Unknown keys and out-of-range values raise
-:class:`rcdpr_env.config.ConfigError` naming the field (``task.reward_weights.foo``).
+A task's settings are ``configs/tasks/defaults.yaml`` (what every task shares) merged with
+the task's own YAML (its registered file, :func:`rcdpr_env.envs.scenes.task_spec`), then
+with the keyword overrides given to ``gymnasium.make`` / ``rcdpr_env.parallel_env``
+(nested mappings merge key by key; ``system_overrides`` lists add up). Those two files are
+the one place every default lives: :class:`TaskConfig` has none. Unknown keys and
+out-of-range values raise :class:`rcdpr_env.validation.ConfigError` naming the field
+(``task.reward_weights.foo``).
 """
 
 from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 from rcdpr_env import MAX_EPISODE_STEPS
-from rcdpr_env.config import config_dir
+from rcdpr_env.config import SystemConfig, config_dir, load_system_config
 from rcdpr_env.envs.rewards import TERMS
-from rcdpr_env.envs.scenes import SCENES
+from rcdpr_env.envs.scenes import DEFAULT_TASK, task_names, task_spec
+from rcdpr_env.sim.model import GeometryError, check_geometry
 from rcdpr_env.validation import (
     ConfigError,
     check_keys,
@@ -24,12 +28,10 @@ from rcdpr_env.validation import (
     integer,
     load_yaml,
     number,
+    parse_override,
     positive,
     store,
 )
-
-TASKS = tuple(SCENES)
-"""The task names: the scene registry's (:data:`rcdpr_env.envs.scenes.SCENES`)."""
 
 ACTION_MODES = ("rate", "offset", "polar_rate")
 """``action_mode``: the action is the cable's rotation rate; or its target deviation from
@@ -73,12 +75,12 @@ def parse_reward_weights(weights: object, path: str) -> dict[str, float]:
 class TerminationConfig:
     """When an episode ends early (each reason is reported in ``info``)."""
 
-    slack_tension: float = 0.02  # N: a measured tension below this counts as slack
-    slack_time: float = 0.25  # s of continuous slack before the episode ends
-    infeasible_time: float = 0.25  # s of continuous infeasible tension distribution
-    max_position_error: float = 0.5  # m
-    max_rotation_error: float = 0.8  # rad (about 45°)
-    min_drone_distance: float = 0.0  # m; 0 means twice the drone radius
+    slack_tension: float  # N: a measured tension below this counts as slack
+    slack_time: float  # s of continuous slack before the episode ends
+    infeasible_time: float  # s of continuous infeasible tension distribution
+    max_position_error: float  # m
+    max_rotation_error: float  # rad
+    min_drone_distance: float  # m; 0 means twice the drone radius
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -92,34 +94,35 @@ class TaskConfig:
     """Everything that defines a learning task on top of a system config.
 
     ``reference`` is a spec for the payload reference (see :mod:`rcdpr_env.envs.scenes`);
-    ``goal`` holds the task's goal parameters (formation radius schedule, window).
+    ``goal`` holds the task's goal parameters (formation radius schedule, window). What
+    each field means, and its default, is in ``configs/tasks/defaults.yaml``.
     """
 
     name: str
-    system: str = "default"
-    system_overrides: tuple[str, ...] = ()
-    num_drones: int | None = None
-    control_ticks_per_step: int = 5
-    max_rate: float = 0.5  # rad/s at action magnitude 1
-    action_frame: str = "payload"
-    action_time_constant: float = 0.15  # s
-    action_mode: str = "rate"  # rate | offset | polar_rate (ACTION_MODES)
-    max_offset: float = 0.5  # rad, offset deviation at |action| = 1 (polar_rate: azimuth arc)
-    offset_gain: float = 2.0  # 1/s, rate = gain × (angle to the target offset)
-    neighbours: int = 2
-    reference: Mapping[str, Any] = field(default_factory=dict)
-    goal: Mapping[str, Any] = field(default_factory=dict)
-    reward_weights: Mapping[str, float] = field(default_factory=dict)
-    agent_reward: str = "team"  # per-agent rewards: the team's, or each drone's own share
-    termination: TerminationConfig = field(default_factory=TerminationConfig)
-    randomize: Mapping[str, float] = field(default_factory=dict)
-    wind_force_std: float = 0.0  # N, Ornstein-Uhlenbeck gusts on drones and payload
-    wind_time_constant: float = 1.0  # s
-    observation_noise_std: float = 0.0  # added to the (scaled) observations
-    action_delay_steps: int = 0
+    system: str
+    system_overrides: tuple[str, ...]
+    num_drones: int | None
+    control_ticks_per_step: int
+    max_rate: float  # rad/s at action magnitude 1
+    action_frame: str
+    action_time_constant: float  # s
+    action_mode: str  # ACTION_MODES
+    max_offset: float  # rad
+    offset_gain: float  # 1/s
+    neighbours: int
+    reference: Mapping[str, Any]
+    goal: Mapping[str, Any]
+    reward_weights: Mapping[str, float]
+    agent_reward: str  # AGENT_REWARDS
+    termination: TerminationConfig
+    randomize: Mapping[str, float]
+    wind_force_std: float  # N
+    wind_time_constant: float  # s
+    observation_noise_std: float
+    action_delay_steps: int
 
     def __post_init__(self) -> None:
-        choice(self.name, TASKS, "task.name")
+        choice(self.name, task_names(), "task.name")
         if not isinstance(self.system, str):
             raise ConfigError("task.system", f"must be a system config name, got {self.system!r}")
         if self.num_drones is not None:
@@ -176,12 +179,25 @@ def _merge(base: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]
     return out
 
 
+def _read_task_yaml(path: Any) -> dict[str, Any]:
+    data = load_yaml(path.read_text()) or {}
+    section = data.get("task", data) if isinstance(data, Mapping) else data
+    if not isinstance(section, Mapping):
+        raise ConfigError("task", f"{path} must hold a mapping of settings")
+    return dict(section)
+
+
 def default_task_dict(task: str) -> dict[str, Any]:
-    """The raw defaults of ``task`` from ``configs/tasks/TASK.yaml``."""
-    if task not in TASKS:
-        raise ConfigError("task", f"must be one of {TASKS}, got {task!r}")
-    data = load_yaml((config_dir() / "tasks" / f"{task}.yaml").read_text())
-    return dict(data.get("task", data))
+    """The raw settings of ``task``: ``configs/tasks/defaults.yaml`` with the task's own
+    YAML merged in (its ``system_overrides`` added to the shared ones)."""
+    own = _read_task_yaml(task_spec(task).config)
+    shared = _read_task_yaml(config_dir() / "tasks" / "defaults.yaml")
+    merged = _merge(shared, own)
+    merged["system_overrides"] = [
+        *_override_list(shared.get("system_overrides"), "task.system_overrides"),
+        *_override_list(own.get("system_overrides"), "task.system_overrides"),
+    ]
+    return merged
 
 
 def _override_list(value: Any, path: str) -> list[str]:
@@ -196,8 +212,12 @@ def _override_list(value: Any, path: str) -> list[str]:
     return list(value)
 
 
-def make_task_config(task: str, overrides: Mapping[str, Any] | None = None) -> TaskConfig:
-    """Defaults of ``task`` merged with ``overrides``; validated."""
+def make_task_config(
+    task: str | None = None, overrides: Mapping[str, Any] | None = None
+) -> TaskConfig:
+    """Defaults of ``task`` (None: :data:`~rcdpr_env.envs.scenes.DEFAULT_TASK`) merged with
+    ``overrides``; validated."""
+    task = DEFAULT_TASK if task is None else task
     if overrides and "name" in overrides:
         raise ConfigError("task.name", "is chosen by the task argument, not an override")
     defaults = default_task_dict(task)
@@ -210,7 +230,88 @@ def make_task_config(task: str, overrides: Mapping[str, Any] | None = None) -> T
     data["name"] = task
     allowed = {f.name for f in fields(TaskConfig)}
     check_keys(data, allowed, "task", note=", an unexpected keyword argument")
-    term = data.pop("termination", {}) or {}
-    check_keys(term, {f.name for f in fields(TerminationConfig)}, "task.termination")
+    term = data.pop("termination", None) or {}
+    term_fields = {f.name for f in fields(TerminationConfig)}
+    check_keys(term, term_fields, "task.termination", required=term_fields)
+    missing = sorted(allowed - {"termination"} - set(data))
+    if missing:
+        raise ConfigError(f"task.{missing[0]}", "missing (configs/tasks/defaults.yaml gives it)")
     data["system_overrides"] = tuple(data["system_overrides"])
     return TaskConfig(termination=TerminationConfig(**term), **data)
+
+
+# Cable twists tried, largest first, when a team size makes neighbouring drones overlap.
+_FALLBACK_TWISTS_DEG = (5.0, 2.5, 1.25)
+
+
+def _fits(cfg: SystemConfig) -> bool:
+    try:
+        check_geometry(cfg)
+    except GeometryError:
+        return False
+    return True
+
+
+def task_system(task: TaskConfig) -> SystemConfig:
+    """The system config a task runs on: its ``system`` with the task's overrides and
+    team size (fitted so that neighbouring drones stay apart), checked against the task."""
+    # Parsed once, keys without the optional "system." prefix, so that what the user set
+    # is recognised however it was spelled.
+    overrides: dict[str, object] = {}
+    for text in task.system_overrides:
+        key, value = parse_override(text)
+        overrides[key.removeprefix("system.")] = value
+    if task.num_drones is None:
+        return _checked(task, load_system_config(task.system, overrides))
+    given = set(overrides)
+    overrides["team.num_drones"] = int(task.num_drones)
+    if int(task.num_drones) < 6 and "task_dofs" not in given:
+        overrides["task_dofs"] = ["x", "y", "z"]  # 6 DoF need at least 6 cables
+    cfg = load_system_config(task.system, overrides)
+    if "team.cable_twist_deg" in given or _fits(cfg):
+        return _checked(task, cfg)
+    # The ring layout alternates the cable azimuths by ±twist, so with more drones than
+    # the system was drawn for (default: 8 at 10°; overlap from m = 10 on) neighbours
+    # collide: use the largest smaller twist that keeps them apart (some twist is kept
+    # for the yaw moment). If none does, building the model raises the original error.
+    for twist in _FALLBACK_TWISTS_DEG:
+        try:
+            candidate = load_system_config(
+                task.system, {**overrides, "team.cable_twist_deg": twist}
+            )
+        except ConfigError:  # e.g. an explicit layout, which has no twist
+            break
+        if _fits(candidate):
+            return _checked(task, candidate)
+    return _checked(task, cfg)
+
+
+def _checked(task: TaskConfig, system: SystemConfig) -> SystemConfig:
+    """``system`` once the task's settings that depend on it fit it: the neighbours a
+    drone observes, and every rate and time constant against the step it is integrated
+    with."""
+    m = system.num_drones
+    if task.neighbours > m - 1:
+        raise ConfigError(
+            "task.neighbours", f"must be <= num_drones - 1 = {m - 1}, got {task.neighbours}"
+        )
+    control_dt = system.timing.control_dt
+    # The rate filter is a semi-implicit Euler step of a critically damped 2nd-order
+    # system (rcdpr_env.sim.strategies.FilteredRates); its eigenvalues 1 - 2 dt/tau and
+    # about 1 stay real and >= 0, i.e. the filter never rings or diverges, for dt <= tau/2.
+    if task.action_time_constant < 2 * control_dt - 1e-12:
+        raise ConfigError(
+            "task.action_time_constant",
+            f"must be >= 2 x control_dt = {2 * control_dt:g} s (the rate filter's step "
+            f"is stable and does not ring below that ratio), got {task.action_time_constant:g}",
+        )
+    # The offset and polar-rate laws command gain x angle for one env step: above
+    # 1 / step_dt one step turns a cable past its target.
+    step_dt = control_dt * task.control_ticks_per_step
+    if task.offset_gain * step_dt > 1.0 + 1e-12:
+        raise ConfigError(
+            "task.offset_gain",
+            f"must be <= 1 / step_dt = {1 / step_dt:g} 1/s (one env step must not turn a "
+            f"cable past its target), got {task.offset_gain:g}",
+        )
+    return system

@@ -10,10 +10,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from rcdpr_env.sim.ticks import TICK_REASONS
+
 TERMINATION_REASONS = (
-    "unstable",
-    "cable_slack",
-    "td_infeasible",
+    *TICK_REASONS.values(),  # unstable, cable_slack, td_infeasible: checked after every tick
     "drone_collision",
     "wall_collision",
     "ground_contact",

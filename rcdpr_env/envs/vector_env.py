@@ -4,7 +4,7 @@
 vectorization_mode="vector_entry_point", task=..., **overrides)`` builds this class.
 It runs K :class:`~rcdpr_env.envs.core.TransportCore` (one MuJoCo model each); every
 control tick of the K teams is one batched controller call and one threaded round of
-physics (:func:`rcdpr_env.sim.batch.run_ticks`). Env k is the single env
+physics (:func:`rcdpr_env.sim.batch.run_ticks_together`). Env k is the single env
 ``gymnasium.make(..., **same overrides)`` reset with seed ``seed + k``: the same
 observations, rewards, terminations and infos bit for bit (tested against
 :class:`gymnasium.vector.SyncVectorEnv`).
@@ -28,10 +28,10 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from rcdpr_env.core.geometry import Array
-from rcdpr_env.envs.core import ACTION_DIM, StepOutcome, TransportCore, real_actions
-from rcdpr_env.envs.gym_env import team_spaces
-from rcdpr_env.sim.batch import PhysicsPool, run_ticks
-from rcdpr_env.sim.loop import TickOutput
+from rcdpr_env.envs.core import StepOutcome, TransportCore
+from rcdpr_env.envs.spaces import ACTION_DIM, check_seed, real_actions, team_spaces
+from rcdpr_env.sim.batch import PhysicsPool, run_ticks_together
+from rcdpr_env.validation import integer
 
 EnvStep = tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]
 
@@ -64,21 +64,22 @@ class CableTransportVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        task: str = "balance",
+        task: str | None = None,
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
         **overrides: Any,
     ) -> None:
-        if int(num_envs) != num_envs or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        num_envs = integer(num_envs, "num_envs", 1)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if max_episode_steps is not None and max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps}")
+        if max_episode_steps is not None:
+            max_episode_steps = integer(max_episode_steps, "max_episode_steps", 1)
+        if num_threads is not None:
+            num_threads = integer(num_threads, "num_threads", 1)
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
-        self.num_envs = int(num_envs)
+        self.num_envs = num_envs
         self.render_mode = render_mode
         self.max_episode_steps = max_episode_steps
         self.cores = [TransportCore(task, render_mode, **overrides) for _ in range(self.num_envs)]
@@ -89,7 +90,7 @@ class CableTransportVectorEnv(VectorEnv):
             "autoreset_mode": self.autoreset_mode,
             "render_fps": round(1.0 / first.step_dt),
         }
-        single_action, single_observation = team_spaces(first)
+        single_action, single_observation = team_spaces(first.num_agents, first.obs_dim)
         self.single_action_space, self.single_observation_space = single_action, single_observation
         self._action_shape = single_action.shape
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -113,6 +114,7 @@ class CableTransportVectorEnv(VectorEnv):
         self, k: int, seed: int | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Reset env k alone, as ``CableTransportEnv.reset(seed=seed)`` would."""
+        seed = check_seed(seed)
         if seed is not None or self._rngs[k] is None:
             self._rngs[k], _ = seeding.np_random(seed)
         rng = self._rngs[k]
@@ -156,29 +158,24 @@ class CableTransportVectorEnv(VectorEnv):
 
     def _step_cores(self, per_env: Array, indices: Sequence[int]) -> list[StepOutcome]:
         """``TransportCore.step`` of the envs ``indices`` with validated actions. Cores with
-        compiled steps (:attr:`TransportCore.compiled_ticks`) step whole on the pool's
+        compiled ticks (``loop.compiled_ticks``) step whole on the pool's
         threads, which overlap one core's Python with another's compiled ticks; otherwise
         the ticks go together, one batched controller call per tick."""
         cores = [self.cores[k] for k in indices]
-        if all(core.compiled_ticks for core in cores):
+        if all(core.loop.compiled_ticks for core in cores):
             return self.pool.map(_step_core, list(zip(cores, per_env, strict=True)))
         applied = [core.begin_step(row) for core, row in zip(cores, per_env, strict=True)]
-        reasons: dict[int, str] = {}
-
-        def stop(row: int, out: TickOutput) -> bool:
-            reason = cores[row].tick_reason(out)
-            if reason is not None:
-                reasons[row] = reason
-            return reason is not None
-
-        ticks = cores[0].task.control_ticks_per_step
-        lasts = run_ticks([core.loop for core in cores], ticks, self.pool, stop)
-        outcomes = []
-        for row, (core, last, actions) in enumerate(zip(cores, lasts, applied, strict=True)):
-            out = last or core.last  # None: no tick ran
-            assert out is not None
-            outcomes.append(core.finish_step(out, reasons.get(row), actions))
-        return outcomes
+        first = cores[0]
+        runs = run_ticks_together(
+            [core.loop for core in cores],
+            first.task.control_ticks_per_step,
+            first.limits,
+            self.pool,
+        )
+        return [
+            core.finish_step(run, actions)
+            for core, run, actions in zip(cores, runs, applied, strict=True)
+        ]
 
     # ------------------------------------------------------------------ Gymnasium vector API
     def reset(
@@ -190,10 +187,12 @@ class CableTransportVectorEnv(VectorEnv):
         """Reset every env (or those of ``options["reset_mask"]``); env k gets ``seed + k``."""
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, int):
-            seeds = [seed + k for k in range(self.num_envs)]
+        elif isinstance(seed, (list, tuple)):
+            seeds = [check_seed(s) for s in seed]
         else:
-            seeds = list(seed)
+            first = check_seed(seed)
+            assert first is not None
+            seeds = [first + k for k in range(self.num_envs)]
         if len(seeds) != self.num_envs:
             raise ValueError(
                 f"seed list must have length num_envs={self.num_envs}, got {len(seeds)}"

@@ -1,11 +1,13 @@
 """K closed loops of one system design ticked together: batched controller, threaded physics.
 
-:func:`run_ticks` runs the control ticks of every loop. With the compiled backend the
-controller of all K loops is one call (:func:`rcdpr_env.sim.compiled_tick.tick_batch`);
-the physics steps of the K ``MjData`` are spread over a :class:`PhysicsPool` of
-threads (``mj_step`` releases the GIL). Each loop's arithmetic and its sequence of
-``mj_step`` calls are exactly those of :meth:`ClosedLoop.tick`, so the result is the
-same bit for bit whatever K and the number of threads.
+:func:`run_ticks_together` is :meth:`ClosedLoop.run_ticks` for every loop, with the same
+limits and the same end-of-tick check (:mod:`rcdpr_env.sim.ticks`). With the compiled
+backend the controller of all K loops is one call
+(:meth:`~rcdpr_env.sim.compiled_controller.CompiledController.call_batch`); the physics
+steps of the K ``MjData`` are spread over a :class:`PhysicsPool` of threads (``mj_step``
+releases the GIL). Each loop's arithmetic and its sequence of ``mj_step`` calls are
+exactly those of its Python ticks, so the result is the same bit for bit whatever K and
+the number of threads.
 """
 
 from __future__ import annotations
@@ -15,10 +17,18 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
-import numpy as np
-
-from rcdpr_env.sim.loop import ClosedLoop, TickOutput, TickPlan
+from rcdpr_env.sim.compiled_controller import CompiledController
+from rcdpr_env.sim.loop import ClosedLoop, NextDirections
 from rcdpr_env.sim.simulator import Simulator
+from rcdpr_env.sim.ticks import (
+    INFEASIBLE_TIMER,
+    SLACK_TIMER,
+    TICK_REASONS,
+    TickLimits,
+    TickOutput,
+    TickRun,
+    end_of_tick,
+)
 
 _Item = TypeVar("_Item")
 _Result = TypeVar("_Result")
@@ -76,60 +86,61 @@ def _map_all(fn: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Re
 
 def _control_and_actuate(
     loops: Sequence[ClosedLoop],
-) -> tuple[list[TickPlan], list[TickOutput]]:
+) -> list[tuple[TickOutput, NextDirections]]:
     """The controller part of a tick for loops of one design (one compiled call), actuated."""
     plans = [loop.begin_tick() for loop in loops]
-    first = loops[0]
-    if first.cfg.backend == "numba":
-        from rcdpr_env.sim.compiled_tick import PER_SYSTEM_INPUTS  # numba: compiled backend only
-
-        fast = first.fast
-        per_loop = [loop.fast_inputs(plan) for loop, plan in zip(loops, plans, strict=True)]
-        inputs = per_loop[0]._replace(  # one design: only the per-system inputs are stacked
-            **{name: np.stack([getattr(p, name) for p in per_loop]) for name in PER_SYSTEM_INPUTS}
-        )
-        warm = [loop.td_warm_start for loop in loops]
-        outputs = fast.batch(
-            *inputs,
-            fast.constants,
-            np.stack([lam for lam, _ in warm]),
-            np.stack([t_relaxed for _, t_relaxed in warm]),
-        )
+    controllers = [loop.controller for loop in loops]
+    if all(c is not None for c in controllers):
+        compiled = [c for c in controllers if c is not None]
+        inputs = [
+            c.inputs(loop.sim, loop.addresses, plan, loop.n_ref)
+            for c, loop, plan in zip(compiled, loops, plans, strict=True)
+        ]
+        results = CompiledController.call_batch(compiled, inputs)
         outs = [
-            loop.wrap_fast(plan, fast.result._make([o[k] for o in outputs]), measure=False)
-            for k, (loop, plan) in enumerate(zip(loops, plans, strict=True))
+            loop.compiled_output(plan, result)
+            for loop, plan, result in zip(loops, plans, results, strict=True)
         ]
     else:
-        outs = [loop.control(plan, measure=False) for loop, plan in zip(loops, plans, strict=True)]
-    for loop, out in zip(loops, outs, strict=True):
+        outs = [loop.control(plan) for loop, plan in zip(loops, plans, strict=True)]
+    for loop, (out, _) in zip(loops, outs, strict=True):
         loop.sim.apply(out.command)
-    return plans, outs
+    return outs
 
 
-def run_ticks(
-    loops: Sequence[ClosedLoop],
-    ticks: int,
-    pool: PhysicsPool,
-    stop: Callable[[int, TickOutput], bool],
-) -> list[TickOutput | None]:
-    """Up to ``ticks`` :meth:`ClosedLoop.tick` of every loop (all of one design and backend).
-
-    Loop i stops after the first tick for which ``stop(i, out)`` is true. Returns each
-    loop's last output (None if it ran no tick).
-    """
+def run_ticks_together(
+    loops: Sequence[ClosedLoop], n: int, limits: TickLimits, pool: PhysicsPool
+) -> list[TickRun]:
+    """:meth:`ClosedLoop.run_ticks` ``(n, limits)`` of every loop (all of one design and
+    backend), each stopping at its own first reason; their runs, in order."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1 tick, got {n}")
+    watches = [limits.watch(loop.timers) for loop in loops]
     last: list[TickOutput | None] = [None] * len(loops)
+    codes, ticks = [0] * len(loops), [0] * len(loops)
     running = list(range(len(loops)))
-    for _ in range(ticks):
+    dt = loops[0].cfg.timing.control_dt
+    for k in range(n):
         if not running:
             break
         group = [loops[i] for i in running]
-        plans, outs = _control_and_actuate(group)
+        outs = _control_and_actuate(group)
         stable = pool.step([loop.sim for loop in group], group[0].cfg.timing.substeps)
         still = []
-        for i, plan, out, ok in zip(running, plans, outs, stable, strict=True):
-            done = loops[i].end_tick(plan, out, ok)
-            last[i] = done
-            if not stop(i, done):
+        for i, (out, next_dirs), ok in zip(running, outs, stable, strict=True):
+            done = loops[i].finish_tick(out, next_dirs, ok)
+            last[i], ticks[i] = done, k + 1
+            code = end_of_tick(
+                done.stable, done.tension_meas, done.tension.feasible, watches[i], dt
+            )
+            if code:
+                codes[i] = code
+            else:
                 still.append(i)
         running = still
-    return last
+    runs = []
+    for loop, ran, watch, code, count in zip(loops, last, watches, codes, ticks, strict=True):
+        loop.timers = watch[[SLACK_TIMER, INFEASIBLE_TIMER]]
+        assert ran is not None
+        runs.append(TickRun(ran, TICK_REASONS.get(code), count))
+    return runs

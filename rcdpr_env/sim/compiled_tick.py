@@ -25,6 +25,10 @@ from rcdpr_env.core.tension_kernels import _matvec
 Index = NDArray[np.int64]
 """Addresses into MuJoCo's arrays."""
 
+Addresses = tuple[Index, Index, Index]
+"""``qpos``/``qvel`` addresses the compiled tick reads: the payload's ``[qpos, qvel]``,
+the drones' ``qpos``, the drones' ``qvel``."""
+
 
 class TickInputs(NamedTuple):
     """The per-tick inputs of :func:`tick_from_state`, in its argument order (the design
@@ -33,9 +37,9 @@ class TickInputs(NamedTuple):
 
     qpos: Array
     qvel: Array
-    payload_address: Array  # [qpos address, qvel address] of the payload's free joint
-    drone_qpos: Array  # (m,) qpos addresses of the drones' free joints
-    drone_qvel: Array  # (m,) qvel addresses
+    payload_address: Index  # [qpos address, qvel address] of the payload's free joint
+    drone_qpos: Index  # (m,) qpos addresses of the drones' free joints
+    drone_qvel: Index  # (m,) qvel addresses
     ref_position: Array
     ref_rotation: Array
     ref_velocity: Array

@@ -10,25 +10,28 @@ The reference cable directions ``N_d`` are integrated on the sphere with the cho
 attitude, since those are the directions along which the cables actually pull.
 
 ``system.backend`` picks how the controller part of a tick runs: ``numpy`` (the readable
-core, the reference) or ``numba`` (one compiled function, :mod:`rcdpr_env.sim.compiled_tick`,
-with the exact dual-Newton tension solver whatever ``tension.solver`` says; outputs are
-wrapped into the same :class:`TickOutput`). The compiled path has only the geometric
+core, the reference) or ``numba`` (one compiled function,
+:class:`rcdpr_env.sim.compiled_controller.CompiledController`, with the exact dual-Newton
+tension solver whatever ``tension.solver`` says; outputs are the same
+:class:`~rcdpr_env.sim.ticks.TickOutput`). The compiled path has only the geometric
 attitude law: with ``drone_controller: near_hover`` the attitude step runs in numpy.
+
+:meth:`ClosedLoop.run_ticks` is the one tick engine: up to ``n`` ticks, stopping at the
+first with a reason (:mod:`rcdpr_env.sim.ticks`), in Python or, where the set-up allows
+(:attr:`ClosedLoop.compiled_ticks`), as one compiled call with the physics
+(:mod:`rcdpr_env.sim.compiled_run`); both give the same trajectory bit for bit.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import replace
 
 import numpy as np
-from numpy.typing import NDArray
 
 from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.control import (
     DroneCommand,
     DroneStates,
-    PayloadState,
     desired_attitude,
     drone_force,
     geometric_attitude,
@@ -38,7 +41,6 @@ from rcdpr_env.core.control import (
 from rcdpr_env.core.dynamics import RigidBodyParams, payload_terms
 from rcdpr_env.core.geometry import Array, cross, rotation_to_quat
 from rcdpr_env.core.kinematics import (
-    PointKinematics,
     anchor_kinematics,
     attachment_kinematics,
     cable_direction_rates,
@@ -49,59 +51,31 @@ from rcdpr_env.core.kinematics import (
 from rcdpr_env.core.tension import (
     TensionResult,
     TensionSolver,
-    _BoundedProblem,
     make_tension_solver,
     pseudo_inverse_tensions,
 )
+from rcdpr_env.sim.compiled_controller import CompiledController, state_addresses
+from rcdpr_env.sim.compiled_run import run_compiled
+from rcdpr_env.sim.compiled_tick import TickResult
 from rcdpr_env.sim.model import GeometryError
-from rcdpr_env.sim.references import PayloadReference, ReferenceSource
+from rcdpr_env.sim.native import mj_step_function
+from rcdpr_env.sim.references import PayloadReference, ReferenceSource, sample_stacked
 from rcdpr_env.sim.simulator import Simulator
-from rcdpr_env.sim.strategies import InternalMotionStrategy
+from rcdpr_env.sim.strategies import FilteredRates, InternalMotionStrategy
+from rcdpr_env.sim.ticks import (
+    INFEASIBLE_TIMER,
+    NOT_MEASURED,
+    SLACK_TIMER,
+    TICK_REASONS,
+    TickLimits,
+    TickOutput,
+    TickPlan,
+    TickRun,
+    end_of_tick,
+)
 
-
-@dataclass(frozen=True)
-class TickOutput:
-    """Everything one control tick computed and measured (inputs to logs, obs and rewards)."""
-
-    time: float
-    reference: PayloadReference
-    payload: PayloadState
-    drones: DroneStates
-    cable_dirs_ref: Array  # (m, 3) N_d used for the anchor references
-    cable_dirs: Array  # (m, 3) measured, from B_i to the drone
-    cable_dists: Array  # (m,) measured |A_i − B_i|
-    anchors_ref: PointKinematics
-    wrench_d: Array  # (6,)
-    tension: TensionResult
-    tension_no_td: Array  # (m,) the λ = 0 solution for the same state
-    command: DroneCommand
-    tension_meas: Array  # (m,) after the physics steps
-    stable: bool
-
-
-_NOT_MEASURED = np.zeros(0)  # placeholder until end_tick reads the sensors
-
-
-@dataclass(frozen=True)
-class TickPlan:
-    """What a tick starts from: its time, the payload reference and the rates ω_n, ω̇_n."""
-
-    time: float
-    reference: PayloadReference
-    omega_n: Array  # (m, 3)
-    omega_n_dot: Array  # (m, 3)
-
-
-@dataclass(frozen=True)
-class FastTick:
-    """The compiled tick (one system, and K stacked), its design constants, its bounds."""
-
-    tick: Any  # compiled_tick.tick_from_state
-    batch: Any  # compiled_tick.tick_batch
-    constants: tuple[Array, ...]
-    bounds: _BoundedProblem
-    inputs: Any  # compiled_tick.TickInputs: what tick takes before the constants, by name
-    result: Any  # compiled_tick.TickResult: what it returns, by name
+NextDirections = tuple[Array, Array]
+"""``N_d`` and its rate for the tick after this one."""
 
 
 def drone_attitude_for_force(force: Array, yaw: float = 0.0) -> Array:
@@ -138,14 +112,25 @@ class ClosedLoop:
         self.yaw_d = np.zeros(m)
         self.n_ref = np.zeros((m, 3))
         self.n_dot_ref = np.zeros((m, 3))
-        self._fast: FastTick | None = None  # compiled tick and its constants, built on demand
-        self._next_dirs: tuple[Array, Array] | None = None
+        self.controller = self._new_controller()
+        """The compiled controller (``backend: numba``), None on the numpy backend."""
+        self.compiled_ticks = (
+            self.controller is not None
+            and cfg.drone_controller == "geometric"
+            and cfg.cable_model == "slack"
+            and isinstance(strategy, FilteredRates)
+            and mj_step_function() is not None
+        )
+        """Whether :meth:`run_ticks` runs its ticks with their physics in one compiled call
+        (:mod:`rcdpr_env.sim.compiled_run`): the compiled controller with the geometric
+        attitude law, tension sensors and the envs' filtered rates. Set it False to tick in
+        Python, the reference path (the same trajectory, tested)."""
+        self.timers = np.zeros(2)
+        """Continuous slack and infeasible time (s) that :meth:`run_ticks` has seen."""
         self._reference_cache: tuple[ReferenceSource, float, PayloadReference] | None = None
-        self.addresses = self.state_index()
-        """:meth:`state_index` of the current simulator (refreshed at reset, since the
-        simulator may be replaced)."""
-        if cfg.backend == "numba":
-            self._fast_setup()
+        self.addresses = state_addresses(self.sim)
+        """``qpos``/``qvel`` addresses of the current simulator (refreshed at reset, since
+        the simulator may be replaced)."""
         self.hover = self.hover_tensions()
         if not self.hover.feasible:
             raise GeometryError(
@@ -165,6 +150,13 @@ class ClosedLoop:
             cfg.td_relax_weight,
         )
 
+    def _new_controller(self) -> CompiledController | None:
+        if self.cfg.backend != "numba":
+            return None
+        return CompiledController(
+            self.cfg, self.body, self.attach_local, self.lengths, self.selection, self.yaw_d
+        )
+
     def hover_tensions(self) -> TensionResult:
         """Tension distribution for the payload at rest at its keyframe pose."""
         g = self.cfg.gravity
@@ -174,28 +166,27 @@ class ClosedLoop:
 
     def set_cable_lengths(self, lengths: Array) -> None:
         """The cable lengths the controller plans the anchors with (eq. 3), e.g. the true
-        lengths of a physics-randomised episode; the compiled tick's constants follow."""
+        lengths of a physics-randomised episode; the compiled controller's constants follow."""
         lengths = np.asarray(lengths, dtype=float)
         if lengths.shape != self.lengths.shape or not np.all(lengths > 0):
             raise ValueError(f"cable lengths must be {self.lengths.shape} and > 0, got {lengths}")
         self.lengths = lengths.copy()
         self.cfg = replace(self.cfg, cable_lengths=self.lengths)
-        if self._fast is not None:
-            self._fast = None
-            self._fast_setup()
+        self.controller = self._new_controller()
 
     def reset(self) -> None:
         """Keyframe state with drones tilted to hold their hover tensions; references restart.
 
-        The tension solver is rebuilt so that no warm start carries over: the same
-        reset gives the same trajectory bit for bit, whatever ran before.
+        The tension solvers are rebuilt (or their warm starts cleared) so that nothing
+        carries over: the same reset gives the same trajectory bit for bit, whatever ran
+        before.
         """
         self.solver = self._new_solver()
-        self.addresses = self.state_index()
-        self._next_dirs = None
+        if self.controller is not None:
+            self.controller.reset()
+        self.addresses = state_addresses(self.sim)
+        self.timers = np.zeros(2)
         self._reference_cache = None
-        self._fast_lam = np.zeros(self.cfg.num_task_dofs)
-        self._fast_t_relaxed = np.full(self.cfg.num_drones, self.cfg.tension.t_mid)
         self.reference.reset()
         self.strategy.reset()
         n0 = np.asarray(self.cfg.cable_dirs)
@@ -215,6 +206,89 @@ class ClosedLoop:
             self._reference_cache = cached
         return cached[2]
 
+    # ------------------------------------------------------------------ the tick engine
+    def run_ticks(self, n: int, limits: TickLimits | None = None) -> TickRun:
+        """Up to ``n`` control ticks, stopping after the first with a reason: a blow-up,
+        or one of ``limits`` (none: only a blow-up stops the run)."""
+        if n < 1:
+            raise ValueError(f"n must be >= 1 tick, got {n}")
+        watch = (limits or TickLimits()).watch(self.timers)
+        if self.compiled_ticks:
+            last, ticks, code = self._run_compiled(n, watch)
+        else:
+            last, ticks, code = self._run_python(n, watch)
+        self.timers = watch[[SLACK_TIMER, INFEASIBLE_TIMER]]
+        return TickRun(last, TICK_REASONS.get(code), ticks)
+
+    def _run_python(self, n: int, watch: Array) -> tuple[TickOutput, int, int]:
+        dt = self.cfg.timing.control_dt
+        for k in range(n):
+            out = self.tick()
+            code = end_of_tick(out.stable, out.tension_meas, out.tension.feasible, watch, dt)
+            if code:
+                return out, k + 1, code
+        return out, n, 0
+
+    def _run_compiled(self, n: int, watch: Array) -> tuple[TickOutput, int, int]:
+        sim, rates, controller = self.sim, self.strategy, self.controller
+        assert isinstance(rates, FilteredRates) and controller is not None
+        native = sim.native
+        substeps, physics_dt = self.cfg.timing.substeps, sim.model.opt.timestep
+        times, t = [], sim.time
+        for _ in range(n):  # the ticks' clock, as MuJoCo sums it
+            times.append(t)
+            for _ in range(substeps):
+                t += physics_dt
+        ref_pos, ref_rot, ref_vel, ref_acc = sample_stacked(self.reference, times)
+        done, code, raw, omega_n, omega_n_dot, n_used, rate, rate_dot, stable = run_compiled(
+            mj_step_function(),
+            native.model_address,
+            native.data_address,
+            native.qpos,
+            native.qvel,
+            native.ctrl,
+            native.sensordata,
+            native.warnings,
+            native.badqacc,
+            native.thrust_actuators,
+            native.torque_actuators,
+            native.tension_sensors,
+            *self.addresses,
+            substeps,
+            ref_pos,
+            ref_rot,
+            ref_vel,
+            ref_acc,
+            rates.rate,
+            rates.rate_dot,
+            rates.target,
+            rates.natural_freq,
+            rates.frame == "payload",
+            np.ascontiguousarray(self.n_ref, dtype=float),
+            self.cfg.timing.control_dt,
+            controller.constants,
+            controller.lam,
+            controller.t_relaxed,
+            watch,
+        )
+        rates.rate, rates.rate_dot = rate, rate_dot
+        result = TickResult._make(raw)
+        controller.adopt(result)
+        last = done - 1
+        reference = PayloadReference(ref_pos[last], ref_rot[last], ref_vel[last], ref_acc[last])
+        plan = TickPlan(times[last], reference, omega_n, omega_n_dot)
+        out = controller.output(plan, result, n_used, DroneCommand(result.thrust, result.torque))
+        self.n_ref, self.n_dot_ref = result.n_next, result.n_dot_next
+        return self._measured(out, bool(stable)), int(done), int(code)
+
+    # ------------------------------------------------------------------ one tick, in parts
+    def tick(self) -> TickOutput:
+        """One control period: compute, actuate, step the physics ``substeps`` times."""
+        plan = self.begin_tick()
+        out, next_dirs = self.control(plan)
+        self.sim.apply(out.command)
+        return self.finish_tick(out, next_dirs, self.sim.step(self.cfg.timing.substeps))
+
     def begin_tick(self) -> TickPlan:
         """The reference and the internal-motion rates for the tick about to run."""
         t = self.sim.time
@@ -222,30 +296,34 @@ class ClosedLoop:
         omega_n, omega_n_dot = self.strategy.rates(t, self.n_ref, self.n_dot_ref, ref)
         return TickPlan(t, ref, omega_n, omega_n_dot)
 
-    def end_tick(self, plan: TickPlan, out: TickOutput, stable: bool) -> TickOutput:
-        """After the physics steps: advance ``N_d`` (Remark 5), attach the measurements."""
-        if self._next_dirs is not None:  # integrated by the compiled tick
-            self.n_ref, self.n_dot_ref = self._next_dirs
-            self._next_dirs = None
-        else:
-            omega_n = plan.omega_n
-            self.n_ref = integrate_directions(self.n_ref, omega_n, self.cfg.timing.control_dt)
-            self.n_dot_ref = cross(omega_n, self.n_ref)
+    def control(self, plan: TickPlan) -> tuple[TickOutput, NextDirections]:
+        """References, wrench, tensions and drone commands for the current state (no
+        measurement yet), and ``N_d`` for the next tick (Remark 5)."""
+        if self.controller is not None:
+            inputs = self.controller.inputs(self.sim, self.addresses, plan, self.n_ref)
+            return self.compiled_output(plan, self.controller.call(inputs))
+        return self._control_numpy(plan)
+
+    def compiled_output(
+        self, plan: TickPlan, result: TickResult
+    ) -> tuple[TickOutput, NextDirections]:
+        """:meth:`control` from the compiled controller's result for this loop's state."""
+        assert self.controller is not None
+        if self.cfg.drone_controller == "geometric":
+            command = DroneCommand(result.thrust, result.torque)
+        else:  # near-hover law: not compiled, numpy on the compiled forces
+            _, drones = self.controller.states(result)
+            command = self._attitude(result.force, drones)
+        out = self.controller.output(plan, result, self.n_ref, command)
+        return out, (result.n_next, result.n_dot_next)
+
+    def finish_tick(self, out: TickOutput, next_dirs: NextDirections, stable: bool) -> TickOutput:
+        """After the physics steps: advance ``N_d``, attach the measurements."""
+        self.n_ref, self.n_dot_ref = next_dirs
+        return self._measured(out, stable)
+
+    def _measured(self, out: TickOutput, stable: bool) -> TickOutput:
         return replace(out, tension_meas=self.sim.measured_tensions(), stable=stable)
-
-    def adopt_tick(self, plan: TickPlan, result: Any, n_ref: Array, stable: bool) -> TickOutput:
-        """Take over a tick that compiled code ran whole (controller and physics steps,
-        ``rcdpr_env.envs.compiled_step``): ``result`` is its ``compiled_tick.TickResult``,
-        ``n_ref`` the ``N_d`` it started from. Leaves the loop as :meth:`tick` would."""
-        self.n_ref = n_ref
-        return self.end_tick(plan, self.wrap_fast(plan, result, measure=False), stable)
-
-    def tick(self) -> TickOutput:
-        """One control period: compute, actuate, step the physics ``substeps`` times."""
-        plan = self.begin_tick()
-        out = self.control(plan, measure=False)
-        self.sim.apply(out.command)
-        return self.end_tick(plan, out, self.sim.step(self.cfg.timing.substeps))
 
     def readout(self) -> TickOutput:
         """What a tick would compute now with no internal motion, without acting.
@@ -254,159 +332,10 @@ class ClosedLoop:
         ω_n = 0 is then exact); nothing is integrated or stepped.
         """
         zeros = np.zeros_like(self.n_ref)
-        out = self.control(TickPlan(self.sim.time, self.reference_now(), zeros, zeros))
-        self._next_dirs = None
-        return out
+        out, _ = self.control(TickPlan(self.sim.time, self.reference_now(), zeros, zeros))
+        return self._measured(out, self.sim.is_stable())
 
-    def control(self, plan: TickPlan, measure: bool = True) -> TickOutput:
-        """References, wrench, tensions and drone commands for the current state.
-
-        With ``measure=False`` the measured tensions and the stability flag are left for
-        :meth:`end_tick` (they are read after the physics steps).
-        """
-        if self.cfg.backend == "numba":
-            return self.wrap_fast(plan, self._fast_call(plan), measure)
-        return self._control_numpy(plan, measure)
-
-    def _fast_setup(self) -> None:
-        """Import the compiled tick (on first use: the numpy backend never loads it) and
-        pack the constant inputs."""
-        from rcdpr_env.core import control_kernels as kernels
-        from rcdpr_env.sim import compiled_tick as compiled
-
-        cfg = self.cfg
-        scalars = np.zeros(kernels.NUM_SCALARS)
-        scalars[kernels.S_MASS] = cfg.payload.mass
-        scalars[kernels.S_GRAVITY] = cfg.gravity
-        scalars[kernels.S_DRONE_KP] = cfg.gains.drone_kp
-        scalars[kernels.S_DRONE_KD] = cfg.gains.drone_kd
-        scalars[kernels.S_ATT_KR] = cfg.gains.att_kR
-        scalars[kernels.S_ATT_KOMEGA] = cfg.gains.att_kOmega
-        scalars[kernels.S_MAX_THRUST] = cfg.drone.max_thrust
-        scalars[kernels.S_T_MIN] = cfg.tension.t_min
-        scalars[kernels.S_T_MAX] = cfg.tension.t_max
-        scalars[kernels.S_RELAX_WEIGHT] = cfg.td_relax_weight
-        f64 = np.ascontiguousarray
-        self._fast = FastTick(
-            compiled.tick_from_state,
-            compiled.tick_batch,
-            (
-                f64(self.attach_local, dtype=float),
-                f64(self.lengths, dtype=float),
-                f64(self.selection, dtype=float),
-                f64(self.body.com_local, dtype=float),
-                f64(self.body.inertia_com, dtype=float),
-                f64(cfg.gains.payload_kp, dtype=float),
-                f64(cfg.gains.payload_kd, dtype=float),
-                f64(self.drone_mass, dtype=float),
-                f64(self.drone_inertia, dtype=float),
-                f64(self.max_torque, dtype=float),
-                f64(self.yaw_d, dtype=float),
-                scalars,
-            ),
-            _BoundedProblem(
-                cfg.num_drones,
-                cfg.num_task_dofs,
-                cfg.tension.t_min,
-                cfg.tension.t_max,
-                cfg.td_relax_weight,
-            ),
-            compiled.TickInputs,
-            compiled.TickResult,
-        )
-
-    @property
-    def fast(self) -> FastTick:
-        """The compiled tick and its constants (``backend: numba``), built on first use."""
-        if self._fast is None:
-            self._fast_setup()
-        assert self._fast is not None
-        return self._fast
-
-    def state_index(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-        """``qpos``/``qvel`` addresses read by the compiled tick: payload, drones."""
-        idx = self.sim.index
-        payload = np.array([idx.payload_qpos, idx.payload_qvel], dtype=np.int64)
-        return payload, idx.drone_qpos.astype(np.int64), idx.drone_qvel.astype(np.int64)
-
-    def fast_inputs(self, plan: TickPlan) -> Any:
-        """Per-tick inputs of the compiled tick (``compiled_tick.TickInputs``)."""
-        f64 = np.ascontiguousarray
-        ref = plan.reference
-        return self.fast.inputs(
-            self.sim.data.qpos,
-            self.sim.data.qvel,
-            *self.addresses,
-            f64(ref.position, dtype=float),
-            f64(ref.rotation, dtype=float),
-            f64(ref.velocity, dtype=float),
-            f64(ref.acceleration, dtype=float),
-            f64(plan.omega_n, dtype=float),
-            f64(plan.omega_n_dot, dtype=float),
-            f64(self.n_ref, dtype=float),
-            self.cfg.timing.control_dt,
-        )
-
-    @property
-    def td_warm_start(self) -> tuple[Array, Array]:
-        """``(λ, t_relaxed)`` the compiled tension solver starts the next tick from."""
-        return self._fast_lam, self._fast_t_relaxed
-
-    @td_warm_start.setter
-    def td_warm_start(self, value: tuple[Array, Array]) -> None:
-        lam, t_relaxed = value
-        self._fast_lam, self._fast_t_relaxed = np.array(lam, float), np.array(t_relaxed, float)
-
-    def _fast_call(self, plan: TickPlan) -> Any:
-        """One compiled tick from the current state: a ``compiled_tick.TickResult``."""
-        fast = self.fast
-        raw = fast.tick(
-            *self.fast_inputs(plan), fast.constants, self._fast_lam, self._fast_t_relaxed
-        )
-        return fast.result._make(raw)
-
-    def wrap_fast(self, plan: TickPlan, o: Any, measure: bool = True) -> TickOutput:
-        """The compiled tick's outputs ``o`` (a ``compiled_tick.TickResult``) as a
-        :class:`TickOutput`; keeps its warm starts and its ``N_d`` for the next tick
-        (taken by :meth:`end_tick`)."""
-        self._fast_lam, self._fast_t_relaxed = o.lam, o.t_relaxed
-        self._next_dirs = (o.n_next, o.n_dot_next)
-        payload = PayloadState(o.payload_position, o.payload_rotation, o.payload_twist)
-        drones = DroneStates(
-            o.drone_position, o.drone_velocity, o.drone_rotation, o.drone_body_rate
-        )
-        tension = self.fast.bounds._result(
-            o.wrench_map,
-            o.wrench_target,
-            o.tensions,
-            bool(o.feasible),
-            bool(o.rank_deficient),
-            int(o.iterations),
-        )
-        if self.cfg.drone_controller == "geometric":
-            command = DroneCommand(o.thrust, o.torque)
-        else:  # near-hover law: not compiled, numpy on the compiled forces
-            command = self._attitude(o.force, drones)
-        return TickOutput(
-            time=plan.time,
-            reference=plan.reference,
-            payload=payload,
-            drones=drones,
-            cable_dirs_ref=self.n_ref,
-            cable_dirs=o.cable_dirs,
-            cable_dists=o.cable_dists,
-            anchors_ref=PointKinematics(
-                o.anchor_position, o.anchor_velocity, o.anchor_acceleration
-            ),
-            wrench_d=o.wrench_d,
-            tension=tension,
-            tension_no_td=o.tension_no_td,
-            command=command,
-            tension_meas=self.sim.measured_tensions() if measure else _NOT_MEASURED,
-            stable=self.sim.is_stable() if measure else True,
-        )
-
-    def _control_numpy(self, plan: TickPlan, measure: bool) -> TickOutput:
+    def _control_numpy(self, plan: TickPlan) -> tuple[TickOutput, NextDirections]:
         """The numpy reference of :meth:`control`."""
         cfg, sim = self.cfg, self.sim
         t, ref, omega_n, omega_n_dot = plan.time, plan.reference, plan.omega_n, plan.omega_n_dot
@@ -446,7 +375,7 @@ class ClosedLoop:
             cfg.gains.drone_kd,
             cfg.gravity,
         )
-        return TickOutput(
+        out = TickOutput(
             time=t,
             reference=ref,
             payload=payload,
@@ -459,9 +388,11 @@ class ClosedLoop:
             tension=tension,
             tension_no_td=pseudo_inverse_tensions(A, f),
             command=self._attitude(force, drones),
-            tension_meas=sim.measured_tensions() if measure else _NOT_MEASURED,
-            stable=sim.is_stable() if measure else True,
+            tension_meas=NOT_MEASURED,
+            stable=True,
         )
+        n_next = integrate_directions(self.n_ref, omega_n, cfg.timing.control_dt)
+        return out, (n_next, cross(omega_n, n_next))
 
     def _attitude(self, force: Array, drones: DroneStates) -> DroneCommand:
         cfg, g = self.cfg, self.cfg.gains

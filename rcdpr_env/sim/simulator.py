@@ -8,7 +8,6 @@ integration: they lag the state by one physics step (docs/model.md §7).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import mujoco
@@ -19,14 +18,12 @@ from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.control import DroneCommand, DroneStates, PayloadState
 from rcdpr_env.core.geometry import Array, quat_to_rotation
 from rcdpr_env.sim.model import ModelIndex, SpecHook, build_model
-
-MAX_SPEED = 50.0
-"""Any linear (m/s) or angular (rad/s) speed above this counts as a blow-up."""
+from rcdpr_env.sim.ticks import is_stable
 
 
 class NativeHandles(NamedTuple):
     """What compiled code needs to step this simulator and read it
-    (``rcdpr_env.envs.compiled_step``): the C addresses of ``mjModel``/``mjData``, views of
+    (:mod:`rcdpr_env.sim.compiled_run`): the C addresses of ``mjModel``/``mjData``, views of
     its arrays, the warning counters and the actuator and sensor addresses."""
 
     model_address: int
@@ -166,11 +163,7 @@ class Simulator:
             mujoco.mj_step(model, data)
 
     def is_stable(self) -> bool:
-        """True while the state is finite, speeds are bounded and MuJoCo raised no bad-acc."""
-        d = self.data
-        # A NaN or inf anywhere makes the sum non-finite and the speed test fail.
-        if not math.isfinite(d.qpos.sum()):
-            return False
-        if not np.abs(d.qvel).max(initial=0.0) <= MAX_SPEED:
-            return False
-        return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
+        """True while the state is finite, speeds are bounded and MuJoCo raised no bad-acc
+        (:func:`rcdpr_env.sim.ticks.is_stable`, the check every tick path runs)."""
+        h = self.native
+        return bool(is_stable(h.qpos, h.qvel, h.warnings, h.badqacc))

@@ -26,10 +26,11 @@ from rcdpr_agents import (
     parallel_actions,
     rates_to_actions,
 )
-from rcdpr_agents.baselines import SHRINK_BLOOM_DEFAULTS, default_lead
+from rcdpr_agents.baselines import default_lead
 from rcdpr_env.core.geometry import E3, exp_so3, normalize
-from rcdpr_env.envs.core import TransportCore, agent_name
-from rcdpr_env.envs.scenes import formation_radius
+from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.scenes import FormationScene, formation_radius
+from rcdpr_env.envs.spaces import agent_name
 from rcdpr_env.sim.references import PayloadReference
 
 M = 8
@@ -72,7 +73,7 @@ def _randomise(core: TransportCore, rng: np.random.Generator) -> tuple[np.ndarra
 def _realised(core: TransportCore, actions: np.ndarray, R: np.ndarray, omega: np.ndarray):
     """World ω_n the env makes of ``actions`` (its part ⊥ n is what moves the cables)."""
     assert np.abs(actions).max() < 1.0, "the check needs unclipped actions"
-    target = core.target_rates(core.validate(actions))
+    target = core.actions.target_rates(core.frame_directions(), core.validate(actions))
     if core.task.action_frame == "payload":
         return omega + target @ R.T
     return target
@@ -152,13 +153,13 @@ def test_shrink_bloom_schedule_and_radius_feedback() -> None:
     with pytest.raises(ValueError):
         ShrinkBloom([(0.0, 1.0, 0.1)], ramp=1.0)
     with pytest.raises(ValueError):
-        ShrinkBloom.for_task("nope")
+        make_baseline("shrink-bloom", "nope")
     core = TransportCore("formation")
     core.reset(np.random.default_rng(2))  # radius 1.04 m, targets within [0.65, 1.0] m
-    fb = ShrinkBloom.for_task("formation")
+    fb = make_baseline("shrink-bloom", "formation")
     fb.reset(core, 2)
     target = core.scene.target_radius(0.0)
-    gain = SHRINK_BLOOM_DEFAULTS["formation"]["radius_gain"]
+    gain = FormationScene.baseline_options["shrink-bloom"]["radius_gain"]
     assert fb.alpha(0.0, core) == pytest.approx(min(0.4, gain * (core.scene.rest_radius - target)))
     assert fb.alpha(0.0, core) > 0.0
 
@@ -168,7 +169,7 @@ def test_radius_feedback_reads_the_present_target_not_the_lead_ahead_one() -> No
     does) is the feedback on the target the agents observe now: no preview of the jump."""
     core = TransportCore("formation")
     obs, _ = core.reset(np.random.default_rng(4))
-    fb = ShrinkBloom.for_task("formation")
+    fb = make_baseline("shrink-bloom", "formation")
     fb.reset(core, 4)
     lead, jump = default_lead(core), core.scene.goal.change_every
     while core.loop.sim.time < jump - lead / 2:

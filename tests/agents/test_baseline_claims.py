@@ -12,7 +12,6 @@ import pytest
 
 from rcdpr_agents import (
     FixedFrame,
-    ShrinkBloom,
     ZeroWorld,
     baselines_for,
     make_baseline,
@@ -84,7 +83,7 @@ def test_shrink_bloom_passes_the_gap() -> None:
     def track(c: TransportCore, actions: np.ndarray, out) -> None:
         xs.append(float(c.last.payload.position[0]))
 
-    policy = ShrinkBloom.for_task("gap")
+    policy = make_baseline("shrink-bloom", "gap")
     stats = run_episode(core, policy, 0, record=True, on_step=track)
     assert stats.termination_reason is None and stats.steps == 400
     assert max(xs) > core.scene.window_x + 1.0
@@ -113,7 +112,11 @@ def test_shrink_bloom_on_balance_reshapes_while_the_payload_tracks() -> None:
         worst[0] = max(worst[0], out.info["payload_pos_err"])
 
     stats = run_episode(
-        TransportCore("balance"), ShrinkBloom.for_task("balance"), 0, record=True, on_step=track
+        TransportCore("balance"),
+        make_baseline("shrink-bloom", "balance"),
+        0,
+        record=True,
+        on_step=track,
     )
     assert stats.steps == 400 and stats.termination_reason is None
     r = stats.formation_radius

@@ -38,10 +38,12 @@ def _outputs(out: TickOutput) -> dict[str, np.ndarray]:
 def _compare_tick(loop: ClosedLoop) -> None:
     """Feed the loop's current state to both paths, from the same warm start."""
     plan = loop.begin_tick()
-    loop.td_warm_start = loop.solver.warm_start  # type: ignore[attr-defined]
-    compiled = loop._fast_call(plan)
-    fast = loop.wrap_fast(plan, compiled)
-    slow = loop._control_numpy(plan, measure=True)
+    controller = loop.controller
+    assert controller is not None
+    controller.lam, controller.t_relaxed = loop.solver.warm_start  # type: ignore[attr-defined]
+    compiled = controller.call(controller.inputs(loop.sim, loop.addresses, plan, loop.n_ref))
+    fast, (n_next, _) = loop.compiled_output(plan, compiled)
+    slow, _ = loop._control_numpy(plan)
     scales = {"torque": float(np.max(loop.max_torque)), "thrust": loop.cfg.drone.max_thrust}
     for key, expected in _outputs(slow).items():
         got = _outputs(fast)[key]
@@ -58,17 +60,16 @@ def _compare_tick(loop: ClosedLoop) -> None:
     np.testing.assert_array_equal(a.active_upper, b.active_upper)
     assert a.wrench_residual == pytest.approx(b.wrench_residual, abs=1e-9)
     lam, _ = loop.solver.warm_start  # type: ignore[attr-defined]
-    np.testing.assert_allclose(loop.td_warm_start[0], lam, rtol=RTOL, atol=1e-12)
+    np.testing.assert_allclose(controller.lam, lam, rtol=RTOL, atol=1e-12)
     # The compiled state readout and the N_d integration against the simulator / kinematics.
     for got, expected in (
         (fast.payload.rotation, slow.payload.rotation),
         (fast.payload.twist, slow.payload.twist),
         (fast.drones.rotation, slow.drones.rotation),
         (fast.drones.body_rate, slow.drones.body_rate),
-        (compiled[25], integrate_directions(loop.n_ref, plan.omega_n, loop.cfg.timing.control_dt)),
+        (n_next, integrate_directions(loop.n_ref, plan.omega_n, loop.cfg.timing.control_dt)),
     ):
         np.testing.assert_allclose(got, expected, rtol=RTOL, atol=1e-12)
-    loop._next_dirs = None  # this comparison does not advance the loop
 
 
 def test_compiled_tick_matches_numpy_on_recorded_ticks() -> None:

@@ -29,7 +29,9 @@ def _worst_rest_deviation(mode: str, task: str = "balance") -> float:
     for _ in range(200):
         out = core.step(np.zeros((8, 2)))
         assert not out.terminated
-        worst = max(worst, float(np.abs(_local_dirs(core) - core.rest_dirs).max()))
+        worst = max(
+            worst, float(np.abs(_local_dirs(core) - np.asarray(core.system.cable_dirs)).max())
+        )
     return worst
 
 
@@ -60,7 +62,7 @@ def test_polar_rate_turns_the_polar_angle_at_the_commanded_rate() -> None:
     for _ in range(steps):
         out = core.step(action)
         assert not out.terminated, termination_reason(out.info)
-    polar0, az0 = _angles(core.rest_dirs)
+    polar0, az0 = _angles(np.asarray(core.system.cable_dirs))
     polar, az = _angles(_local_dirs(core))
     task = core.task
     moving = steps * core.step_dt - 2.0 * task.action_time_constant
@@ -82,11 +84,13 @@ def test_polar_rate_target_rates_move_polar_angle_and_azimuth_as_defined() -> No
         n /= np.linalg.norm(n, axis=1, keepdims=True)
         core.loop.n_ref = n
         actions = rng.uniform(-1, 1, (8, 2))
-        omega = core.target_rates(actions)
+        omega = core.actions.target_rates(core.frame_directions(), actions)
         n_dot = np.cross(omega, n)
         sin_polar = np.hypot(n[:, 0], n[:, 1])
         np.testing.assert_allclose(-n_dot[:, 2] / sin_polar, task.max_rate * actions[:, 1])
-        target = core.rest_azimuth + task.max_offset * actions[:, 0] / np.sin(core.rest_polar)
+        target = core.actions.rest_azimuth + task.max_offset * actions[:, 0] / np.sin(
+            core.actions.rest_polar
+        )
         error = np.angle(np.exp(1j * (target - np.arctan2(n[:, 1], n[:, 0]))))
         speed = np.clip(task.offset_gain * error * sin_polar, -task.max_rate, task.max_rate)
         azimuth_rate = (n[:, 0] * n_dot[:, 1] - n[:, 1] * n_dot[:, 0]) / sin_polar**2
@@ -104,7 +108,7 @@ def test_constant_action_reaches_its_target_direction(task: str) -> None:
     for _ in range(120):  # 6 s: several gain time constants
         out = core.step(action)
         assert not out.terminated, termination_reason(out.info)
-    polar0, az0 = _angles(core.rest_dirs)
+    polar0, az0 = _angles(np.asarray(core.system.cable_dirs))
     polar, az = _angles(_local_dirs(core))
     np.testing.assert_allclose(polar - polar0, 0.4 * action[:, 1], atol=2e-3)
     arc = np.angle(np.exp(1j * (az - az0))) * np.sin(polar0)
@@ -117,7 +121,7 @@ def test_target_rates_are_internal_motions_within_the_rate_cap() -> None:
     rng = np.random.default_rng(4)
     for _ in range(20):
         actions = rng.uniform(-1, 1, (8, 2))
-        omega = core.target_rates(actions)
+        omega = core.actions.target_rates(core.frame_directions(), actions)
         n = _local_dirs(core)
         assert np.abs(np.sum(omega * n, axis=1)).max() < 1e-12
         assert np.linalg.norm(omega, axis=1).max() <= 0.3 + 1e-12

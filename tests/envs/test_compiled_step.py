@@ -1,5 +1,8 @@
-"""The compiled env step (controller, ``mj_step`` and tick checks in one call) against
-the Python ticks it replaces: the same trajectory bit for bit, the same reasons."""
+"""The compiled run of a step's ticks (controller, ``mj_step`` and tick checks in one call,
+``rcdpr_env.sim.compiled_run``) against the Python ticks of the same engine
+(``ClosedLoop.run_ticks`` with ``compiled_ticks`` off): the same trajectory bit for bit,
+the same reasons. Both sides run the same compiled controller, so the IEEE operations and
+their order are the same on any CPU."""
 
 from __future__ import annotations
 
@@ -11,12 +14,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from rcdpr_env.envs.compiled_step import _is_stable
 from rcdpr_env.envs.core import StepOutcome, TransportCore
 from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from rcdpr_env.sim.native import mj_step_function
-from rcdpr_env.sim.simulator import MAX_SPEED, Simulator
+from rcdpr_env.sim.simulator import Simulator
+from rcdpr_env.sim.ticks import MAX_SPEED
 
 from .env_testlib import TASKS
 
@@ -43,8 +46,8 @@ def pair(task: str, **overrides: object) -> tuple[TransportCore, TransportCore]:
     """A compiled-step core and a Python-tick core of the same env."""
     compiled = TransportCore(task, **NUMBA, **overrides)
     reference = TransportCore(task, **NUMBA, **overrides)
-    assert compiled.compiled_ticks
-    reference.compiled_ticks = False
+    assert compiled.loop.compiled_ticks
+    reference.loop.compiled_ticks = False
     return compiled, reference
 
 
@@ -130,7 +133,7 @@ def test_vector_env_compiled_and_batched_ticks_agree() -> None:
     """The vector env's threaded compiled steps against its batched Python ticks."""
     envs = [CableTransportVectorEnv(3, "balance", num_threads=2, **NUMBA) for _ in range(2)]
     for core in envs[1].cores:
-        core.compiled_ticks = False
+        core.loop.compiled_ticks = False
     rng = np.random.default_rng(0)
     for env in envs:
         env.reset(seed=7)
@@ -150,14 +153,19 @@ def sim() -> Simulator:
     return TransportCore("balance", **NUMBA).loop.sim
 
 
-def compiled_is_stable(sim: Simulator) -> bool:
-    h = sim.native
-    return bool(_is_stable(h.qpos, h.qvel, h.warnings, h.badqacc))
+def stable_oracle(sim: Simulator) -> bool:
+    """The stated rule, written out: every state entry finite, every speed at most
+    MAX_SPEED, no bad-acceleration warning."""
+    d = sim.data
+    finite = bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+    slow = finite and bool(np.all(np.abs(d.qvel) <= MAX_SPEED))
+    return slow and d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
 
 
-def test_stability_check_is_the_simulators(sim: Simulator) -> None:
-    """NaN or inf state, a speed just above or at the limit, a bad-acceleration warning."""
-    assert compiled_is_stable(sim) and sim.is_stable()
+def test_stability_check_is_the_stated_rule(sim: Simulator) -> None:
+    """NaN or inf state, a speed just above or at the limit, a bad-acceleration warning:
+    the one check every tick path runs (``rcdpr_env.sim.ticks.is_stable``) against it."""
+    assert sim.is_stable() and stable_oracle(sim)
     cases = [
         ("qvel", 0, MAX_SPEED),
         ("qvel", 3, -MAX_SPEED * (1 + 1e-12)),
@@ -165,14 +173,17 @@ def test_stability_check_is_the_simulators(sim: Simulator) -> None:
         ("qpos", 2, np.inf),
         ("qpos", 9, np.nan),
     ]
+    verdicts = []
     for field, i, value in cases:
         array = getattr(sim.data, field)
         old = array[i]
         array[i] = value
-        assert compiled_is_stable(sim) == sim.is_stable(), (field, value)
+        assert sim.is_stable() == stable_oracle(sim), (field, value)
+        verdicts.append(sim.is_stable())
         array[i] = old
+    assert verdicts == [True, False, False, False, False]
     sim.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = 1
-    assert not compiled_is_stable(sim) and not sim.is_stable()
+    assert not sim.is_stable() and not stable_oracle(sim)
 
 
 def test_numpy_and_rigid_setups_tick_in_python() -> None:
@@ -180,6 +191,6 @@ def test_numpy_and_rigid_setups_tick_in_python() -> None:
     and tension sensors; other set-ups keep the Python ticks (the numpy backend keeps
     the numpy readout too)."""
     numpy_core = TransportCore("balance", system_overrides=["backend=numpy"])
-    assert not numpy_core.compiled_ticks and not numpy_core.compiled_readout
+    assert not numpy_core.loop.compiled_ticks and not numpy_core.compiled_readout
     rigid = TransportCore("balance", system_overrides=["cable_model=rigid"])
-    assert not rigid.compiled_ticks
+    assert not rigid.loop.compiled_ticks

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from rcdpr_agents import FixedFrame, ShrinkBloom, ZeroWorld, run_episode
+from rcdpr_agents import FixedFrame, ZeroWorld, make_baseline, run_episode
 from rcdpr_agents.base import Policy
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
@@ -262,7 +262,7 @@ def _check_shrink_bloom_passes(seed: int) -> None:
     """Shrink-bloom runs to the time limit, shrunk within the window when crossing it and
     bloomed after; eq. (29) and the zero action hit a wall on the same episode."""
     core = TransportCore("gap")
-    policy = ShrinkBloom.for_task("gap")
+    policy = make_baseline("shrink-bloom", "gap")
     stats, rows = _track(core, policy, seed)
     assert stats.steps == 400 and stats.termination_reason is None, stats.termination_reason
     s = core.scene
@@ -296,7 +296,7 @@ def test_shrink_bloom_schedule_follows_the_episode() -> None:
     between episodes, ends the shrink before the resting team would reach a wall and
     starts the bloom after the payload passed the window."""
     core = TransportCore("gap")
-    policy = ShrinkBloom.for_task("gap")
+    policy = make_baseline("shrink-bloom", "gap")
     schedules = []
     for seed in (0, 1):
         _episode(core, seed)

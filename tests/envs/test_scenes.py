@@ -16,10 +16,11 @@ import yaml
 
 from rcdpr_env.config import config_dir
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.scenes import SCENES, make_scene
+from rcdpr_env.envs.scenes import make_scene, task_names, task_spec
 from rcdpr_env.envs.scenes.gap import GOAL_KEYS, REFERENCE_KEYS
-from rcdpr_env.envs.tasks import TASKS
 from rcdpr_env.validation import ConfigError
+
+from .env_testlib import TASKS
 
 SMOOTH_REFERENCE = {"amplitude_pos", "amplitude_rpy_deg", "period_range", "ramp_time"}
 EXPECTED_KEYS = {
@@ -41,10 +42,11 @@ def _scene(task: str, reference: dict, goal: dict):
 
 
 def test_the_registry_is_the_task_list() -> None:
-    assert tuple(SCENES) == TASKS
-    for task, cls in SCENES.items():
-        assert cls.task == task
-    with pytest.raises(ValueError, match="unknown task 'juggle'"):
+    assert task_names()[: len(TASKS)] == TASKS
+    for task in TASKS:
+        assert task_spec(task).scene.task == task
+        assert task_spec(task).config == config_dir() / "tasks" / f"{task}.yaml"
+    with pytest.raises(ConfigError, match=r"task: must be one of .*got 'juggle'"):
         _scene("juggle", {}, {})
 
 
@@ -53,14 +55,14 @@ def test_each_yaml_gives_exactly_the_keys_its_scene_reads(task: str) -> None:
     spec = _task_yaml(task)
     reference, goal = EXPECTED_KEYS[task]
     assert set(spec["reference"]) == reference
-    assert set(spec["goal"] or {}) == goal
-    _scene(task, spec["reference"], spec["goal"] or {})  # parses
+    assert set(spec.get("goal") or {}) == goal
+    _scene(task, spec["reference"], spec.get("goal") or {})  # parses
 
 
 @pytest.mark.parametrize("task", TASKS)
 def test_a_missing_or_unknown_setting_names_its_field(task: str) -> None:
     spec = _task_yaml(task)
-    reference, goal = dict(spec["reference"]), dict(spec["goal"] or {})
+    reference, goal = dict(spec["reference"]), dict(spec.get("goal") or {})
     key = sorted(reference)[0]
     with pytest.raises(ConfigError, match=re.escape(f"task.reference.{key}: missing")):
         _scene(task, {k: v for k, v in reference.items() if k != key}, goal)

@@ -161,13 +161,13 @@ def test_target_rates_are_the_numpy_ones(mode: str) -> None:
             n[0] = [0.0, 0.0, 1.0]
             n[1] = [1e-9, 0.0, -1.0]
         actions = rng.uniform(-1, 1, (core.num_agents, 2))
+        rest = core.actions
         compiled = target_rates(
-            n, actions, ACTION_MODES.index(mode), core.rest_polar, core.rest_azimuth,
+            n, actions, ACTION_MODES.index(mode), rest.rest_polar, rest.rest_azimuth,
             task.max_offset, task.offset_gain, task.max_rate,
         )  # fmt: skip
-        core.loop.n_ref = n
         core.compiled_readout = False
-        np.testing.assert_array_equal(compiled, core.target_rates(actions))
+        np.testing.assert_array_equal(compiled, core.actions.target_rates(n, actions))
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -67,13 +67,31 @@ def test_bad_value_is_refused_at_construction(task: str, overrides: dict, path: 
 
 def test_numeric_strings_are_normalised_to_numbers() -> None:
     """YAML 1.1 reads ``5e-1`` as a string; what validation accepts is stored as a float."""
-    core = TransportCore("formation", max_rate="5e-1", neighbours="2", goal={"changes": "3"})
+    core = TransportCore("formation", max_rate="5e-1", goal={"change_every": "4e0"})
     assert core.task.max_rate == 0.5 and isinstance(core.task.max_rate, float)
-    assert core.task.neighbours == 2 and isinstance(core.task.neighbours, int)
     core.reset(np.random.default_rng(0))
-    assert core.scene.targets.shape == (3,)
+    assert core.scene.goal.change_every == 4.0
     out = core.step(np.full((M, 2), 0.3))
     assert np.isfinite(out.observations).all()
+
+
+@pytest.mark.parametrize(
+    "overrides, path",
+    [
+        ({"action_delay_steps": "2"}, "task.action_delay_steps"),
+        ({"neighbours": "2"}, "task.neighbours"),
+        ({"control_ticks_per_step": "5"}, "task.control_ticks_per_step"),
+        ({"num_drones": "8"}, "task.num_drones"),
+        ({"goal": {"changes": "3"}}, "task.goal.changes"),
+    ],
+)
+def test_integer_settings_refuse_strings(overrides: dict, path: str) -> None:
+    """Every YAML reads ``2`` as an integer: a string for an integer setting is a mistake,
+    refused naming the field (numbers keep their YAML 1.1 leniency, above)."""
+    task = "formation" if "goal" in overrides else "balance"
+    with pytest.raises(ConfigError, match="got the string") as err:
+        TransportCore(task, **overrides)
+    assert err.value.path == path
 
 
 @pytest.mark.parametrize("bad", [np.full((M, 2), 0.1 + 0.1j), np.full((M, 2), "a")])

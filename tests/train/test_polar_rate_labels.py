@@ -24,7 +24,9 @@ def test_converted_actions_command_the_rate_interfaces_target(frame: str) -> Non
     for core in (polar, rate):
         core.reset(np.random.default_rng(1))
     for _ in range(50):
-        n = polar.rest_dirs + rng.normal(scale=0.1, size=(8, 3))  # within the offset's reach
+        n = np.asarray(polar.system.cable_dirs) + rng.normal(
+            scale=0.1, size=(8, 3)
+        )  # within the offset's reach
         n /= np.linalg.norm(n, axis=1, keepdims=True)
         polar.loop.n_ref = rate.loop.n_ref = n
         actions = rng.uniform(-0.3, 0.3, (8, 2))

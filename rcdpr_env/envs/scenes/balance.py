@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -47,6 +48,14 @@ class BalanceScene(Scene):
 
     task = "balance"
     GOAL_KEYS: tuple[str, ...] = ()
+    baseline_options = MappingProxyType(
+        {
+            # A mild shrink and bloom back while the payload moves: (t_start, t_end, α) in
+            # s, s, rad/s.
+            "shrink-bloom": {"schedule": [(2.0, 6.0, 0.1), (10.0, 14.0, -0.1)], "ramp": 1.0},
+            "radius-feedback": {},  # the goal is (target radius, radius − target, ·)
+        }
+    )
 
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         self.reference = SmoothReferenceParams.parse(reference)

@@ -10,7 +10,8 @@ values live in its YAML (``configs/tasks/<task>.yaml``) and nowhere else.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -68,10 +69,18 @@ class Scene:
 
     Subclasses (one per task module) parse their ``reference`` and ``goal`` mappings in
     :meth:`parse` and implement :meth:`new_episode`, :meth:`goal_vector` and
-    :meth:`formation_error`; a task without obstacles keeps the methods below.
+    :meth:`formation_error`; a task without obstacles keeps the methods below. The class
+    attributes say what the rest of the project needs to know of the task.
     """
 
-    task = ""  # the task's name, as registered in rcdpr_env.envs.scenes.SCENES
+    task: ClassVar[str] = ""
+    """The task's name, as registered (:func:`rcdpr_env.envs.scenes.register_task`)."""
+    cost_term: ClassVar[str] = "tension_balance"
+    """The reward term whose unweighted value is the task's cost (curves, benchmarks)."""
+    baseline_options: ClassVar[Mapping[str, Mapping[str, Any]]] = MappingProxyType({})
+    """The baselines that need this task's settings, each with its keyword options
+    (:func:`rcdpr_agents.baselines.make_baseline`): the task runs these besides the
+    baselines that run on every task."""
 
     def __init__(
         self,

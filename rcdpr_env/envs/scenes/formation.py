@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,16 @@ class FormationScene(BalanceScene):
     """``formation``: ``balance``'s trajectory with a schedule of target radii."""
 
     task = "formation"
+    cost_term = "formation"
+    baseline_options = MappingProxyType(
+        {
+            # Eq. (30) with the closed-loop α = k (r − r_target); k = 4 1/s with the default
+            # max_alpha 0.4 rad/s has the highest episode reward of k in {2, 4, 6, 8} and
+            # max_alpha in {0.4, 0.7, 1.0} on the tuning seeds 10000–10009 (docs/learning.md).
+            "shrink-bloom": {"radius_gain": 4.0},
+            "radius-feedback": {},  # balance's goal
+        }
+    )
 
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         super().parse(reference, {})

@@ -20,6 +20,7 @@ the drone radius: the team fits when the third entry is below the second.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import mujoco
@@ -133,6 +134,15 @@ class GapScene(Scene):
     range)."""
 
     task = "gap"
+    baseline_options = MappingProxyType(
+        {
+            # Planned per episode from the window and the reference
+            # (ShrinkBloom.window_schedule): shrink at 0.2 rad/s (faster when time is
+            # short) just enough to pass the window with 6 cm to spare, hold, bloom back by
+            # as much at 0.2 rad/s once the team is clear of it.
+            "shrink-bloom": {"window_alpha": 0.2, "window_margin": 0.06},
+        }
+    )
 
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         check_keys(goal, GOAL_KEYS, "task.goal")

@@ -1,0 +1,71 @@
+"""What a task does to the team beyond its reference: physics randomisation and wind.
+
+At every reset :meth:`Disturbances.physics` draws the episode's physical system from the
+nominal one (``randomize``: payload mass, centre of mass, inertia, cable lengths); the
+controller keeps the nominal payload and learns the true cable lengths (they are
+measured). During the episode :meth:`Disturbances.blow` applies wind: an
+Ornstein-Uhlenbeck force per body (payload and each drone) with stationary standard
+deviation ``wind_force_std`` N and correlation time ``wind_time_constant`` s, integrated
+exactly over each env step (``w ← a w + σ √(1 − a²) ξ``, ``a = exp(−Δt/τ)``), so any
+time constant is stable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from rcdpr_env.config import SystemConfig
+from rcdpr_env.envs.tasks import TaskConfig
+from rcdpr_env.sim.simulator import Simulator
+
+
+class Disturbances:
+    """The task's physics randomisation and wind, for one team."""
+
+    def __init__(self, task: TaskConfig, nominal: SystemConfig, step_dt: float) -> None:
+        self.spreads = dict(task.randomize)
+        self.nominal = nominal
+        self.randomizes = any(self.spreads.values())
+        """Whether every reset draws a new physical system (and so a new simulator)."""
+        self.wind_std = task.wind_force_std
+        self.wind_decay = math.exp(-step_dt / task.wind_time_constant)
+        self.wind = np.zeros((nominal.num_drones + 1, 3))
+        """The current wind force (N) on the payload (row 0) and each drone."""
+
+    def reset(self) -> None:
+        """Calm air."""
+        self.wind = np.zeros_like(self.wind)
+
+    def physics(self, rng: np.random.Generator) -> SystemConfig:
+        """This episode's physical system: the nominal one perturbed by ``randomize``."""
+        r, cfg = self.spreads, self.nominal
+        p = cfg.payload
+        half = np.asarray(p.box_size) / 2
+        payload = replace(
+            p,
+            mass=p.mass * rng.uniform(1 - r.get("payload_mass", 0), 1 + r.get("payload_mass", 0)),
+            com=np.clip(
+                np.asarray(p.com) + rng.uniform(-1, 1, 3) * r.get("payload_com", 0),
+                -0.9 * half,
+                0.9 * half,
+            ),
+            inertia=np.asarray(p.inertia)
+            * rng.uniform(1 - r.get("payload_inertia", 0), 1 + r.get("payload_inertia", 0)),
+        )
+        spread = r.get("cable_length", 0)
+        lengths = np.asarray(cfg.cable_lengths) * rng.uniform(
+            1 - spread, 1 + spread, cfg.num_drones
+        )
+        return replace(cfg, payload=payload, cable_lengths=lengths)
+
+    def blow(self, rng: np.random.Generator, sim: Simulator) -> None:
+        """Advance the wind by one env step and apply it (no draw without wind)."""
+        if self.wind_std == 0.0:
+            return
+        a = self.wind_decay
+        noise = rng.normal(size=self.wind.shape)
+        self.wind = a * self.wind + self.wind_std * math.sqrt(1.0 - a * a) * noise
+        sim.apply_forces(self.wind[0], self.wind[1:])
