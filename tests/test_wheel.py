@@ -47,7 +47,7 @@ def test_wheel_holds_namespaced_packages_and_the_configs(wheel: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     tops = {name.split("/", 1)[0] for name in names if not name.split("/", 1)[0].endswith("-info")}
     assert tops == {"rcdpr_env", "rcdpr_agents", "rcdpr_train"}
-    for config in ("tasks/balance.yaml", "systems/default.yaml", "train/demo.yaml"):
+    for config in ("tasks/balance.yaml", "systems/paper_sim.yaml", "train/demo.yaml"):
         assert f"rcdpr_env/configs/{config}" in names
     assert "rcdpr_env/configs/scenarios/paper_sim1.yaml" in names
 

@@ -272,7 +272,7 @@ def test_the_search_scores_by_its_reward_weights_and_leaves_the_task_reward() ->
     cfg = _tiny("ars.reward_weights.tracking=5.0", "ars.reward_weights.alive=0")
     env = ars.search_env(cfg)
     assert "reward_weights" not in cfg.env
-    task_weights = TransportCore("formation", **cfg.env).weights
+    task_weights = TransportCore("formation", **cfg.env).readout.weights
     weights = np.zeros((2, linear.feature_count(36, 0)))
     job = ars.RolloutJob("formation", dict(cfg.env), cfg.residual, weights, 0, (7,))
     (task,) = ars.run_rollout(job)

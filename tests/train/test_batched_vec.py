@@ -84,8 +84,8 @@ def test_adapter_attribute_access() -> None:
     venv = BatchedVecEnv(CableTransportVectorEnv(K, "balance", num_drones=4))
     assert venv.get_attr("num_agents") == [4, 4]
     assert venv.get_attr("render_mode") == [None, None]
-    venv.set_attr("weights", {"alive": 1.0}, indices=[1])
-    assert venv.get_attr("weights")[1] == {"alive": 1.0}
+    venv.set_attr("previous_action", np.ones((4, 2)), indices=[1])
+    assert venv.get_attr("previous_action")[1].sum() == 8.0
     assert venv.get_images() == [None, None]
     with pytest.raises(AttributeError):
         venv.get_attr("no_such_attribute")

@@ -24,15 +24,16 @@ def test_converted_actions_command_the_rate_interfaces_target(frame: str) -> Non
     for core in (polar, rate):
         core.reset(np.random.default_rng(1))
     for _ in range(50):
-        n = np.asarray(polar.system.cable_dirs) + rng.normal(
-            scale=0.1, size=(8, 3)
-        )  # within the offset's reach
+        rest = np.asarray(polar.system.cable_dirs)
+        n = rest + rng.normal(scale=0.1, size=(8, 3))  # within the offset's reach
         n /= np.linalg.norm(n, axis=1, keepdims=True)
         polar.loop.n_ref = rate.loop.n_ref = n
         actions = rng.uniform(-0.3, 0.3, (8, 2))
         np.testing.assert_allclose(
-            polar.target_rates(polar_rate_actions(polar, actions)),
-            rate.target_rates(actions),
+            polar.actions.target_rates(
+                polar.frame_directions(), polar_rate_actions(polar, actions)
+            ),
+            rate.actions.target_rates(rate.frame_directions(), actions),
             atol=1e-12,
         )
 
