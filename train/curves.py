@@ -75,7 +75,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from rcdpr_env.config import ConfigError
-from rcdpr_env.envs.tasks import make_task_config
+from rcdpr_env.envs.scenes import DEFAULT_TASK, task_names, task_spec
+from rcdpr_env.envs.tasks import make_task_config, task_system
 from rcdpr_train.plots import DPI, _colors
 
 __all__ = [
@@ -101,7 +102,6 @@ __all__ = [
 LABEL_FROM = ("task", "config_name")
 GRID_POINTS = 200
 FINAL_FRACTION = 0.1
-DEFAULT_NUM_DRONES = 8  # configs/systems/default.yaml
 
 
 @dataclass(frozen=True)
@@ -116,13 +116,14 @@ class TaskCost:
     log_key: str | None = None
 
 
-_TENSION = TaskCost("tension_balance", 1.0, "tension_balance_cost_mean", "tension-balance cost")
 COSTS: dict[str, TaskCost] = {
-    "balance": _TENSION,
-    "gap": _TENSION,
+    "tension_balance": TaskCost(
+        "tension_balance", 1.0, "tension_balance_cost_mean", "tension-balance cost"
+    ),
     "formation": TaskCost("formation", 0.1, "formation_err_mean", "formation error [m]"),
 }
-"""The task cost each task's curves show."""
+"""How a task cost is read, by the reward term it is (a task's scene names its term:
+:attr:`rcdpr_env.envs.scenes.Scene.cost_term`)."""
 
 EPISODE_REWARD = TaskCost("", 1.0, "episode_reward_mean", "episode reward", "rollout/ep_rew_mean")
 """``--metric reward``: the episode reward (the training log's, as stable-baselines3's
@@ -135,7 +136,7 @@ def metric_spec(task: str, metric: str) -> TaskCost:
     """What ``metric`` (one of :data:`METRICS`) reads for ``task``."""
     if metric not in METRICS:
         raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
-    return COSTS[task] if metric == "cost" else EPISODE_REWARD
+    return COSTS[task_spec(task).scene.cost_term] if metric == "cost" else EPISODE_REWARD
 
 
 @dataclass
@@ -214,7 +215,7 @@ def run_label(path: Path, train: Mapping[str, Any], label_from: str) -> str:
     """A run's group label (see the module docstring)."""
     if label_from == "task":
         parts = (
-            train.get("task", "balance"),
+            train.get("task", DEFAULT_TASK),
             train.get("algo", "ppo"),
             train.get("mode", "single"),
         )
@@ -286,13 +287,8 @@ def _logged_env(train: Mapping[str, Any], env: Mapping[str, Any]) -> dict[str, A
 
 
 def _num_drones(task: str, env: Mapping[str, Any]) -> int:
-    if env.get("num_drones") is not None:
-        return int(env["num_drones"])
-    try:
-        n = make_task_config(task, env).num_drones
-    except ConfigError:
-        n = None
-    return int(n) if n is not None else DEFAULT_NUM_DRONES
+    """The team size of a run's env (its system's, where the env does not set one)."""
+    return task_system(make_task_config(task, env)).num_drones
 
 
 def _learned_key(policies: Mapping[str, Any], algo: str) -> str | None:
@@ -311,9 +307,12 @@ def load_run(path: str | Path, label_from: str = "task", metric: str = "cost") -
     train = raw.get("train", raw)
     if not isinstance(train, Mapping):
         raise ValueError(f"{path / 'config.yaml'}: no train: mapping")
-    task = str(train.get("task", "balance"))
-    if task not in COSTS:
-        raise ValueError(f"{path}: task {task!r} has no learning-curve cost ({sorted(COSTS)})")
+    task = str(train.get("task", DEFAULT_TASK))
+    if task not in task_names():
+        raise ValueError(f"{path}: unknown task {task!r} (tasks: {task_names()})")
+    if task_spec(task).scene.cost_term not in COSTS:
+        term = task_spec(task).scene.cost_term
+        raise ValueError(f"{path}: task {task!r}'s cost term {term!r} has no reading ({COSTS})")
     mode = str(train.get("mode", "single"))
     algo = str(train.get("algo", "ppo"))
     env = dict(train.get("env") or {})

@@ -34,8 +34,8 @@ from rcdpr_agents.baselines import BASELINES, ShrinkBloom, baselines_for, make_b
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.spaces import has_display
 from rcdpr_env.envs.scenes import formation_radius
+from rcdpr_env.envs.spaces import has_display
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_env.sim.loop import TickOutput

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rcdpr_env.core.geometry import E3, Array, cross, skew
+from rcdpr_env.core.geometry import Array, cross, skew
 
 
 @dataclass(frozen=True)
@@ -38,20 +38,3 @@ def payload_terms(
     bias = np.concatenate([m * cross(omega, cross(omega, c)), cross(omega, H @ omega)])
     g_L = np.array([0.0, 0.0, -m * gravity, -m * c[1] * gravity, m * c[0] * gravity, 0.0])
     return B, bias, g_L
-
-
-def payload_acceleration(
-    body: RigidBodyParams, rotation: Array, omega: Array, wrench: Array, gravity: float
-) -> Array:
-    """Forward dynamics: ``ẍ = B_L⁻¹ (w − C_L ẋ + g_L)`` for a wrench ``w`` about O_L."""
-    B, bias, g_L = payload_terms(body, rotation, omega, gravity)
-    return np.asarray(np.linalg.solve(B, wrench - bias + g_L), dtype=np.float64)
-
-
-def quadrotor_acceleration(
-    mass: Array, thrust: Array, drone_rotation: Array, tension: Array, n: Array, gravity: float
-) -> Array:
-    """``ä_i = −g e3 + (τ_i R_Qi e3 − t_i n_i) / m_i`` (eq. 20 with z up), batched over drones."""
-    thrust_dir = drone_rotation[:, :, 2]
-    force = thrust[:, None] * thrust_dir - tension[:, None] * n
-    return np.asarray(-gravity * E3 + force / np.asarray(mass)[..., None], dtype=np.float64)

@@ -147,14 +147,6 @@ def rotation_from_rpy(rpy: Array) -> Array:
     )
 
 
-def rpy_from_rotation(R: Array) -> Array:
-    """Roll-pitch-yaw angles of ``R = Rz Ry Rx`` (pitch in [-π/2, π/2])."""
-    pitch = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
-    roll = np.arctan2(R[2, 1], R[2, 2])
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
-
-
 def tangent_basis(n: Array) -> tuple[Array, Array]:
     """Orthonormal basis ``(u, v)`` of the plane ⊥ each unit ``n`` (shape ``(..., 3)``).
 

@@ -100,54 +100,6 @@ def null_space_jacobian(n: Array, b: Array) -> Array:
     return (np.eye(N.shape[0]) - N @ N.T) @ attachment_jacobian(b)
 
 
-@dataclass(frozen=True)
-class AnchorDecomposition:
-    """Anchor velocity and acceleration split on R(N) and K(N) (Proposition 1)."""
-
-    velocity_range: Array
-    velocity_null: Array
-    acceleration_range: Array
-    acceleration_null: Array
-
-
-def proposition1(
-    n: Array,
-    n_dot: Array,
-    n_ddot: Array,
-    b: Array,
-    lengths: Array,
-    twist: Array,
-    accel: Array,
-    xi_dot: Array,
-    chi_dot: Array,
-) -> AnchorDecomposition:
-    """Eqs. (8)–(11) with the centripetal term ``c_i = ω × (ω × b_i)`` restored.
-
-    Returns stacked 3m-vectors. Written with the paper's matrices on purpose: it is
-    an independent route to the anchor motion, used as a test oracle.
-    """
-    N = block_diagonal(n)
-    N_dot = block_diagonal(n_dot)
-    N_ddot = block_diagonal(n_ddot)
-    J_xi = attachment_jacobian(b)
-    J_R = N.T @ J_xi
-    J_K = null_space_jacobian(n, b)
-    omega = twist[3:]
-    c = cross(np.broadcast_to(omega, b.shape), cross(np.broadcast_to(omega, b.shape), b))
-    c = c.reshape(-1)
-    apparent = N @ N_dot.T @ (xi_dot.reshape(-1) - chi_dot.reshape(-1))
-    P_range = N @ N.T
-    return AnchorDecomposition(
-        velocity_range=N @ J_R @ twist,
-        velocity_null=N_dot @ lengths + J_K @ twist,
-        acceleration_range=N @ J_R @ accel + apparent + P_range @ c,
-        acceleration_null=N_ddot @ lengths
-        + J_K @ accel
-        - apparent
-        + (np.eye(len(c)) - P_range) @ c,
-    )
-
-
 def integrate_directions(n: Array, omega_n: Array, dt: float) -> Array:
     """Rotate each n_i by ``exp([ω_ni]× dt)``: exact for constant ω_n, stays on the sphere.
 

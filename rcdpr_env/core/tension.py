@@ -77,20 +77,6 @@ def pseudo_inverse_tensions(A: Array, f: Array) -> Array:
     return np.linalg.pinv(A) @ f
 
 
-def null_space_basis(A: Array) -> Array:
-    """Orthonormal Q (m×(m−rank)) whose columns span the null space of A (eq. 26)."""
-    _, s, Vt = np.linalg.svd(A)
-    rank = int(np.sum(s > RANK_TOL * max(s.max(initial=0.0), 1e-300)))
-    return Vt[rank:].T
-
-
-def unbounded_tensions(A: Array, f: Array, t_mid: Array) -> Array:
-    """Eq. (26) with the λ that minimises ½‖t − t_m‖², ignoring the bounds."""
-    t0 = pseudo_inverse_tensions(A, f)
-    Q = null_space_basis(A)
-    return t0 + Q @ (Q.T @ (t_mid - t0))
-
-
 def wrench_rank(A: Array) -> int:
     """Numerical rank of the wrench map, relative tolerance :data:`RANK_TOL`."""
     s = np.linalg.svd(A, compute_uv=False)

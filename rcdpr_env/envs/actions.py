@@ -21,6 +21,7 @@ from collections import deque
 import numpy as np
 
 from rcdpr_env.core.geometry import Array, cross, tangent_basis
+from rcdpr_env.core.internal_motion import rates_to_omega
 from rcdpr_env.envs.spaces import ACTION_DIM, agent_name, real_actions
 from rcdpr_env.envs.tasks import ACTION_MODES, TaskConfig
 
@@ -88,11 +89,9 @@ class ActionInterface:
             )
         if task.action_mode == "offset":
             return self._offset_rates(n, actions)
-        u, v = tangent_basis(n)
         if task.action_mode == "polar_rate":
-            return self._polar_rate_rates(n, u, v, actions)
-        tangent = actions[:, :1] * u + actions[:, 1:] * v
-        return task.max_rate * cross(n, tangent)
+            return self._polar_rate_rates(n, actions)
+        return task.max_rate * rates_to_omega(n, actions)
 
     def _offset_rates(self, n: Array, actions: Array) -> Array:
         """Offset mode: ω turning each cable towards its target direction (action frame).
@@ -119,7 +118,7 @@ class ActionInterface:
         norm = np.linalg.norm(omega, axis=1, keepdims=True)
         return omega * np.minimum(1.0, self.task.max_rate / np.maximum(norm, 1e-12))
 
-    def _polar_rate_rates(self, n: Array, u: Array, v: Array, actions: Array) -> Array:
+    def _polar_rate_rates(self, n: Array, actions: Array) -> Array:
         """Polar-rate mode: ω tilting each cable at ``max_rate · a_i1`` rad/s of polar
         angle (along v, as the rate mode does) while steering its azimuth towards the
         rest azimuth moved by ``max_offset · a_i0`` of arc (at the rest polar angle).
@@ -130,6 +129,7 @@ class ActionInterface:
         and the rest azimuth: eq. (29) from the rest formation of every reset.
         """
         task = self.task
+        u, v = tangent_basis(n)
         sin_polar = np.sqrt(n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1])
         target = self.rest_azimuth + task.max_offset * actions[:, 0] / np.maximum(
             np.sin(self.rest_polar), 0.1

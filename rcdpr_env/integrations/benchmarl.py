@@ -32,11 +32,12 @@ from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
 import rcdpr_env
 from rcdpr_env import MAX_EPISODE_STEPS
+from rcdpr_env.envs.scenes import task_names
 
 
 class CableTransportTaskClass(PettingZooClass):
-    """One cable-transport task (``self.name``: ``BALANCE``, ``FORMATION`` or ``GAP``);
-    the spec handling (observation, state, info and action groups) is PettingZoo's."""
+    """One cable-transport task (``self.name``: the task's name in capitals); the spec
+    handling (observation, state, info and action groups) is PettingZoo's."""
 
     def get_env_fun(
         self, num_envs: int, continuous_actions: bool, seed: int | None, device: Any
@@ -72,12 +73,8 @@ class CableTransportTaskClass(PettingZooClass):
         return "rcdpr_env"
 
 
-class CableTransportTask(Task):
-    """The tasks of ``rcdpr_env``; ``get_task(config={...})`` passes env keywords."""
-
-    BALANCE = None
-    FORMATION = None
-    GAP = None
+class _CableTransportTasks(Task):
+    """The members' behaviour; :data:`CableTransportTask` adds one member per task."""
 
     @staticmethod
     def associated_class() -> type[CableTransportTaskClass]:
@@ -87,3 +84,13 @@ class CableTransportTask(Task):
         """The task with env keywords ``config`` (the task's defaults when None: there
         is no BenchMARL YAML for these tasks)."""
         return self.associated_class()(name=self.name, config=dict(config or {}))
+
+
+CableTransportTask = _CableTransportTasks(
+    "CableTransportTask",
+    {name.upper(): None for name in task_names()},
+    module=__name__,
+)
+"""The tasks of ``rcdpr_env`` as a BenchMARL ``Task`` enum, one member per registered task
+(:func:`rcdpr_env.envs.scenes.task_names`, read when this module is imported);
+``get_task(config={...})`` passes env keywords."""

@@ -15,7 +15,7 @@ from benchmarl.algorithms import MappoConfig
 from benchmarl.experiment import Experiment, ExperimentConfig
 from benchmarl.models.mlp import MlpConfig
 
-from rcdpr_env.envs.tasks import TASKS
+from rcdpr_env.envs.scenes import task_names
 from rcdpr_env.integrations.benchmarl import CableTransportTask
 
 FRAMES = 200  # env steps in the iteration
@@ -59,6 +59,6 @@ def test_benchmarl_mappo_runs_an_iteration(tmp_path: Path) -> None:
 
 
 def test_tasks_are_the_envs_tasks() -> None:
-    assert tuple(t.name.lower() for t in CableTransportTask) == TASKS
+    assert tuple(t.name.lower() for t in CableTransportTask) == task_names()
     with pytest.raises(ValueError, match="continuous actions only"):
         CableTransportTask.GAP.get_task().get_env_fun(1, False, 0, "cpu")

@@ -27,7 +27,7 @@ from rcdpr_env.core.control import (
     pose_error,
     task_space_wrench,
 )
-from rcdpr_env.core.dynamics import RigidBodyParams, payload_acceleration, quadrotor_acceleration
+from rcdpr_env.core.dynamics import RigidBodyParams
 from rcdpr_env.core.geometry import rotation_from_rpy
 from tests.core.core_testlib import (
     GRAVITY,
@@ -41,6 +41,7 @@ from tests.core.core_testlib import (
     up_directions,
     vectors,
 )
+from tests.core.oracles import payload_acceleration, quadrotor_acceleration
 
 E3 = np.array([0.0, 0.0, 1.0])
 BIG = 1e9  # "no saturation" limits

@@ -17,9 +17,10 @@ from rcdpr_env.core.control import (
     near_hover_attitude,
     task_space_wrench,
 )
-from rcdpr_env.core.dynamics import RigidBodyParams, payload_acceleration, quadrotor_acceleration
+from rcdpr_env.core.dynamics import RigidBodyParams
 from rcdpr_env.core.geometry import normalize, quat_to_rotation, rotation_from_rpy
 from rcdpr_env.sim.loop import drone_attitude_for_force
+from tests.core.oracles import payload_acceleration, quadrotor_acceleration
 
 G = 9.81
 

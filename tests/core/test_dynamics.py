@@ -20,9 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from rcdpr_env.core.dynamics import (
     RigidBodyParams,
-    payload_acceleration,
     payload_terms,
-    quadrotor_acceleration,
 )
 from tests.core.core_testlib import (
     GRAVITY,
@@ -38,6 +36,7 @@ from tests.core.core_testlib import (
     up_directions,
     vectors,
 )
+from tests.core.oracles import payload_acceleration, quadrotor_acceleration
 
 RTOL = 1e-9
 

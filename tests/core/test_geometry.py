@@ -24,7 +24,6 @@ from rcdpr_env.core.geometry import (
     rotation_error,
     rotation_from_rpy,
     rotation_to_quat,
-    rpy_from_rotation,
     segment_distances,
     skew,
     tangent_basis,
@@ -239,20 +238,6 @@ def test_rotation_from_rpy_matches_scipy_zyx(rpy):
     r, p, y = rpy
     ref = Rotation.from_euler("ZYX", [y, p, r]).as_matrix()
     np.testing.assert_allclose(rotation_from_rpy(np.array(rpy)), ref, atol=TOL)
-
-
-@HYP
-@given(rpy=rpy_angles)
-def test_rpy_from_rotation_inverts(rpy):
-    """rpy_from_rotation recovers (φ, θ, ψ) from scipy's matrix (angles compared on the
-    circle) for |θ| ≤ 1.5; its output reproduces the matrix."""
-    r, p, y = rpy
-    R = Rotation.from_euler("ZYX", [y, p, r]).as_matrix()
-    out = rpy_from_rotation(R)
-    diff = (out - np.array(rpy) + np.pi) % (2 * np.pi) - np.pi
-    # Near gimbal lock (|θ| = 1.5, cos θ ≈ 0.07) the angles lose ~1/cos θ in accuracy.
-    np.testing.assert_allclose(diff, 0.0, atol=1e-10)
-    np.testing.assert_allclose(Rotation.from_euler("ZYX", out[::-1]).as_matrix(), R, atol=TOL)
 
 
 # ------------------------------------------------------------------ tangent basis

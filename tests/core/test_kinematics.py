@@ -24,7 +24,6 @@ from rcdpr_env.core.kinematics import (
     cable_directions,
     integrate_directions,
     null_space_jacobian,
-    proposition1,
     wrench_matrix,
 )
 from tests.core.core_testlib import (
@@ -39,6 +38,7 @@ from tests.core.core_testlib import (
     up_directions,
     vectors,
 )
+from tests.core.oracles import proposition1
 
 ATOL = 1e-11
 

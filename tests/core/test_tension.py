@@ -30,9 +30,7 @@ from rcdpr_env.core.tension import (
     DualNewtonTensionSolver,
     OsqpTensionSolver,
     make_tension_solver,
-    null_space_basis,
     pseudo_inverse_tensions,
-    unbounded_tensions,
     wrench_rank,
 )
 from tests.core.core_testlib import (
@@ -49,6 +47,7 @@ from tests.core.core_testlib import (
     tension_problems,
     wrench_map,
 )
+from tests.core.oracles import null_space_basis, unbounded_tensions
 
 SOLVERS = [OsqpTensionSolver, DualNewtonTensionSolver]
 RESIDUAL_TOL = 1e-7
