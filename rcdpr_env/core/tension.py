@@ -117,6 +117,10 @@ class BoundedProblem:
         self.t_mid = np.full(num_cables, 0.5 * (self.t_min + self.t_max))
         self.relax_weight = float(relax_weight)
         self.bound_tol = bound_tol * self.t_max
+        self._init_solver()
+
+    def _init_solver(self) -> None:
+        """A concrete solver's own state, set up once the bounds are (none here)."""
 
     def _check(self, A: Array, f: Array) -> None:
         if A.shape != (self.n, self.m) or f.shape != (self.n,):
@@ -194,15 +198,7 @@ class OsqpTensionSolver(BoundedProblem):
         "adaptive_rho_interval": 25,
     }
 
-    def __init__(
-        self,
-        num_cables: int,
-        num_task_dofs: int,
-        t_min: float,
-        t_max: float,
-        relax_weight: float = 1e4,
-    ) -> None:
-        super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+    def _init_solver(self) -> None:
         # Last (x, y) of each workspace: what a rebuilt copy warm-starts from.
         self._last: dict[str, tuple[Array, Array]] = {}
         self._setup_workspaces()
@@ -426,15 +422,7 @@ class DualNewtonTensionSolver(BoundedProblem):
     """Exact, fast solver: :func:`dual_newton` warm-started from the previous multipliers,
     and :func:`box_qp` warm-started from the previous solution for the relaxed problem."""
 
-    def __init__(
-        self,
-        num_cables: int,
-        num_task_dofs: int,
-        t_min: float,
-        t_max: float,
-        relax_weight: float = 1e4,
-    ) -> None:
-        super().__init__(num_cables, num_task_dofs, t_min, t_max, relax_weight)
+    def _init_solver(self) -> None:
         self._lam = np.zeros(self.n)
         self._t_relaxed = self.t_mid.copy()
 

@@ -24,7 +24,7 @@ from rcdpr_env.envs.disturbances import Disturbances
 from rcdpr_env.envs.observations import observation_size
 from rcdpr_env.envs.readout import Readout
 from rcdpr_env.envs.rewards import TERMS
-from rcdpr_env.envs.scenes import formation_radius, make_scene
+from rcdpr_env.envs.scenes import formation_radius, task_spec
 from rcdpr_env.envs.spaces import ACTION_DIM
 from rcdpr_env.envs.tasks import make_task_config, task_system
 from rcdpr_env.sim.loop import ClosedLoop
@@ -61,8 +61,7 @@ class TransportCore:
         start = np.asarray(sys_cfg.initial_position)
         rest_dirs = np.asarray(sys_cfg.cable_dirs, dtype=float)
         rest_anchor = attach + np.asarray(sys_cfg.cable_lengths)[:, None] * rest_dirs
-        self.scene = make_scene(
-            self.task.name,
+        self.scene = task_spec(self.task.name).scene(
             self.task.reference,
             self.task.goal,
             start,

@@ -10,10 +10,10 @@ from numpy.typing import NDArray
 
 from rcdpr_env.envs.card import fill_card
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.observations import observation_structure
 from rcdpr_env.envs.spaces import (
     ACTION_DIM,
     RENDER_MODES,
+    CoreFace,
     check_render_mode,
     check_seed,
     real_actions,
@@ -21,7 +21,7 @@ from rcdpr_env.envs.spaces import (
 )
 
 
-class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
+class CableTransportEnv(CoreFace, gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
     r"""## Description
 
     A team of ``m`` quadrotors (8 by default) carries a rigid box payload on ``m``
@@ -272,23 +272,6 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
         self.action_space = action_space  # type: ignore[assignment]
         self.observation_space = observation_space  # type: ignore[assignment]
 
-    # ------------------------------------------------------------------ handles
-    @property
-    def model(self) -> Any:
-        """The MuJoCo ``MjModel`` of the current episode."""
-        return self.core.model
-
-    @property
-    def data(self) -> Any:
-        """The MuJoCo ``MjData`` of the current episode."""
-        return self.core.data
-
-    @property
-    def observation_structure(self) -> dict[str, int]:
-        """Parts of one drone's row of the observation, name -> size, in order (the flat
-        observation is the m rows, drone 0 first), as Gymnasium v5's MuJoCo envs give it."""
-        return observation_structure(self.core.task.neighbours)
-
     @property
     def dt(self) -> float:
         """Duration of one env step (s)."""
@@ -318,14 +301,6 @@ class CableTransportEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]])
         if self.render_mode == "human":
             self.core.render()
         return out.observations.reshape(-1).copy(), out.reward, out.terminated, False, out.info
-
-    def render(self) -> NDArray[np.uint8] | None:
-        """An ``(H, W, 3)`` uint8 frame (``rgb_array``), a viewer sync (``human``) or None."""
-        return self.core.render()
-
-    def close(self) -> None:
-        """Release rendering resources (safe to call twice)."""
-        self.core.close()
 
 
 if CableTransportEnv.__doc__:  # None under python -OO

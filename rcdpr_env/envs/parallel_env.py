@@ -12,10 +12,11 @@ from pettingzoo import ParallelEnv
 
 from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
+from rcdpr_env.envs.observations import OBS_LIMIT
 from rcdpr_env.envs.spaces import (
     ACTION_DIM,
     RENDER_MODES,
+    CoreFace,
     agent_name,
     agent_spaces,
     check_render_mode,
@@ -29,7 +30,7 @@ Observation = NDArray[np.float32]
 Action = NDArray[np.float32]
 
 
-class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
+class CableTransportParallelEnv(CoreFace, ParallelEnv[AgentID, Observation, Action]):
     r"""## Description
 
     The multi-agent face of the cable transport environment: one agent per drone,
@@ -172,25 +173,9 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         """``Box(-1, 1, (2,), float32)`` (the same object on every call)."""
         return self._act_boxes[agent]
 
-    @property
-    def observation_structure(self) -> dict[str, int]:
-        """Parts of each agent's observation, name -> size, in order (Gymnasium v5 style)."""
-        return observation_structure(self.core.task.neighbours)
-
     def state(self) -> NDArray[np.float32]:
         """The global observation: every agent's latest row concatenated, drone 0 first."""
         return self.core.last_obs.reshape(-1).astype(np.float32, copy=True)
-
-    # ------------------------------------------------------------------ handles
-    @property
-    def model(self) -> Any:
-        """The MuJoCo ``MjModel`` of the current episode."""
-        return self.core.model
-
-    @property
-    def data(self) -> Any:
-        """The MuJoCo ``MjData`` of the current episode."""
-        return self.core.data
 
     # ------------------------------------------------------------------ API
     def reset(
@@ -249,14 +234,6 @@ class CableTransportParallelEnv(ParallelEnv[AgentID, Observation, Action]):
         if self.render_mode == "human":
             self.core.render()
         return observations, rewards, terminations, truncations, infos
-
-    def render(self) -> NDArray[np.uint8] | None:
-        """An ``(H, W, 3)`` uint8 frame (``rgb_array``), a viewer sync (``human``) or None."""
-        return self.core.render()
-
-    def close(self) -> None:
-        """Release rendering resources (safe to call twice)."""
-        self.core.close()
 
     # ------------------------------------------------------------------ helpers
     def _observations(self, obs: NDArray[np.float32]) -> dict[AgentID, Observation]:

@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import os
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import NDArray
 
 from rcdpr_env.core.geometry import Array
-from rcdpr_env.envs.observations import OBS_LIMIT
+from rcdpr_env.envs.observations import OBS_LIMIT, observation_structure
+
+if TYPE_CHECKING:
+    from rcdpr_env.envs.core import TransportCore
 
 ACTION_DIM = 2
 """Entries of one drone's action: the two rates of its cable in the tangent plane."""
@@ -88,3 +92,34 @@ def team_spaces(num_agents: int, obs_dim: int) -> tuple[spaces.Box, spaces.Box]:
     action = spaces.Box(-1.0, 1.0, (ACTION_DIM * num_agents,), np.float32)
     observation = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (num_agents * obs_dim,), np.float32)
     return action, observation
+
+
+class CoreFace:
+    """What the Gymnasium and PettingZoo faces expose of their one transport core
+    (``self.core``): the MuJoCo handles, the observation's structure, render and close."""
+
+    core: TransportCore
+
+    @property
+    def model(self) -> Any:
+        """The MuJoCo ``MjModel`` of the current episode."""
+        return self.core.model
+
+    @property
+    def data(self) -> Any:
+        """The MuJoCo ``MjData`` of the current episode."""
+        return self.core.data
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Parts of one drone's observation row, name -> size, in order (a flat team
+        observation is the m rows, drone 0 first), as Gymnasium v5's MuJoCo envs give it."""
+        return observation_structure(self.core.task.neighbours)
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """An ``(H, W, 3)`` uint8 frame (``rgb_array``), a viewer sync (``human``) or None."""
+        return self.core.render()
+
+    def close(self) -> None:
+        """Release rendering resources (safe to call twice)."""
+        self.core.close()

@@ -15,13 +15,10 @@ cost and the settings the baselines need for it), a YAML file with its settings 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from rcdpr_env.config import config_dir
-from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import Scene, formation_radius
 from rcdpr_env.envs.scenes.formation import FormationScene
@@ -75,18 +72,6 @@ def task_spec(name: object) -> TaskSpec:
     return spec
 
 
-def make_scene(
-    task: str,
-    reference: Mapping[str, Any],
-    goal: Mapping[str, Any],
-    start: Array,
-    rest_radius: float,
-    drone_radius: float,
-) -> Scene:
-    """The scene of ``task``, its settings parsed and checked."""
-    return task_spec(task).scene(reference, goal, start, rest_radius, drone_radius)
-
-
 for _scene in (BalanceScene, FormationScene, GapScene):
     register_task(_scene)
 
@@ -101,7 +86,6 @@ __all__ = [
     "Scene",
     "TaskSpec",
     "formation_radius",
-    "make_scene",
     "register_task",
     "task_names",
     "task_spec",
