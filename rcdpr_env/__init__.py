@@ -14,10 +14,18 @@ environment classes are imported only when an env is made)::
 In a process that has not imported ``rcdpr_env`` (a remote worker, a CLI given an env
 id), the module-qualified id ``"rcdpr_env:rcdpr_env/CableTransport-v0"`` imports it
 first: Gymnasium 1.x has no plugin entry points that would register it unasked.
+
+Rendering headless: MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is first
+imported, and its default (GLFW) needs a display. Imported before MuJoCo on a Linux
+machine with no display and ``MUJOCO_GL`` unset, this package sets ``MUJOCO_GL=egl``, so
+``render_mode="rgb_array"`` works headless; otherwise the renderer refuses with one clear
+error instead of letting GLFW abort the process (:mod:`rcdpr_env.sim.render`).
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import TYPE_CHECKING, Any
 
 import gymnasium
@@ -28,6 +36,14 @@ if TYPE_CHECKING:
     from rcdpr_env.envs.parallel_env import CableTransportParallelEnv
 
 __version__ = "0.1.0"
+
+if (
+    sys.platform.startswith("linux")
+    and "MUJOCO_GL" not in os.environ
+    and "mujoco" not in sys.modules
+    and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+):
+    os.environ["MUJOCO_GL"] = "egl"  # GLFW, the default, cannot open a context here
 
 ENV_ID = "rcdpr_env/CableTransport-v0"
 MAX_EPISODE_STEPS = 400  # 20 s at 20 Hz

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import mujoco
@@ -18,10 +20,27 @@ def tension_colours(tensions: Array, t_min: float, t_max: float) -> Array:
     return rgba
 
 
+def check_gl_backend() -> None:
+    """Raise one clear error where MuJoCo's OpenGL backend cannot open a context: GLFW
+    (MuJoCo's default) on Linux without a display, where creating a renderer fails with
+    a ``FatalError`` and a second try aborts the process."""
+    from mujoco.rendering.classic import gl_context
+
+    backend = getattr(gl_context.GLContext, "__module__", "")
+    no_display = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if sys.platform.startswith("linux") and backend.startswith("mujoco.glfw") and no_display:
+        raise RuntimeError(
+            "rendering needs a display or a headless OpenGL backend: MuJoCo was imported "
+            "with MUJOCO_GL unset (GLFW) and there is no DISPLAY; set MUJOCO_GL=egl (or "
+            "osmesa) before importing mujoco, or import rcdpr_env first"
+        )
+
+
 class FrameRenderer:
     """Renders RGB frames from the model's ``track`` camera."""
 
     def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480) -> None:
+        check_gl_backend()
         self.model = model
         self.renderer = mujoco.Renderer(model, height=height, width=width)
         self.camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "track")
@@ -53,5 +72,5 @@ def write_video(frames: list[Array], path: Path, fps: float) -> Path:
         path, fps=fps, codec="libx264", quality=7, macro_block_size=8
     ) as writer:
         for frame in frames:
-            writer.append_data(frame)  # type: ignore[attr-defined]
+            writer.append_data(frame)
     return path
