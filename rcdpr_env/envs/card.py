@@ -1,7 +1,9 @@
 """The env card's tables, built from the code that defines what they describe.
 
-The observation layout (:data:`~rcdpr_env.envs.observations.OBSERVATION_FIELDS`), the
-reward terms (:data:`~rcdpr_env.envs.rewards.TERMS`) and the termination reasons
+The registered tasks (:func:`~rcdpr_env.envs.scenes.task_names`, each scene's
+``summary``), the observation layout
+(:data:`~rcdpr_env.envs.observations.OBSERVATION_FIELDS`), the reward terms
+(:data:`~rcdpr_env.envs.rewards.TERMS`) and the termination reasons
 (:data:`~rcdpr_env.envs.terminations.TERMINATION_REASONS`), each with the description
 kept beside its definition, become the tables of ``CableTransportEnv``'s docstring
 (:func:`fill_card` replaces the ``{observation_table}``-style markers), so the card
@@ -14,6 +16,7 @@ from collections.abc import Sequence
 
 from rcdpr_env.envs.observations import OBSERVATION_DOCS, OBSERVATION_FIELDS
 from rcdpr_env.envs.rewards import TERM_DOCS, TERMS
+from rcdpr_env.envs.scenes import task_names, task_spec
 from rcdpr_env.envs.terminations import REASON_DOCS, TERMINATION_REASONS
 
 INDENT = "    "
@@ -29,6 +32,21 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 
     rule = f"{INDENT}|" + "|".join("-" * (width + 2) for width in widths) + "|"
     return "\n".join([line(header), rule, *(line(row) for row in rows)])
+
+
+def task_list() -> str:
+    """One bullet per registered task: its name and its scene's summary, wrapped."""
+    lines = []
+    for name in task_names():
+        words = f"* ``{name}``: {task_spec(name).scene.summary}".split()
+        line = INDENT
+        for word in words:
+            if len(line) + len(word) + 1 > 88 and line.strip():
+                lines.append(line.rstrip())
+                line = INDENT + "  "
+            line += word + " "
+        lines.append(line.rstrip())
+    return "\n".join(lines)
 
 
 def observation_table() -> str:
@@ -56,6 +74,7 @@ def termination_table() -> str:
 def fill_card(doc: str) -> str:
     """``doc`` with its table markers replaced by the tables."""
     for marker, table in (
+        ("{task_list}", task_list()),
         ("{observation_table}", observation_table()),
         ("{reward_table}", reward_table()),
         ("{termination_table}", termination_table()),

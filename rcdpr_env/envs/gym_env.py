@@ -37,18 +37,10 @@ class CableTransportEnv(CoreFace, gymnasium.Env[NDArray[np.float32], NDArray[np.
     chooses, one 2-D rate per cable.
 
     One env step is ``control_ticks_per_step`` control ticks (5 × 10 ms = 0.05 s,
-    20 Hz). The tasks (``configs/tasks/*.yaml``):
+    20 Hz). The tasks (registered in :mod:`rcdpr_env.envs.scenes`, settings in
+    ``configs/tasks/*.yaml``):
 
-    * ``balance``: follow a random smooth 6-DoF payload trajectory (new amplitudes,
-      periods and phases every episode) while keeping the cable tensions near the
-      middle of their range.
-    * ``formation``: follow a gentle trajectory and reach a commanded formation radius
-      (mean horizontal drone distance from the payload) that jumps every 5 s.
-    * ``gap``: carry the payload along +x through a window narrower than the resting
-      formation; the team must shrink to pass (paper, Remark 4). Touching a wall ends
-      the episode. Every episode draws the window (position, lateral centre, half
-      width) and the path (peak speed, flight-height change, sideways shift to the
-      window's centre line before it and a drift after it).
+    {task_list}
 
     This class is a thin face over :class:`rcdpr_env.envs.core.TransportCore`; the
     PettingZoo face :class:`rcdpr_env.envs.parallel_env.CableTransportParallelEnv`
@@ -197,7 +189,7 @@ class CableTransportEnv(CoreFace, gymnasium.Env[NDArray[np.float32], NDArray[np.
     gymnasium.make("rcdpr_env/CableTransport-v0", task="balance", render_mode=None, **overrides)
     ```
 
-    * ``task``: ``"balance"``, ``"formation"`` or ``"gap"``.
+    * ``task``: a registered task (the list above; ``"balance"`` when None).
     * ``render_mode``: ``None``, ``"rgb_array"`` (640 × 480 frames from the tracking
       camera, cables coloured by tension; headless with ``MUJOCO_GL=egl``) or
       ``"human"`` (MuJoCo's passive viewer, synced at every step).

@@ -19,6 +19,7 @@ from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 from ray.tune.registry import register_env
 
 import rcdpr_env
+from rcdpr_env.envs.scenes import DEFAULT_TASK
 
 ENV_NAME = "rcdpr_env/CableTransport-multiagent"
 
@@ -60,7 +61,7 @@ def make_env(config: dict[str, Any]) -> ParallelPettingZooEnv:
     """The creator :func:`register` registers: ``config`` holds ``task``, optionally
     ``with_state``, and the env's keywords."""
     settings = dict(config)
-    task = settings.pop("task", "balance")
+    task = settings.pop("task", DEFAULT_TASK)
     with_state = bool(settings.pop("with_state", False))
     env = rcdpr_env.parallel_env(task, **settings)
     return ParallelPettingZooEnv(WithState(env) if with_state else env)

@@ -47,6 +47,10 @@ class BalanceScene(Scene):
     """``balance``: the smooth trajectory; the resting radius is the target."""
 
     task = "balance"
+    summary = (
+        "follow a random smooth 6-DoF payload trajectory (new amplitudes, periods and "
+        "phases every episode) while keeping the cable tensions near the middle of their range."
+    )
     GOAL_KEYS: tuple[str, ...] = ()
     baseline_options = MappingProxyType(
         {

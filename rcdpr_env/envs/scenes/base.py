@@ -75,6 +75,8 @@ class Scene:
 
     task: ClassVar[str] = ""
     """The task's name, as registered (:func:`rcdpr_env.envs.scenes.register_task`)."""
+    summary: ClassVar[str] = ""
+    """One or two sentences for the env card's list of tasks."""
     cost_term: ClassVar[str] = "tension_balance"
     """The reward term whose unweighted value is the task's cost (curves, benchmarks)."""
     baseline_options: ClassVar[Mapping[str, Mapping[str, Any]]] = MappingProxyType({})

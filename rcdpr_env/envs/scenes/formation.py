@@ -50,6 +50,10 @@ class FormationScene(BalanceScene):
     """``formation``: ``balance``'s trajectory with a schedule of target radii."""
 
     task = "formation"
+    summary = (
+        "follow a gentle trajectory and reach a commanded formation radius (mean horizontal "
+        "drone distance from the payload) that jumps every 5 s."
+    )
     cost_term = "formation"
     baseline_options = MappingProxyType(
         {

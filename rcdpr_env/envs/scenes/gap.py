@@ -134,6 +134,13 @@ class GapScene(Scene):
     range)."""
 
     task = "gap"
+    summary = (
+        "carry the payload along +x through a window narrower than the resting formation; "
+        "the team must shrink to pass (paper, Remark 4). Touching a wall ends the episode. "
+        "Every episode draws the window (position, lateral centre, half width) and the path "
+        "(peak speed, flight-height change, sideways shift to the window's centre line "
+        "before it and a drift after it)."
+    )
     baseline_options = MappingProxyType(
         {
             # Planned per episode from the window and the reference
