@@ -194,7 +194,7 @@ def test_every_card_table_row_has_its_description_beside_the_code() -> None:
     assert set(REASON_DOCS) == set(CORE_REASONS)
     assert set(OBSERVATION_DOCS) == {name for name, _ in OBSERVATION_FIELDS} | {"neighbours"}
     with pytest.raises(ValueError, match=re.escape("no {reward_table} marker")):
-        fill_card("    {observation_table}\n")
+        fill_card("    {task_list}\n    {observation_table}\n")
 
 
 def test_env_card_tables_list_every_reason_and_term_in_code_order() -> None:
