@@ -3,7 +3,7 @@
 Method (per env step, privileged state from the :class:`TransportCore`):
 
 1. **Predict the cable directions** a horizon ``h`` ahead for a candidate action a.
-   The env turns a into a target rate T (action frame, :meth:`TransportCore.target_rates`)
+   The env turns a into a target rate T (action frame, :meth:`ActionInterface.target_rates`)
    that its critically damped filter (natural frequency w = 1/τ) follows from its
    current state ``(r0, ṙ0)``; the rate's integral over h is, in closed form,
    ``φ = T (h − I − wJ) + r0 (I + wJ) + ṙ0 J`` with ``I = (1 − e^{−wh})/w``,

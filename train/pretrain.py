@@ -137,7 +137,7 @@ class _Labeller:
 def offset_coordinates(core: TransportCore, max_offset: float) -> np.ndarray:
     """The offset action ``(m, 2)`` that targets each cable's current reference direction.
 
-    The inverse of the offset interface's target (see ``TransportCore._offset_rates``):
+    The inverse of the offset interface's target (see ``ActionInterface.offset_rates``):
     polar angle and azimuth arc from the rest direction, in the action frame, divided by
     ``max_offset`` and clipped to [−1, 1]. ``core`` may run either interface.
     """
@@ -174,7 +174,7 @@ def polar_rate_actions(core: TransportCore, rate_actions: np.ndarray) -> np.ndar
 
     The polar channel is the rate interface's v channel already; the azimuth speed
     ``max_rate · a_0`` along u becomes the azimuth offset whose error, times
-    ``offset_gain · sin θ``, gives that speed (``TransportCore._polar_rate_rates``).
+    ``offset_gain · sin θ``, gives that speed (``ActionInterface._polar_rate_rates``).
     Exact while that offset is within ±``max_offset`` (clipped beyond) and the cable is
     off the vertical; ``core`` may run either interface.
     """

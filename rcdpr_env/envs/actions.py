@@ -7,7 +7,7 @@ frame's z axis (azimuth), v_i tilts it away from that axis (elevation); near the
 axis u falls back to the frame's y axis projected on the tangent plane. In the ``rate``
 mode the target is ``ω_i = max_rate · n_i × (a_i0 u_i + a_i1 v_i)`` in the action frame;
 ``offset`` and ``polar_rate`` read the action as a target deviation from the rest
-direction (:meth:`ActionInterface._offset_rates`, :meth:`ActionInterface._polar_rate_rates`).
+direction (:meth:`ActionInterface.offset_rates`, :meth:`ActionInterface._polar_rate_rates`).
 Every target is ⊥ n_i: an internal motion, in K(N).
 
 With the compiled readout the modes run as one call
@@ -88,12 +88,12 @@ class ActionInterface:
                 task.max_rate,
             )
         if task.action_mode == "offset":
-            return self._offset_rates(n, actions)
+            return self.offset_rates(n, actions)
         if task.action_mode == "polar_rate":
             return self._polar_rate_rates(n, actions)
         return task.max_rate * rates_to_omega(n, actions)
 
-    def _offset_rates(self, n: Array, actions: Array) -> Array:
+    def offset_rates(self, n: Array, actions: Array) -> Array:
         """Offset mode: ω turning each cable towards its target direction (action frame).
 
         The target is the rest direction with its polar angle from the frame's z axis

@@ -1,6 +1,6 @@
 """The Python around an env step's ticks, compiled: actions to target rates, and the readout.
 
-:func:`target_rates` is :meth:`TransportCore.target_rates` (every action mode) for the
+:func:`target_rates` is :meth:`ActionInterface.target_rates` (every action mode) for the
 step's start. At its end, :func:`step_readout` computes from the step's last tick what
 :meth:`TransportCore.finish_step` needs beyond the scene's own quantities (goal vector,
 formation error, walls): the payload errors and drone distances (``StepMeasures``), the
@@ -70,8 +70,8 @@ def target_rates(
     :data:`rcdpr_env.envs.tasks.ACTION_MODES`: the rate interface
     (``max_rate · n × (a_0 u + a_1 v)`` with
     :func:`rcdpr_env.core.geometry.tangent_basis`), the offset interface
-    (``TransportCore._offset_rates``) or the polar-rate one
-    (``TransportCore._polar_rate_rates``)."""
+    (``ActionInterface.offset_rates``) or the polar-rate one
+    (``ActionInterface._polar_rate_rates``)."""
     m = n.shape[0]
     out = np.empty((m, 3))
     e3 = np.array([0.0, 0.0, 1.0])

@@ -163,6 +163,14 @@ class TaskConfig:
                 )
             spreads[key] = spread
         store(self, "randomize", spreads)
+        measured = task_spec(self.name).scene.measured_randomize
+        for key, spread in spreads.items():
+            if measured is not None and spread > measured.get(key, 0.0):
+                raise ConfigError(
+                    f"task.randomize.{key}",
+                    f"must be in [0, {measured.get(key, 0.0):g}] on {self.name!r}: its baselines, "
+                    f"oracle and shipped policy were measured up to there, got {spread:g}",
+                )
 
     def weight(self, term: str) -> float:
         """Weight of a reward term (0 when the task leaves it out)."""
@@ -189,12 +197,23 @@ def _read_task_yaml(path: Any) -> dict[str, Any]:
 
 def default_task_dict(task: str) -> dict[str, Any]:
     """The raw settings of ``task``: ``configs/tasks/defaults.yaml`` with the task's own
-    YAML merged in (its ``system_overrides`` added to the shared ones)."""
+    YAML merged in (its ``system_overrides`` added to the shared ones). A task YAML with
+    ``extends: OTHER`` starts from OTHER's settings instead (a variation of a task)."""
+    return _task_settings(task, ())
+
+
+def _task_settings(task: str, seen: tuple[str, ...]) -> dict[str, Any]:
     own = _read_task_yaml(task_spec(task).config)
-    shared = _read_task_yaml(config_dir() / "tasks" / "defaults.yaml")
-    merged = _merge(shared, own)
+    base = own.pop("extends", None)
+    if base is None:
+        parent = _read_task_yaml(config_dir() / "tasks" / "defaults.yaml")
+    elif base in (*seen, task):
+        raise ConfigError("task.extends", f"{task!r} extends itself through {[*seen, base]}")
+    else:
+        parent = _task_settings(task_spec(base).scene.task, (*seen, task))
+    merged = _merge(parent, own)
     merged["system_overrides"] = [
-        *_override_list(shared.get("system_overrides"), "task.system_overrides"),
+        *_override_list(parent.get("system_overrides"), "task.system_overrides"),
         *_override_list(own.get("system_overrides"), "task.system_overrides"),
     ]
     return merged

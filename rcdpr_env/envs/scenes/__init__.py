@@ -6,6 +6,8 @@
   radius that jumps every few seconds.
 * :mod:`~rcdpr_env.envs.scenes.gap` — carry the payload through a window narrower than
   the resting formation, drawn per episode.
+* :mod:`~rcdpr_env.envs.scenes.unknown_load` — ``balance`` with a payload the controller
+  does not know, drawn per episode.
 
 A task is a module with a :class:`Scene` subclass (its reference, goal, obstacles, task
 cost and the settings the baselines need for it), a YAML file with its settings (over
@@ -23,6 +25,7 @@ from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import Scene, formation_radius
 from rcdpr_env.envs.scenes.formation import FormationScene
 from rcdpr_env.envs.scenes.gap import GAP_LOOKAHEAD, WALL_NAMES, GapPath, GapScene
+from rcdpr_env.envs.scenes.unknown_load import UnknownLoadScene
 from rcdpr_env.validation import ConfigError
 
 
@@ -72,7 +75,7 @@ def task_spec(name: object) -> TaskSpec:
     return spec
 
 
-for _scene in (BalanceScene, FormationScene, GapScene):
+for _scene in (BalanceScene, FormationScene, GapScene, UnknownLoadScene):
     register_task(_scene)
 
 __all__ = [
@@ -85,6 +88,7 @@ __all__ = [
     "GapScene",
     "Scene",
     "TaskSpec",
+    "UnknownLoadScene",
     "formation_radius",
     "register_task",
     "task_names",
