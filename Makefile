@@ -93,7 +93,7 @@ format: install
 	$(PY) -m ruff check --fix .
 
 demo: install
-	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m rcdpr_train.demo --out $(RESULTS)
+	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m rcdpr_train.apps.demo --out $(RESULTS)
 
 bench: install
 	@set -e; for f in benchmarks/*.py; do \

@@ -196,7 +196,8 @@ class LearnedPolicy:
     ``(m, obs_dim)``.
 
     ``task`` and ``env_overrides`` are its training configuration (``None`` and ``{}``
-    when unknown, e.g. a bare ``.zip``); evaluation runs it there (:mod:`rcdpr_train.evaluate`).
+    when unknown, e.g. a bare ``.zip``); evaluation runs it there
+    (:mod:`rcdpr_train.report.evaluate`).
     """
 
     def __init__(

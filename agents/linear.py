@@ -1,5 +1,5 @@
 """A linear policy shared by the drones, ``a_i = clip(W φ(o_i), -1, 1)``: what ``algo: ars``
-(augmented random search, :mod:`rcdpr_train.ars`) trains.
+(augmented random search, :mod:`rcdpr_train.engines.ars`) trains.
 
 ``φ(o) = o`` by default. With ``harmonics = H > 0`` the features are ``o`` followed by
 ``1, cos θ_i, …, cos Hθ_i, sin θ_i, …, sin Hθ_i``, ``θ_i`` the azimuth of the drone's own

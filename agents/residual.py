@@ -12,7 +12,7 @@ Only laws that read the drone's own observation qualify (and trained policies sh
 the drones, ``mode: shared``), so the residual policy stays decentralised: each drone acts
 on its own observation, as the shipped policies do. The
 same :func:`residual_actions` is applied while training (``train.residual``,
-:mod:`rcdpr_train.vec`) and when acting (:class:`~rcdpr_agents.learned.LearnedPolicy`).
+:mod:`rcdpr_train.engines.vec`) and when acting (:class:`~rcdpr_agents.learned.LearnedPolicy`).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ one process:
 - ``python step``: one env whose step runs in Python around the compiled controller
   (``compiled_ticks`` and ``compiled_readout`` off: the env step before the compiled step);
 - ``compiled``: one env, the default compiled step;
-- ``batched``: 8 envs in the batched vector env (:class:`rcdpr_train.vec.BatchedVecEnv`),
+- ``batched``: 8 envs in the batched vector env (:class:`rcdpr_train.engines.vec.BatchedVecEnv`),
   whose cores step on every CPU;
 - HalfCheetah-v5 with 1 and 8 envs (DummyVecEnv): a reference, not a target (it steps
   5 ``mj_step`` of a 9-DoF model, ours 50 of a 62-DoF model).
@@ -33,7 +33,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 import rcdpr_env
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
-from rcdpr_train.vec import BatchedVecEnv
+from rcdpr_train.engines.vec import BatchedVecEnv
 
 STEPS = 4096
 SETTINGS: dict[str, Any] = {

@@ -47,8 +47,8 @@ def main() -> None:
     except ImportError:
         print("needs Ray RLlib: run it with .venv-rllib/bin/python (make install-rllib)")
         return
-    from rcdpr_train import ppo, rllib
     from rcdpr_train.config import load_train_config
+    from rcdpr_train.engines import ppo, rllib
 
     total = UPDATES * ENV_STEPS_PER_UPDATE * DRONES
     common = [f"total_timesteps={total}", "eval_episodes=0", f"checkpoint_every={total}"]

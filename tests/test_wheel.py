@@ -47,6 +47,10 @@ def test_wheel_holds_namespaced_packages_and_the_configs(wheel: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     tops = {name.split("/", 1)[0] for name in names if not name.split("/", 1)[0].endswith("-info")}
     assert tops == {"rcdpr_env", "rcdpr_agents", "rcdpr_train"}
+    # every module of the checkout's packages, subpackages included (pyproject lists them)
+    for folder, package in (("train", "rcdpr_train"), ("agents", "rcdpr_agents")):
+        for module in (REPO / folder).rglob("*.py"):
+            assert f"{package}/{module.relative_to(REPO / folder).as_posix()}" in names, module
     for config in ("tasks/balance.yaml", "systems/default.yaml", "train/demo.yaml"):
         assert f"rcdpr_env/configs/{config}" in names
     assert "rcdpr_env/configs/scenarios/paper_sim1.yaml" in names
@@ -94,7 +98,8 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
     result = _run([str(python), "-c", code], work, MUJOCO_GL="egl")
     assert result.stdout.split("\n")[:2] == ["no top-level agents", "(288,) True"]
     bin_dir = env_dir / "bin"
-    assert "usage: rcdpr-train" in _run([str(bin_dir / "rcdpr-train"), "--help"], work).stdout
+    for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-curves", "rcdpr-teleop"):
+        assert f"usage: {script}" in _run([str(bin_dir / script), "--help"], work).stdout
     _run(
         [str(bin_dir / "rcdpr-reproduce"), "paper_sim1", "--duration", "2", "--out", "out"],
         work,

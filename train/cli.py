@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcdpr_env.config import ConfigError
-from rcdpr_train.interrupt import stop_on_signals
+from rcdpr_train.engines.interrupt import stop_on_signals
 
 if TYPE_CHECKING:
     from rcdpr_train.config import TrainConfig
@@ -59,7 +59,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
     if args.video:
         # Headless by default; must be set before MuJoCo is first imported.
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from rcdpr_train.reproduce import reproduce
+    from rcdpr_train.apps.reproduce import reproduce
 
     try:
         check_writable(args.out, "--out")
@@ -98,7 +98,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
 def _train_rllib(cfg: TrainConfig, run_dir: Path, resuming: bool, address: str | None) -> bool:
     """The RLlib engine (``engine: rllib``), which needs Ray in this venv."""
     try:
-        from rcdpr_train import rllib
+        from rcdpr_train.engines import rllib
     except ImportError as err:
         raise ValueError(
             f"engine: rllib needs Ray RLlib ({err}); `make install-rllib` sets up .venv-rllib"
@@ -163,7 +163,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     from rcdpr_train.checkpoints import CheckpointError
 
     try:
-        from rcdpr_train.ppo import load_run_config
+        from rcdpr_train.engines.ppo import load_run_config
 
         if args.resume is not None:
             if args.override:
@@ -181,10 +181,10 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
             if not (run_dir / "config.yaml").exists():  # else train() names the run it holds
                 check_writable(run_dir, "--run-dir")
-        if cfg.engine == "rllib":  # it stops on SIGINT its own way (rcdpr_train.rllib)
+        if cfg.engine == "rllib":  # it stops on SIGINT its own way (rcdpr_train.engines.rllib)
             done = _train_rllib(cfg, run_dir, args.resume is not None, args.address)
         else:
-            from rcdpr_train.ppo import resume, train
+            from rcdpr_train.engines.ppo import resume, train
 
             progress = not args.no_progress
             with stop_on_signals():
@@ -231,7 +231,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:
         from rcdpr_train.config import MAX_SEED, nested_overrides
-        from rcdpr_train.evaluate import run_evaluation
+        from rcdpr_train.report.evaluate import run_evaluation
 
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")

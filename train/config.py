@@ -80,7 +80,7 @@ ARS_KEYS = {
     "harmonics",
     "reward_weights",
 }
-"""Settings of augmented random search (``ars:``, :mod:`rcdpr_train.ars`)."""
+"""Settings of augmented random search (``ars:``, :mod:`rcdpr_train.engines.ars`)."""
 
 ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS, "ars": ARS_KEYS}
 """The algorithm of a run (``algo:``) and the keys of its section: stable-baselines3's
@@ -225,7 +225,7 @@ class TrainConfig:
     init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
     lr_schedule: str = "constant"  # constant | linear (to 0 at total_timesteps), LR_SCHEDULES
     residual: str | None = None  # learn a correction to this feedback law (RESIDUAL_LAWS)
-    engine: str = "sb3"  # sb3 | rllib (rcdpr_train.rllib)
+    engine: str = "sb3"  # sb3 | rllib (rcdpr_train.engines.rllib)
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
     def __post_init__(self) -> None:
@@ -271,7 +271,7 @@ class TrainConfig:
 
     def _check_algorithm(self) -> None:
         """``algo``, the mapping sections, the algorithm settings and the warm start."""
-        from rcdpr_train.pretrain import check_labeller, check_pretrain
+        from rcdpr_train.engines.pretrain import check_labeller, check_pretrain
 
         choice(self.algo, tuple(ALGOS), "train.algo")
         choice(self.lr_schedule, LR_SCHEDULES, "train.lr_schedule")
@@ -326,7 +326,7 @@ class TrainConfig:
         for path, (ok, wanted) in needs.items():
             if not ok:
                 raise ConfigError(path, f"must be {wanted} with algo: ars")
-        from rcdpr_train.ars import DEFAULT_ARS
+        from rcdpr_train.engines.ars import DEFAULT_ARS
 
         directions = self.ars.get("directions", DEFAULT_ARS["directions"])
         top = self.ars.get("top_directions", DEFAULT_ARS["top_directions"])

@@ -1,4 +1,4 @@
-# balance_mappo on RLlib (engine: rllib, rcdpr_train.rllib): multi-agent PPO with a
+# balance_mappo on RLlib (engine: rllib, rcdpr_train.engines.rllib): multi-agent PPO with a
 # centralised critic on the global state and one policy shared by the drones, the same PPO
 # settings; 4 envs on 2 Ray env runners. Rewards are not normalised (RLlib has no running
 # return normalisation), and there is no evaluation during training: evaluate the run with

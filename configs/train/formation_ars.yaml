@@ -1,4 +1,4 @@
-# formation, augmented random search (ARS, train/ars.py) of a linear correction W o_i added
+# formation, augmented random search (ARS, train/engines/ars.py) of a linear correction W o_i added
 # to the decentralised radius-feedback law, W shared by the 8 drones, in the polar-rate
 # interface (the azimuth channel is a bounded offset, so a bias does not integrate). Each
 # iteration scores 8 directions both ways on 4 whole deterministic episodes and steps along

@@ -1,4 +1,4 @@
-# formation, augmented random search (train/ars.py) of a linear correction W o_i on the
+# formation, augmented random search (train/engines/ars.py) of a linear correction W o_i on the
 # radius-feedback law (polar-rate interface), from policies/formation_ars_radius
 # (policies/formation_ars's W with more radius feedback, by hand), with a search objective
 # that prices what the task's reward barely sees: ars.reward_weights scores the

@@ -1,4 +1,4 @@
-# formation, augmented random search (train/ars.py) of a linear correction W o_i added to
+# formation, augmented random search (train/engines/ars.py) of a linear correction W o_i added to
 # MAPPO's actor (policies/formation_mappo, residual: a trained run folder), W shared by
 # the drones, in MAPPO's offset interface. The search starts at
 # policies/formation_mappo_radius: W's only nonzero weight is the radius feedback

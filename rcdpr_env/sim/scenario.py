@@ -122,7 +122,7 @@ def run_scenario(
 
 def tick_timeseries(ticks: Sequence[TickOutput], cfg: SystemConfig) -> dict[str, Array]:
     """The ticks as the arrays of `timeseries.npz` (time, poses, tensions, the system's
-    constants), the layout the paper's plots read (`rcdpr_train.plots`)."""
+    constants), the layout the paper's plots read (`rcdpr_train.report.plots`)."""
 
     def stack(get: Callable[[TickOutput], Any]) -> Array:
         return np.array([get(o) for o in ticks])

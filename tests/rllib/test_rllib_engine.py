@@ -187,7 +187,7 @@ def test_a_corrupt_checkpoint_index_is_a_one_line_error(trained: Path, tmp_path:
 def test_a_ctrl_c_in_the_loop_sets_the_stop_flag_and_a_second_interrupts() -> None:
     """The loop reads a flag between iterations (a KeyboardInterrupt inside RLlib's
     ``train()`` can be lost); the handler before it comes back afterwards."""
-    from rcdpr_train.rllib import _stop_on_sigint
+    from rcdpr_train.engines.rllib import _stop_on_sigint
 
     before = signal.getsignal(signal.SIGINT)
     with _stop_on_sigint() as stop:

@@ -10,8 +10,8 @@ from stable_baselines3 import SAC
 
 from rcdpr_env.config import ConfigError
 from rcdpr_train.config import load_train_config
-from rcdpr_train.ppo import resume, train
-from rcdpr_train.vec import make_vec_env
+from rcdpr_train.engines.ppo import resume, train
+from rcdpr_train.engines.vec import make_vec_env
 
 SAC_TINY = {
     "task": "balance",

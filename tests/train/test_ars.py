@@ -18,11 +18,11 @@ from rcdpr_agents.linear import LinearModel
 from rcdpr_agents.residual import residual_actions, residual_law
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.validation import ConfigError
-from rcdpr_train import ars
 from rcdpr_train.config import TrainConfig, load_train_config
-from rcdpr_train.curves import load_run
-from rcdpr_train.interrupt import stop_on_signals
-from rcdpr_train.ppo import resume, train
+from rcdpr_train.engines import ars
+from rcdpr_train.engines.interrupt import stop_on_signals
+from rcdpr_train.engines.ppo import resume, train
+from rcdpr_train.report.curves import load_run
 
 # ---------------------------------------------------------------- the update
 
@@ -203,7 +203,7 @@ def test_a_signal_during_an_iterations_rollouts_stops_the_run_at_the_last_whole_
     tiny_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """SIGTERM as the second iteration's first job starts (a stop request,
-    rcdpr_train.interrupt): the job runs, the run then drops that iteration, saves the
+    rcdpr_train.engines.interrupt): the job runs, the run then drops that iteration, saves the
     first one's checkpoint and reports itself unfinished; resuming ends where a straight
     run does, bit for bit."""
     real = ars.run_rollout

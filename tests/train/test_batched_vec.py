@@ -12,7 +12,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 import rcdpr_env
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from rcdpr_train.config import TrainConfig
-from rcdpr_train.vec import AgentsAsEnvs, BatchedVecEnv, StackedAgentsEnv, make_vec_env
+from rcdpr_train.engines.vec import AgentsAsEnvs, BatchedVecEnv, StackedAgentsEnv, make_vec_env
 
 K = 2
 STEPS = 10  # per episode: the runs below cross two resets

@@ -1,4 +1,5 @@
-"""Tests for rcdpr_train.curves (``rcdpr-curves``) on synthetic run folders; nothing is trained.
+"""Tests for rcdpr_train.report.curves (``rcdpr-curves``) on synthetic run folders; nothing
+is trained.
 
 The runs are written with known numbers: three seeds of a tension-balance cost linear in
 env steps, ``c_s(x) = C0[s] + K x``, so that linear interpolation is exact and the mean
@@ -18,7 +19,7 @@ import pytest
 import yaml
 
 from rcdpr_env.envs.tasks import make_task_config
-from rcdpr_train.curves import (
+from rcdpr_train.report.curves import (
     aggregate,
     final_results,
     find_runs,

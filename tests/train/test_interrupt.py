@@ -1,4 +1,5 @@
-"""Stop requests (rcdpr_train.interrupt): a signal sets a flag, even during compiled code."""
+"""Stop requests (rcdpr_train.engines.interrupt): a signal sets a flag, even during compiled
+code."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import numba
 import numpy as np
 import pytest
 
-from rcdpr_train.interrupt import is_interrupt, stop_on_signals, stop_requested
+from rcdpr_train.engines.interrupt import is_interrupt, stop_on_signals, stop_requested
 
 
 @numba.njit

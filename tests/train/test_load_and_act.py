@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rcdpr_agents.learned import LearnedPolicy
-from rcdpr_train.evaluate import evaluate
+from rcdpr_train.report.evaluate import evaluate
 from tests.train.train_cli_testlib import REPO, Run, run_in_repo
 
 EXAMPLE = REPO / "examples" / "load_and_act.py"

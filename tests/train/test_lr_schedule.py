@@ -12,10 +12,10 @@ import pytest
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-import rcdpr_train.ppo as ppo_module
+import rcdpr_train.engines.ppo as ppo_module
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_train.config import load_train_config
-from rcdpr_train.ppo import resume, train
+from rcdpr_train.engines.ppo import resume, train
 from tests.train.train_cli_testlib import TINY_SHARED_CONFIG
 
 LR = 1e-3

@@ -16,8 +16,8 @@ from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError
 from rcdpr_agents.mappo import CentralisedCriticPolicy, own_and_state
 from rcdpr_env.config import ConfigError
 from rcdpr_train.config import load_train_config
-from rcdpr_train.ppo import resume, train
-from rcdpr_train.vec import make_vec_env
+from rcdpr_train.engines.ppo import resume, train
+from rcdpr_train.engines.vec import make_vec_env
 
 M, OBS_DIM = 8, 36  # the balance task's drones and per-drone observation size
 WIDE = OBS_DIM + M * OBS_DIM  # [own | state]

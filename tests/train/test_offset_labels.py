@@ -13,7 +13,7 @@ import pytest
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.terminations import termination_reason
-from rcdpr_train.pretrain import collect, offset_coordinates, offset_lead_steps
+from rcdpr_train.engines.pretrain import collect, offset_coordinates, offset_lead_steps
 
 
 @pytest.mark.parametrize("task", ["balance", "gap"])

@@ -1,4 +1,4 @@
-"""Tests for rcdpr_train.plots.
+"""Tests for rcdpr_train.report.plots.
 
 The figures are checked as files (existence, PNG signature, non-trivial size), not pixel by
 pixel; quat_to_rpy is checked against scipy's intrinsic ZYX Euler angles, which for
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rcdpr_train.plots import (
+from rcdpr_train.report.plots import (
     EPISODE_KEYS,
     PAPER_KEYS,
     plot_episode,
@@ -217,7 +217,7 @@ def test_quat_to_rpy_rejects_bad_shape() -> None:
 
 
 def test_rotation_error_matches_scipy_rotvec() -> None:
-    from rcdpr_train.plots import _rotation_error
+    from rcdpr_train.report.plots import _rotation_error
 
     rng = np.random.default_rng(7)
     q, q_ref = rng.standard_normal((500, 4)), rng.standard_normal((500, 4))

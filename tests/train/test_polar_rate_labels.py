@@ -13,7 +13,7 @@ from rcdpr_agents.base import run_episode
 from rcdpr_agents.baselines import make_baseline
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_train.pretrain import collect, polar_rate_actions
+from rcdpr_train.engines.pretrain import collect, polar_rate_actions
 
 
 @pytest.mark.parametrize("frame", ["world", "payload"])

@@ -9,8 +9,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from rcdpr_env.config import ConfigError
-from rcdpr_train.pretrain import check_pretrain, collect, warm_start
-from rcdpr_train.vec import AgentsAsEnvs, StackedAgentsEnv
+from rcdpr_train.engines.pretrain import check_pretrain, collect, warm_start
+from rcdpr_train.engines.vec import AgentsAsEnvs, StackedAgentsEnv
 
 
 def test_unknown_or_incomplete_pretrain_spec_names_the_field() -> None:

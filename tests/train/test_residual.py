@@ -16,7 +16,7 @@ from rcdpr_agents.residual import RESIDUAL_LAWS, residual_actions, residual_law
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import load_train_config, resolve_path
-from rcdpr_train.vec import LawResidual, make_vec_env
+from rcdpr_train.engines.vec import LawResidual, make_vec_env
 
 
 class _ConstantModel:
@@ -140,7 +140,7 @@ def test_a_fresh_residual_model_starts_at_the_law() -> None:
     """The action layer starts at zero, so the first deterministic action is the law's."""
     from stable_baselines3 import PPO
 
-    from rcdpr_train.ppo import _zero_correction
+    from rcdpr_train.engines.ppo import _zero_correction
 
     cfg = load_train_config(resolve_path("formation_residual"), _TINY)
     venv = make_vec_env(cfg)
@@ -155,7 +155,7 @@ def test_a_fresh_residual_model_starts_at_the_law() -> None:
 def test_a_trained_residual_run_folder_acts_as_law_plus_its_model(tmp_path: Path) -> None:
     """A tiny residual run: its folder loads as a residual policy, whose actions are the
     law's (RadiusFeedback itself) plus the saved model's own, clipped."""
-    from rcdpr_train.ppo import train
+    from rcdpr_train.engines.ppo import train
 
     cfg = load_train_config(resolve_path("formation_residual"), _TINY)
     assert train(cfg, tmp_path / "run", progress_bar=False)

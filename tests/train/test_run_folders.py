@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import pytest
 import yaml
 
-import rcdpr_train.evaluate as evaluate_module
+import rcdpr_train.report.evaluate as evaluate_module
 from rcdpr_train.checkpoints import remove_stale_temporaries
 from rcdpr_train.config import load_train_config
 from tests.train.train_cli_testlib import (

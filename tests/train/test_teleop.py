@@ -1,5 +1,5 @@
 """Teleoperation without a window: the keyboard pilot, live policy switches, episodes that
-start over, the recording and its replay (:mod:`rcdpr_train.teleop`)."""
+start over, the recording and its replay (:mod:`rcdpr_train.apps.teleop`)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rcdpr_train.plots import plot_paper_figures
-from rcdpr_train.teleop import (
+from rcdpr_train.apps.teleop import (
     KEY_BACKSPACE,
     KEY_DOWN,
     KEY_EQUAL,
@@ -27,6 +26,7 @@ from rcdpr_train.teleop import (
     replay,
     tension_bar,
 )
+from rcdpr_train.report.plots import plot_paper_figures
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -199,7 +199,7 @@ def test_tension_bar_and_bad_settings() -> None:
 def test_without_a_display_the_cli_says_so(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     done = subprocess.run(
-        [sys.executable, "-m", "rcdpr_train.teleop", "--duration", "1"],
+        [sys.executable, "-m", "rcdpr_train.apps.teleop", "--duration", "1"],
         env=env, capture_output=True, text=True, timeout=120, check=False,
     )  # fmt: skip
     assert done.returncode == 2 and "no display" in done.stderr

@@ -83,7 +83,7 @@ def focus_viewer(display: str, timeout: float = 60.0) -> None:
 def teleop(display: str, *args: str) -> subprocess.Popen[str]:
     env = {**os.environ, "DISPLAY": display, "MUJOCO_GL": "glfw"}
     return subprocess.Popen(
-        [sys.executable, "-m", "rcdpr_train.teleop", *args],
+        [sys.executable, "-m", "rcdpr_train.apps.teleop", *args],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -135,7 +135,7 @@ def test_fly_switch_policy_see_the_hud_record_and_replay(display: str, tmp_path:
 
     replayed = tmp_path / "replayed"
     done = subprocess.run(
-        [sys.executable, "-m", "rcdpr_train.teleop", "--replay", str(out / "session.json"),
+        [sys.executable, "-m", "rcdpr_train.apps.teleop", "--replay", str(out / "session.json"),
          "--record", str(replayed)],
         capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip

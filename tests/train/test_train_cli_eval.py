@@ -16,9 +16,9 @@ import yaml
 
 from rcdpr_agents.baselines import BASELINES
 from rcdpr_agents.learned import ALGORITHMS, LearnedPolicy, PolicyLoadError
-from rcdpr_train import evaluate as evaluate_module
 from rcdpr_train.cli import eval_main
-from rcdpr_train.evaluate import config_differences, merge_overrides, overrides_note
+from rcdpr_train.report import evaluate as evaluate_module
+from rcdpr_train.report.evaluate import config_differences, merge_overrides, overrides_note
 from tests.train.train_cli_testlib import (
     REPO,
     TIMEOUT_S,

@@ -17,7 +17,6 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.rewards import terms_from_info
-from rcdpr_train.callbacks import EpisodeInfoLogger
 from rcdpr_train.checkpoints import (
     KEEP_CHECKPOINTS,
     CheckpointError,
@@ -34,7 +33,8 @@ from rcdpr_train.config import (
     resolve_path,
     train_config_from_dict,
 )
-from rcdpr_train.vec import AgentsAsEnvs, StackedAgentsEnv, make_vec_env
+from rcdpr_train.engines.callbacks import EpisodeInfoLogger
+from rcdpr_train.engines.vec import AgentsAsEnvs, StackedAgentsEnv, make_vec_env
 
 
 def _umask() -> int:

@@ -14,7 +14,7 @@ from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_train.checkpoints import save_checkpoint
-from rcdpr_train.interrupt import stop_requested
+from rcdpr_train.engines.interrupt import stop_requested
 
 
 class EpisodeInfoLogger(BaseCallback):
@@ -51,7 +51,7 @@ class EpisodeInfoLogger(BaseCallback):
 
 class StopOnRequest(BaseCallback):
     """Ends ``learn`` at the next env step once a signal asked for a stop
-    (:mod:`rcdpr_train.interrupt`): SB3 stops when a callback's step returns False."""
+    (:mod:`rcdpr_train.engines.interrupt`): SB3 stops when a callback's step returns False."""
 
     def _on_step(self) -> bool:
         return not stop_requested()

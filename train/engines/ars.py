@@ -59,7 +59,7 @@ from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import TrainConfig
-from rcdpr_train.interrupt import ignore_signals, is_interrupt, stop_requested
+from rcdpr_train.engines.interrupt import ignore_signals, is_interrupt, stop_requested
 
 DEFAULT_ARS: dict[str, Any] = {
     "directions": 8,
@@ -338,8 +338,8 @@ def _loop(search: Search) -> bool:
     """Iterate to ``total_timesteps``; False if interrupted. Checkpoints and evaluations
     when their counts are crossed, the final policy (``model.npz``) either way."""
     from rcdpr_train.checkpoints import atomic_write, save_checkpoint
-    from rcdpr_train.evaluate import evaluation_during_training
-    from rcdpr_train.ppo import training_logger
+    from rcdpr_train.engines.ppo import training_logger
+    from rcdpr_train.report.evaluate import evaluation_during_training
 
     cfg, run_dir = search.cfg, search.run_dir
     evaluate = evaluation_during_training(cfg, run_dir, None) if cfg.eval_episodes > 0 else None
@@ -414,7 +414,8 @@ def initial_weights(cfg: TrainConfig, obs_dim: int, harmonics: int) -> NDArray[n
 def start(cfg: TrainConfig, run_dir: Path) -> bool:
     """Train ``cfg`` from ``W = 0`` (the residual law's actions, or eq. (29)'s without one)
     or from ``init_from``'s weights in ``run_dir``, writing or rewriting its config;
-    :func:`rcdpr_train.ppo.train` and ``resume`` (of a run with no checkpoint yet) call it."""
+    :func:`rcdpr_train.engines.ppo.train` and ``resume`` (of a run with no checkpoint yet)
+    call it."""
     from rcdpr_train.checkpoints import atomic_write_text
 
     obs_dim = _core(cfg.task, dict(cfg.env)).obs_dim
@@ -431,7 +432,7 @@ def start(cfg: TrainConfig, run_dir: Path) -> bool:
 
 def resume(cfg: TrainConfig, run_dir: Path) -> bool:
     """Continue the ARS run ``cfg`` in ``run_dir`` from its latest checkpoint up to its
-    ``total_timesteps`` (:func:`rcdpr_train.ppo.resume` calls it once there is one)."""
+    ``total_timesteps`` (:func:`rcdpr_train.engines.ppo.resume` calls it once there is one)."""
     from rcdpr_train.checkpoints import CheckpointError, latest_checkpoint
 
     path, _, step = latest_checkpoint(run_dir, ".npz")

@@ -54,7 +54,7 @@ from rcdpr_train.checkpoints import (
     remove_stale_temporaries,
 )
 from rcdpr_train.config import TrainConfig
-from rcdpr_train.ppo import DEFAULT_PPO, load_run_config
+from rcdpr_train.engines.ppo import DEFAULT_PPO, load_run_config
 
 
 class EpisodeTerms(RLlibCallback):

@@ -1,6 +1,6 @@
 """PPO or SAC (stable-baselines3) on the transport task: one policy, or one shared by drones.
 
-(``algo: ars``, random search of a linear policy, is :mod:`rcdpr_train.ars`; ``train`` and
+(``algo: ars``, random search of a linear policy, is :mod:`rcdpr_train.engines.ars`; ``train`` and
 ``resume`` hand such runs to it.)
 
 ``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``; ``mappo``,
@@ -10,7 +10,7 @@ the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
 optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
 run refills it). ``init_from`` fine-tunes: a new run (its own step count, settings and
 reward normalisation) that starts from another run's weights. A stop request (Ctrl-C or
-SIGTERM under :func:`rcdpr_train.interrupt.stop_on_signals`, or a KeyboardInterrupt)
+SIGTERM under :func:`rcdpr_train.engines.interrupt.stop_on_signals`, or a KeyboardInterrupt)
 saves a checkpoint before returning.
 """
 
@@ -38,12 +38,6 @@ from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rcdpr_env.config import ConfigError
-from rcdpr_train.callbacks import (
-    EpisodeInfoLogger,
-    PeriodicCheckpoint,
-    PeriodicEvaluation,
-    StopOnRequest,
-)
 from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write,
@@ -55,8 +49,14 @@ from rcdpr_train.checkpoints import (
     save_obs_norm,
 )
 from rcdpr_train.config import SECTIONS, TrainConfig, train_config_from_dict
-from rcdpr_train.interrupt import is_interrupt
-from rcdpr_train.vec import make_vec_env
+from rcdpr_train.engines.callbacks import (
+    EpisodeInfoLogger,
+    PeriodicCheckpoint,
+    PeriodicEvaluation,
+    StopOnRequest,
+)
+from rcdpr_train.engines.interrupt import is_interrupt
+from rcdpr_train.engines.vec import make_vec_env
 
 DEFAULT_PPO: dict[str, Any] = {
     "learning_rate": 3e-4,
@@ -149,7 +149,7 @@ def training_logger(run_dir: Path) -> Logger:
 
 
 def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bool) -> CallbackList:
-    from rcdpr_train.evaluate import evaluation_during_training
+    from rcdpr_train.report.evaluate import evaluation_during_training
 
     callbacks = [
         StopOnRequest(),
@@ -158,7 +158,7 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
     ]
     critic_rollouts = int(cfg.pretrain.get("critic_rollouts", 0))
     if critic_rollouts > 0 and model_is_fresh:
-        from rcdpr_train.pretrain import FrozenActor
+        from rcdpr_train.engines.pretrain import FrozenActor
 
         callbacks.append(FrozenActor(critic_rollouts))
     if cfg.eval_episodes > 0:
@@ -187,7 +187,10 @@ def _learn(
             progress_bar=progress_bar,
             tb_log_name=cfg.algo,
         )
-    except (KeyboardInterrupt, SystemError) as err:  # a second signal (rcdpr_train.interrupt)
+    except (
+        KeyboardInterrupt,
+        SystemError,
+    ) as err:  # a second signal (rcdpr_train.engines.interrupt)
         if not is_interrupt(err):
             raise
     finally:
@@ -250,7 +253,7 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
 def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
     """Train ``cfg`` from scratch in ``run_dir`` (writing or rewriting its config)."""
     if cfg.algo == "ars":
-        from rcdpr_train import ars
+        from rcdpr_train.engines import ars
 
         return ars.start(cfg, run_dir)
     # The env and the model are built before anything is written, so bad settings leave
@@ -279,7 +282,7 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
         )
         if cfg.pretrain:
-            from rcdpr_train.pretrain import warm_start
+            from rcdpr_train.engines.pretrain import warm_start
 
             fit = warm_start(
                 model, _vecnorm(venv), cfg.pretrain, cfg.task, cfg.env, shared=cfg.mode == "shared"
@@ -328,7 +331,7 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
         return _start(cfg, run_dir, progress_bar)
     if cfg.algo == "ars":
-        from rcdpr_train import ars
+        from rcdpr_train.engines import ars
 
         return ars.resume(cfg, run_dir)
     torch.set_num_threads(cfg.torch_threads)

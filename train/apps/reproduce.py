@@ -32,7 +32,7 @@ def reproduce(
     duration: float | None = None,
 ) -> dict[str, float]:
     """Run ``scenario_name`` and write its files into ``out_dir``; return the metrics."""
-    from rcdpr_train.plots import plot_paper_figures
+    from rcdpr_train.report.plots import plot_paper_figures
 
     scenario = load_scenario(scenario_name, overrides, duration)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -311,7 +311,8 @@ def _with_note(table: str, note: str) -> str:
 def episode_timeseries(
     stats: EpisodeStats, core_t_min: float, core_t_max: float
 ) -> dict[str, np.ndarray]:
-    """The recorded traces of an episode in the layout ``rcdpr_train.plots.plot_episode`` reads."""
+    """The recorded traces of an episode in the layout
+    ``rcdpr_train.report.plots.plot_episode`` reads."""
     assert stats.tension_cmd is not None and stats.time is not None
     ts: dict[str, np.ndarray] = {
         "t": stats.time,
@@ -327,9 +328,9 @@ def episode_timeseries(
 def evaluation_during_training(
     cfg: Any, run_dir: Path, venv: Any
 ) -> Callable[[Any], dict[str, dict[str, Any]]]:
-    """A callable for :class:`rcdpr_train.callbacks.PeriodicEvaluation`: evaluates the live model
-    (with the current normalisation) and, once, the configured baselines, on held-out
-    seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
+    """A callable for :class:`rcdpr_train.engines.callbacks.PeriodicEvaluation`: evaluates
+    the live model (with the current normalisation) and, once, the configured baselines, on
+    held-out seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
     evaluations of the steps before its checkpoint (later ones belong to the lost part).
 
     The policy with the highest mean episode reward so far on these (tuning) seeds is kept
@@ -457,7 +458,7 @@ def run_evaluation(
     Trained policies are checked against the task's spaces before any episode runs, and
     a policy trained on another task is refused.
     """
-    from rcdpr_train.plots import plot_episode
+    from rcdpr_train.report.plots import plot_episode
 
     resolved = [
         (label, resolve_policy(name, task))

@@ -33,7 +33,7 @@ from rcdpr_agents.residual import residual_actions, residual_law
 from rcdpr_env.envs.rewards import terms_from_info
 from rcdpr_env.envs.vector_env import CableTransportVectorEnv
 from rcdpr_train.config import TrainConfig
-from rcdpr_train.interrupt import ignore_signals
+from rcdpr_train.engines.interrupt import ignore_signals
 
 
 class StackedAgentsEnv(gym.Env):
@@ -320,7 +320,7 @@ def _stacked_env(task: str, overrides: Mapping[str, Any]) -> Callable[[], gym.En
 
 def _ignoring_signals(make: Callable[[], gym.Env]) -> Callable[[], gym.Env]:
     """``make`` for a ``SubprocVecEnv`` worker that leaves SIGINT and SIGTERM to the
-    training process (:func:`rcdpr_train.interrupt.ignore_signals`)."""
+    training process (:func:`rcdpr_train.engines.interrupt.ignore_signals`)."""
 
     def build() -> gym.Env:
         ignore_signals()

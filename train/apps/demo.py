@@ -66,16 +66,16 @@ def verdict(results_json: Path, learned: str, reference: str = "fixed-frame") ->
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo into ``--out`` (default ``results``)."""
-    parser = argparse.ArgumentParser(prog="python -m rcdpr_train.demo", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m rcdpr_train.apps.demo", description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("results"))
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
     import shutil
 
+    from rcdpr_train.apps.reproduce import reproduce
     from rcdpr_train.config import load_train_config
-    from rcdpr_train.evaluate import BASELINES, run_evaluation
-    from rcdpr_train.ppo import train
-    from rcdpr_train.reproduce import reproduce
+    from rcdpr_train.engines.ppo import train
+    from rcdpr_train.report.evaluate import BASELINES, run_evaluation
 
     run_dir = args.out / "demo_run"
     shutil.rmtree(run_dir, ignore_errors=True)

@@ -76,7 +76,7 @@ import matplotlib.pyplot as plt
 
 from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.tasks import make_task_config
-from rcdpr_train.plots import DPI, _colors
+from rcdpr_train.report.plots import DPI, _colors
 
 __all__ = [
     "COSTS",
@@ -278,7 +278,7 @@ def _weight(task: str, env: Mapping[str, Any], term: str) -> float:
 
 def _logged_env(train: Mapping[str, Any], env: Mapping[str, Any]) -> dict[str, Any]:
     """``env`` with the reward weights the run's log was written with: an ARS search's
-    ``ars.reward_weights`` over its own (:func:`rcdpr_train.ars.search_env`)."""
+    ``ars.reward_weights`` over its own (:func:`rcdpr_train.engines.ars.search_env`)."""
     search = (train.get("ars") or {}).get("reward_weights") if train.get("algo") == "ars" else None
     if not search:
         return dict(env)

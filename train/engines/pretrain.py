@@ -227,7 +227,7 @@ def _collect_offset_labels(
     on the baseline's.
     """
     from rcdpr_agents.baselines import make_baseline
-    from rcdpr_train.evaluate import baseline_overrides
+    from rcdpr_train.report.evaluate import baseline_overrides
 
     expert = make_baseline(baseline, task, **options)
     learner_core = TransportCore(task, **dict(env_overrides))
