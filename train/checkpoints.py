@@ -7,7 +7,8 @@ A run folder holds::
       step_<N>.zip         PPO model (policy, optimiser, step count); an ars run's
                            step_<N>.npz holds its weights and search state instead
       step_<N>.vecnorm.pkl VecNormalize state (running means, return statistics)
-      latest.json          {"step": N, "model": ..., "vecnorm": ...}: written last
+      latest.json          {"step": N, "model": ..., "vecnorm": ..., "trained_with":
+                           the settings that shaped the checkpoint}: written last
     model.zip, obs_norm.npz  the final policy and its observation normalisation (ars:
                            model.npz)
     eval.json, tb/         evaluation results, TensorBoard logs
@@ -15,6 +16,12 @@ A run folder holds::
 Every file is written to a temporary name in the same folder and renamed into place
 (``os.replace`` is atomic on POSIX), and ``latest.json`` only ever points at complete
 files, so an interrupted run always resumes from its last good checkpoint.
+
+What a folder holds (:func:`run_state`) decides what may happen there: a new run starts
+only in a new or empty folder (:func:`check_new_run_dir`), and ``--resume`` continues from
+the latest checkpoint, with the settings it was trained with, or starts over a run that
+has trained nothing yet (:func:`resume_from_checkpoint`). Nothing a run has trained is
+ever overwritten by another start.
 """
 
 from __future__ import annotations
@@ -23,11 +30,15 @@ import json
 import os
 import re
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from enum import Enum, auto
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
+
+from rcdpr_train.config import RESUME_SETTINGS, TrainConfig, train_config_from_dict
 
 KEEP_CHECKPOINTS = 3
 
@@ -76,23 +87,134 @@ def remove_stale_temporaries(run_dir: Path) -> list[Path]:
     return removed
 
 
+TRAINED = ("model.zip", "model.npz", "obs_norm.npz", "best")
+"""What only training writes into a run folder: the policy of its final save (``model.zip``
+and ``obs_norm.npz``; ``model.npz`` for ars) and the best evaluated one (``best/``)."""
+
+
+class RunState(Enum):
+    """What a folder holds, as far as a run is concerned (:func:`run_state`)."""
+
+    NEW = auto()  # no folder, or an empty one: a new run may start there
+    FOREIGN = auto()  # a file, or a folder of files that are no run: no run writes there
+    STARTED = auto()  # a config, no checkpoint, nothing trained: --resume starts it over
+    CHECKPOINTED = auto()  # a config and a checkpoint: --resume continues from it
+    ORPHANED = auto()  # a config and a trained policy without a checkpoint: untouchable
+
+
+def trained_output(run_dir: Path) -> Path | None:
+    """The first of :data:`TRAINED` in ``run_dir``, if any."""
+    return next((run_dir / name for name in TRAINED if (run_dir / name).exists()), None)
+
+
+def run_state(run_dir: Path) -> RunState:
+    """What ``run_dir`` holds, once the temporaries of this package's killed writes are
+    removed (a run killed while writing its config leaves only a temporary)."""
+    if not run_dir.exists():
+        return RunState.NEW
+    if not run_dir.is_dir():
+        return RunState.FOREIGN
+    remove_stale_temporaries(run_dir)
+    if not (run_dir / "config.yaml").exists():
+        return RunState.FOREIGN if any(run_dir.iterdir()) else RunState.NEW
+    if (run_dir / "checkpoints" / "latest.json").exists():
+        return RunState.CHECKPOINTED
+    return RunState.ORPHANED if trained_output(run_dir) else RunState.STARTED
+
+
 def check_new_run_dir(run_dir: Path) -> None:
-    """Refuse a folder a new run must not use: one holding a run (resume it instead) or
-    anything else (the run's files could overwrite it), or a file. Temporaries of this
-    package's own killed writes do not count (they are removed)."""
-    if (run_dir / "config.yaml").exists():
+    """Refuse a folder a new run must not use: one holding a run (resume it instead), a
+    trained run whose checkpoints are gone, anything else (the run's files could overwrite
+    it), or a file."""
+    state = run_state(run_dir)
+    if state in (RunState.STARTED, RunState.CHECKPOINTED):
         raise CheckpointError(
             f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
         )
-    if run_dir.is_dir():  # a run killed while writing its config left only a temporary
-        remove_stale_temporaries(run_dir)
-    if run_dir.is_dir() and any(run_dir.iterdir()):
+    if state is RunState.ORPHANED:
+        raise CheckpointError(
+            f"{run_dir} already holds a trained run ({trained_output(run_dir)}) whose "
+            "checkpoints are gone; choose another --run-dir"
+        )
+    if state is RunState.FOREIGN and run_dir.is_dir():
         raise CheckpointError(
             f"{run_dir} is not empty and holds no run (its files could be overwritten); "
             "choose a new or empty --run-dir"
         )
-    if run_dir.exists() and not run_dir.is_dir():
+    if state is RunState.FOREIGN:
         raise CheckpointError(f"{run_dir} is a file; choose a new or empty --run-dir")
+
+
+def resume_from_checkpoint(run_dir: Path, cfg: TrainConfig) -> bool:
+    """What ``--resume`` does with the run ``cfg`` (its ``config.yaml``) in ``run_dir``:
+    True, continue from the latest checkpoint (which was trained with ``cfg``'s settings:
+    :func:`check_trained_with`); False, start it over (it stopped before its first
+    checkpoint and has trained nothing). ``CheckpointError`` where it may do neither: a
+    trained policy is there without a checkpoint, and starting over would overwrite it."""
+    state = run_state(run_dir)
+    if state is RunState.STARTED:
+        return False
+    if state is RunState.CHECKPOINTED:
+        check_trained_with(run_dir, cfg)
+        return True
+    if state is RunState.ORPHANED:
+        raise CheckpointError(
+            f"{trained_output(run_dir)}: this run has trained but has no checkpoint to "
+            f"resume from ({run_dir / 'checkpoints' / 'latest.json'} is missing), and starting "
+            "over would overwrite it; move the run's files elsewhere first, or train into "
+            "another --run-dir"
+        )
+    raise CheckpointError(f"{run_dir} is not a run folder (no config.yaml)")
+
+
+def _flat(data: Mapping[str, Any], prefix: str = "train.") -> dict[str, str]:
+    """Dotted keys of nested settings, each value as JSON text (so that NaN equals NaN)."""
+    out: dict[str, str] = {}
+    for key, value in data.items():
+        if isinstance(value, Mapping):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = json.dumps(value, sort_keys=True, default=str)
+    return out
+
+
+def check_trained_with(run_dir: Path, cfg: TrainConfig) -> None:
+    """Refuse to resume ``run_dir`` with ``cfg`` where a setting that shapes training
+    differs from what its latest checkpoint was trained with (``latest.json``'s
+    ``trained_with``), naming each; :data:`~rcdpr_train.config.RESUME_SETTINGS` may differ.
+    An index that does not parse is left to the engine's loader to report; one written
+    before this record existed (without it) cannot be checked."""
+    pointer = run_dir / "checkpoints" / "latest.json"
+    try:
+        entry = json.loads(pointer.read_text())
+    except (OSError, ValueError):
+        return
+    if not isinstance(entry, dict) or "trained_with" not in entry:
+        return
+    if not isinstance(entry["trained_with"], Mapping):
+        raise CheckpointError(f"{pointer}: corrupt checkpoint index (trained_with is no mapping)")
+    then, now = _flat(entry["trained_with"]), _flat(cfg.training_settings())
+    changed = [key for key in sorted(then.keys() | now.keys()) if then.get(key) != now.get(key)]
+    if changed:
+        differences = "; ".join(
+            f"{key} is {now.get(key, 'unset')}, was {then.get(key, 'unset')}" for key in changed
+        )
+        raise CheckpointError(
+            f"{run_dir / 'config.yaml'} differs from what checkpoint {entry.get('model')} was "
+            f"trained with: {differences}; restore it, or start a new run (on --resume only "
+            f"{', '.join(RESUME_SETTINGS)} may change)"
+        )
+
+
+def load_run_config(run_dir: Path) -> TrainConfig:
+    """The resolved config saved in a run folder."""
+    path = run_dir / "config.yaml"
+    if not path.is_file():
+        raise CheckpointError(f"{run_dir} is not a run folder (no config.yaml)")
+    try:
+        return train_config_from_dict(yaml.safe_load(path.read_text()))
+    except yaml.YAMLError as err:
+        raise CheckpointError(f"{path}: unreadable ({err})") from None
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -100,9 +222,12 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda p: p.write_text(text))
 
 
-def save_checkpoint(run_dir: Path, model: Any, vecnorm: Any | None, suffix: str = ".zip") -> Path:
-    """Save model (+ VecNormalize) at its current step; update ``latest.json`` last.
-    ``model.save(path)`` writes the model file, ``step_<N><suffix>``."""
+def save_checkpoint(
+    run_dir: Path, model: Any, vecnorm: Any | None, cfg: TrainConfig, suffix: str = ".zip"
+) -> Path:
+    """Save model (+ VecNormalize) of the run ``cfg`` at its current step; update
+    ``latest.json`` last, with what it was trained with. ``model.save(path)`` writes the
+    model file, ``step_<N><suffix>``."""
     step = int(model.num_timesteps)
     folder = run_dir / "checkpoints"
     model_path = folder / f"step_{step}{suffix}"
@@ -112,6 +237,7 @@ def save_checkpoint(run_dir: Path, model: Any, vecnorm: Any | None, suffix: str 
         norm_path = folder / f"step_{step}.vecnorm.pkl"
         atomic_write(norm_path, lambda p: vecnorm.save(str(p)))
         entry["vecnorm"] = norm_path.name
+    entry["trained_with"] = cfg.training_settings()
     atomic_write_text(folder / "latest.json", json.dumps(entry) + "\n")
     _prune(folder, {model_path.name, entry["vecnorm"]}, suffix)
     return model_path

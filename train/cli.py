@@ -160,11 +160,9 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         help="engine: rllib: the Ray cluster to join (default: RAY_ADDRESS, else a local Ray)",
     )
     args = parser.parse_args(argv)
-    from rcdpr_train.checkpoints import CheckpointError
+    from rcdpr_train.checkpoints import CheckpointError, load_run_config
 
     try:
-        from rcdpr_train.engines.ppo import load_run_config
-
         if args.resume is not None:
             if args.override:
                 raise ValueError(

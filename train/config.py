@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -107,6 +108,23 @@ RLLIB_KEYS = ("num_env_runners", "num_learners", "policies")
 driver), learner actors (0: in the driver), one policy ``shared`` by the drones or one
 ``per_drone``."""
 RLLIB_POLICIES = ("shared", "per_drone")
+
+RESUME_SETTINGS = (
+    "total_timesteps",
+    "checkpoint_every",
+    "eval_every",
+    "eval_baselines",
+    "device",
+    "torch_threads",
+    "vec_env",
+)
+"""The settings a run's ``config.yaml`` may change before ``--resume``: how far the run goes,
+how often it saves and evaluates, which baselines it is compared with, where and on how
+many threads it computes, how its envs are stepped (every ``vec_env`` gives the same
+trajectories). Every other setting shapes what the run learns (the task and its env, the
+algorithm and its settings, the seed, the number of envs, the evaluation seeds that pick
+``best/``) and must stay what the checkpoint was trained with
+(:meth:`TrainConfig.training_settings`)."""
 
 LR_SCHEDULES = ("constant", "linear")
 """The learning rate over a run: ``constant``, or ``linear`` from the section's
@@ -432,6 +450,14 @@ class TrainConfig:
         out["ars"] = dict(self.ars)
         out["pretrain"], out["rllib"] = dict(self.pretrain), dict(self.rllib)
         return out
+
+    def training_settings(self) -> dict[str, Any]:
+        """The settings that shape what the run learns (all but :data:`RESUME_SETTINGS`), as
+        JSON data: what every checkpoint records it was trained with, so that ``--resume``
+        can refuse a ``config.yaml`` edited since."""
+        shaping = {k: v for k, v in self.to_dict().items() if k not in RESUME_SETTINGS}
+        data: dict[str, Any] = json.loads(json.dumps(shaping, default=str))
+        return data
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any, root: str = "train") -> None:

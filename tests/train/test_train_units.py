@@ -274,8 +274,9 @@ class _FakeVecNorm:
 
 
 def test_checkpoints_prune_and_latest_json(tmp_path: Path) -> None:
+    cfg = load_train_config("demo")
     for step in (100, 200, 300, 400, 500):
-        save_checkpoint(tmp_path, _FakeModel(step), _FakeVecNorm())
+        save_checkpoint(tmp_path, _FakeModel(step), _FakeVecNorm(), cfg)
     folder = tmp_path / "checkpoints"
     kept = [100 * k for k in range(6 - KEEP_CHECKPOINTS, 6)]
     assert sorted(p.name for p in folder.iterdir()) == sorted(
@@ -285,6 +286,7 @@ def test_checkpoints_prune_and_latest_json(tmp_path: Path) -> None:
         "step": 500,
         "model": "step_500.zip",
         "vecnorm": "step_500.vecnorm.pkl",
+        "trained_with": cfg.training_settings(),
     }
     model, norm, step = latest_checkpoint(tmp_path)
     assert (model.name, norm.name if norm else None, step) == (
@@ -294,11 +296,11 @@ def test_checkpoints_prune_and_latest_json(tmp_path: Path) -> None:
     )
     # a checkpoint whose save fails leaves the previous one current and no temporaries
     with pytest.raises(OSError):
-        save_checkpoint(tmp_path, _FakeModel(600, fail=True), _FakeVecNorm())
+        save_checkpoint(tmp_path, _FakeModel(600, fail=True), _FakeVecNorm(), cfg)
     assert latest_checkpoint(tmp_path)[2] == 500
     assert not list(folder.glob(".*")) and not (folder / "step_600.zip").exists()
     # without normalisation
-    save_checkpoint(tmp_path / "plain", _FakeModel(7), None)
+    save_checkpoint(tmp_path / "plain", _FakeModel(7), None, cfg)
     assert latest_checkpoint(tmp_path / "plain")[1:] == (None, 7)
 
 

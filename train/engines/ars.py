@@ -366,7 +366,7 @@ def _loop(search: Search) -> bool:
                 logger.record("time/time_elapsed", int(elapsed))
                 logger.dump(step=step)
                 if step >= next_checkpoint:
-                    save_checkpoint(run_dir, search.state, None, ".npz")
+                    save_checkpoint(run_dir, search.state, None, cfg, ".npz")
                     next_checkpoint = _next_multiple(step, cfg.checkpoint_every)
     except (StopRequestError, KeyboardInterrupt, SystemError) as err:
         # a stop request, or a second signal: the state is the last whole iteration's
@@ -375,7 +375,7 @@ def _loop(search: Search) -> bool:
     finally:
         logger.close()
     completed = search.state.num_timesteps >= cfg.total_timesteps
-    save_checkpoint(run_dir, search.state, None, ".npz")
+    save_checkpoint(run_dir, search.state, None, cfg, ".npz")
     atomic_write(run_dir / "model.npz", search.state.model().save)
     return completed
 

@@ -14,6 +14,7 @@ from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.envs.terminations import termination_reason
 from rcdpr_train.checkpoints import save_checkpoint
+from rcdpr_train.config import TrainConfig
 from rcdpr_train.engines.interrupt import stop_requested
 
 
@@ -58,19 +59,21 @@ class StopOnRequest(BaseCallback):
 
 
 class PeriodicCheckpoint(BaseCallback):
-    """Atomic checkpoint (model + VecNormalize) every ``every`` env steps."""
+    """Atomic checkpoint (model + VecNormalize) of the run ``cfg`` every
+    ``cfg.checkpoint_every`` env steps."""
 
-    def __init__(self, run_dir: Path, every: int, vecnorm: Any | None) -> None:
+    def __init__(self, run_dir: Path, cfg: TrainConfig, vecnorm: Any | None) -> None:
         super().__init__()
-        self.run_dir, self.every, self.vecnorm = run_dir, every, vecnorm
-        self._next = every
+        self.run_dir, self.cfg, self.vecnorm = run_dir, cfg, vecnorm
+        self.every = cfg.checkpoint_every
+        self._next = self.every
 
     def _on_training_start(self) -> None:
         self._next = (self.model.num_timesteps // self.every + 1) * self.every
 
     def _on_step(self) -> bool:
         if self.model.num_timesteps >= self._next:
-            save_checkpoint(self.run_dir, self.model, self.vecnorm)
+            save_checkpoint(self.run_dir, self.model, self.vecnorm, self.cfg)
             self._next += self.every
         return True
 

@@ -44,11 +44,12 @@ from rcdpr_train.checkpoints import (
     atomic_write_text,
     check_new_run_dir,
     latest_checkpoint,
-    remove_stale_temporaries,
+    load_run_config,
+    resume_from_checkpoint,
     save_checkpoint,
     save_obs_norm,
 )
-from rcdpr_train.config import SECTIONS, TrainConfig, train_config_from_dict
+from rcdpr_train.config import SECTIONS, TrainConfig
 from rcdpr_train.engines.callbacks import (
     EpisodeInfoLogger,
     PeriodicCheckpoint,
@@ -154,7 +155,7 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
     callbacks = [
         StopOnRequest(),
         EpisodeInfoLogger(),
-        PeriodicCheckpoint(run_dir, cfg.checkpoint_every, _vecnorm(venv)),
+        PeriodicCheckpoint(run_dir, cfg, _vecnorm(venv)),
     ]
     critic_rollouts = int(cfg.pretrain.get("critic_rollouts", 0))
     if critic_rollouts > 0 and model_is_fresh:
@@ -198,7 +199,7 @@ def _learn(
     completed = model.num_timesteps >= target
     # The deployable policy is refreshed on interruption too, so an interrupted run
     # can be evaluated; resuming continues from the checkpoint.
-    save_checkpoint(run_dir, model, _vecnorm(venv))
+    save_checkpoint(run_dir, model, _vecnorm(venv), cfg)
     _final_save(run_dir, model, venv)
     return completed
 
@@ -293,17 +294,6 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
         venv.close()
 
 
-def load_run_config(run_dir: Path) -> TrainConfig:
-    """The resolved config saved in a run folder."""
-    path = run_dir / "config.yaml"
-    if not path.is_file():
-        raise CheckpointError(f"{run_dir} is not a run folder (no config.yaml)")
-    try:
-        return train_config_from_dict(yaml.safe_load(path.read_text()))
-    except yaml.YAMLError as err:
-        raise CheckpointError(f"{path}: unreadable ({err})") from None
-
-
 def _final_save(run_dir: Path, model: Any, venv: VecEnv) -> None:
     """The policy a user loads: ``model.zip`` and ``obs_norm.npz`` (each written atomically)."""
     atomic_write(run_dir / "model.zip", lambda p: model.save(p))
@@ -324,10 +314,10 @@ def _final_save_matches(run_dir: Path, step: int) -> bool:
 
 def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
-    failed before its first checkpoint starts again from its saved config."""
+    failed before its first checkpoint starts again from its saved config
+    (:func:`~rcdpr_train.checkpoints.resume_from_checkpoint` says which, or refuses)."""
     cfg = load_run_config(run_dir)
-    remove_stale_temporaries(run_dir)
-    if not (run_dir / "checkpoints" / "latest.json").exists():
+    if not resume_from_checkpoint(run_dir, cfg):
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
         return _start(cfg, run_dir, progress_bar)
     if cfg.algo == "ars":

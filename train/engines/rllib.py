@@ -51,10 +51,11 @@ from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write_text,
     check_new_run_dir,
-    remove_stale_temporaries,
+    load_run_config,
+    resume_from_checkpoint,
 )
 from rcdpr_train.config import TrainConfig
-from rcdpr_train.engines.ppo import DEFAULT_PPO, load_run_config
+from rcdpr_train.engines.ppo import DEFAULT_PPO
 
 
 class EpisodeTerms(RLlibCallback):
@@ -166,9 +167,10 @@ def _connect(address: str | None) -> bool:
 
 
 # ---------------------------------------------------------------------- checkpoints
-def save(run_dir: Path, algo: Algorithm, step: int) -> Path:
+def save(run_dir: Path, algo: Algorithm, step: int, cfg: TrainConfig) -> Path:
     """``checkpoints/rllib_<step>/`` (written under a temporary name, then renamed), then
-    ``latest.json``; older checkpoints beyond the last few are removed."""
+    ``latest.json`` with what the run ``cfg`` trained it with; older checkpoints beyond the
+    last few are removed."""
     folder = run_dir / "checkpoints"
     folder.mkdir(parents=True, exist_ok=True)
     name = f"rllib_{step}"
@@ -177,7 +179,13 @@ def save(run_dir: Path, algo: Algorithm, step: int) -> Path:
     algo.save_to_path(str(tmp.resolve()))
     shutil.rmtree(final, ignore_errors=True)
     os.replace(tmp, final)
-    entry = {"step": step, "model": name, "vecnorm": None, "engine": "rllib"}
+    entry = {
+        "step": step,
+        "model": name,
+        "vecnorm": None,
+        "engine": "rllib",
+        "trained_with": cfg.training_settings(),
+    }
     atomic_write_text(folder / "latest.json", json.dumps(entry) + "\n")
     steps = sorted(
         (int(m.group(1)) for p in folder.iterdir() if (m := CHECKPOINT.fullmatch(p.name))),
@@ -197,7 +205,7 @@ def latest(run_dir: Path) -> tuple[Path, int]:
 
 
 def _remove_stale(run_dir: Path) -> None:
-    remove_stale_temporaries(run_dir)
+    """The checkpoint folders a killed :func:`save` left under their temporary names."""
     for tmp in (run_dir / "checkpoints").glob(".rllib_*.tmp"):
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -302,7 +310,7 @@ def _train_loop(
                 _append_progress(tb / "progress.csv", row)
                 print(json.dumps(row), flush=True)
                 if step - saved >= cfg.checkpoint_every:
-                    save(run_dir, algo, step)
+                    save(run_dir, algo, step, cfg)
                     saved = step
             completed = step >= cfg.total_timesteps
     except KeyboardInterrupt:
@@ -313,7 +321,7 @@ def _train_loop(
     # row says: the checkpoint is labelled with its own count, which a resume checks.
     step = _env_steps(algo) * num_drones
     if step != saved or not (run_dir / "checkpoints" / "latest.json").exists():
-        save(run_dir, algo, step)
+        save(run_dir, algo, step, cfg)
     return completed
 
 
@@ -387,10 +395,12 @@ def train(cfg: TrainConfig, run_dir: Path, address: str | None = None) -> bool:
 
 
 def resume(run_dir: Path, address: str | None = None) -> bool:
-    """Continue an RLlib run from its latest checkpoint up to ``total_timesteps``."""
+    """Continue an RLlib run from its latest checkpoint up to ``total_timesteps``; a run
+    that failed before its first checkpoint starts over
+    (:func:`~rcdpr_train.checkpoints.resume_from_checkpoint` says which, or refuses)."""
     cfg = load_run_config(run_dir)
     _remove_stale(run_dir)
-    if not (run_dir / "checkpoints" / "latest.json").exists():
+    if not resume_from_checkpoint(run_dir, cfg):
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
         return _run(cfg, run_dir, address, None, 0)
     checkpoint, step = latest(run_dir)
