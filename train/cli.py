@@ -30,6 +30,27 @@ def output_name(scenario: str) -> str:
     return safe or "scenario"
 
 
+def output_dirs(scenarios: Sequence[str], out: Path) -> list[Path]:
+    """Each scenario's output folder: ``out`` itself for one scenario, ``out/NAME`` for
+    several (:func:`output_name`: a name given as a path, relative with '..' or absolute,
+    never reaches outside ``out``). ``OutputError`` where two would share a folder, the
+    second writing over the first: the same scenario twice, two files with one stem, or
+    names that differ only in unsafe characters or in case (one folder on a
+    case-insensitive file system)."""
+    if len(scenarios) == 1:
+        return [out]
+    first: dict[str, str] = {}
+    for scenario in scenarios:
+        name = output_name(scenario)
+        if name.casefold() in first:
+            raise OutputError(
+                f"{first[name.casefold()]} and {scenario} would both write {out / name}; "
+                "reproduce them in separate calls, each with its own --out"
+            )
+        first[name.casefold()] = scenario
+    return [out / output_name(scenario) for scenario in scenarios]
+
+
 def reproduce_main(argv: Sequence[str] | None = None) -> int:
     """Run one or more paper scenarios and write their time series, metrics and plots."""
     parser = argparse.ArgumentParser(
@@ -63,12 +84,10 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
 
     try:
         check_writable(args.out, "--out")
+        out_dirs = output_dirs(args.scenarios, args.out)
     except OutputError as err:
         return _fail("rcdpr-reproduce", err)
-    for name in args.scenarios:
-        # One folder per scenario, named by the file's stem alone: a name given as a
-        # path (relative with '..', or absolute) never reaches outside --out.
-        out_dir = args.out if len(args.scenarios) == 1 else args.out / output_name(name)
+    for name, out_dir in zip(args.scenarios, out_dirs, strict=True):
         try:
             metrics = reproduce(
                 name,
@@ -179,7 +198,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
             if not (run_dir / "config.yaml").exists():  # else train() names the run it holds
                 check_writable(run_dir, "--run-dir")
-        if cfg.engine == "rllib":  # it stops on SIGINT its own way (rcdpr_train.engines.rllib)
+        if cfg.engine == "rllib":  # it holds the signals once Ray is up (engines.rllib._run)
             done = _train_rllib(cfg, run_dir, args.resume is not None, args.address)
         else:
             from rcdpr_train.engines.ppo import resume, train

@@ -508,6 +508,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.replay is not None:
             out = args.record or args.replay.parent / "replay"
+            if out.resolve() == args.replay.parent.resolve():
+                raise ValueError(
+                    f"--record {out} is the folder of the session it replays: the replay "
+                    "would write over that recording; record it into another folder"
+                )
             replay(args.replay, out)
             print(f"rcdpr-teleop: replayed {args.replay} into {out}")
             return 0

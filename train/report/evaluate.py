@@ -382,14 +382,18 @@ def _frame_recorder(frames: list[np.ndarray]) -> Callable[..., None]:
 
 
 def _unique_labels(names: Sequence[str]) -> list[str]:
-    """Short labels (a run folder's name), made unique with ``-2``, ``-3`` ... suffixes."""
+    """Short labels (a run folder's name), made unique with ``-2``, ``-3`` ... suffixes, also
+    when case is ignored: each names its policy's files (``episode_LABEL.png``, ``.mp4``),
+    which labels differing only in case would share on a case-insensitive file system."""
     labels: list[str] = []
+    taken: set[str] = set()
     for name in names:
         base = name if name in BASELINES else Path(name).name
         label, k = base, 2
-        while label in labels:
+        while label.casefold() in taken:
             label, k = f"{base}-{k}", k + 1
         labels.append(label)
+        taken.add(label.casefold())
     return labels
 
 
