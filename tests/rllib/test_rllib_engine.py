@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import ipaddress
 import json
-import os
 import signal
 import subprocess
 import time
@@ -27,7 +26,16 @@ pytest.importorskip("ray", reason="RLlib runs in its own venv: make test-rllib")
 
 from ray.cluster_utils import Cluster
 
-from tests.train.train_cli_testlib import REPO, TIMEOUT_S, assert_ok, cli_command, cli_env
+from rcdpr_agents.learned import LearnedPolicy
+from tests.train.train_cli_testlib import (
+    REPO,
+    TIMEOUT_S,
+    assert_ok,
+    assert_one_line_error,
+    cli_command,
+    cli_env,
+    snapshot,
+)
 
 DRONES = 4
 ENV_STEPS_PER_ITERATION = 200  # n_steps 100 x 2 envs
@@ -184,50 +192,62 @@ def test_a_corrupt_checkpoint_index_is_a_one_line_error(trained: Path, tmp_path:
     assert result.returncode == 2 and "corrupt checkpoint index" in result.stderr
 
 
-def test_a_ctrl_c_in_the_loop_sets_the_stop_flag_and_a_second_interrupts() -> None:
-    """The loop reads a flag between iterations (a KeyboardInterrupt inside RLlib's
-    ``train()`` can be lost); the handler before it comes back afterwards."""
-    from rcdpr_train.engines.rllib import _stop_on_sigint
+def test_resume_refuses_a_config_edited_since_the_checkpoint(trained: Path, tmp_path: Path) -> None:
+    """Before Ray starts: the checkpoint's record names the settings it was trained with."""
+    run_dir = tmp_path / "run"
+    subprocess.run(["cp", "-r", str(trained), str(run_dir)], check=True)
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    config["train"]["env"]["num_drones"] = DRONES + 2
+    config["train"]["rllib"]["policies"] = "per_drone"
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(config))
+    before = snapshot(run_dir)
+    result = run_cli("train", "--resume", run_dir)
+    # RLlib's import logs a deprecation warning on stderr: the error is the line of ours
+    ours = [line for line in result.stderr.splitlines() if line.startswith("rcdpr-train:")]
+    assert_one_line_error(
+        (result.returncode, "\n".join(ours)),
+        "rcdpr-train",
+        "train.env.num_drones is 6, was 4",
+        "train.rllib.policies",
+    )
+    assert snapshot(run_dir) == before
 
-    before = signal.getsignal(signal.SIGINT)
-    with _stop_on_sigint() as stop:
-        assert not stop.is_set()
-        os.kill(os.getpid(), signal.SIGINT)
-        deadline = time.monotonic() + 5
-        while not stop.is_set() and time.monotonic() < deadline:
-            time.sleep(0.01)  # the handler runs in the main thread, between bytecodes
-        assert stop.is_set()
-        with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(5)
-    assert signal.getsignal(signal.SIGINT) is before
 
-
-def test_ctrl_c_saves_a_checkpoint_and_resume_finishes(cluster: Cluster, tmp_path: Path) -> None:
-    """SIGINT (Ctrl-C) after the first checkpoint: exit 130 with a checkpoint at the step
-    reached; ``--resume`` then trains to the target."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_a_signal_saves_a_checkpoint_and_resume_finishes(
+    cluster: Cluster, tmp_path: Path, signum: int
+) -> None:
+    """Ctrl-C (SIGINT) or ``kill`` (SIGTERM, which Ray's own handler would turn into an
+    exit without a checkpoint) after the first checkpoint: exit 130 with a checkpoint at
+    the step reached, which rcdpr-eval's loader takes as the run's policy; ``--resume``
+    then trains to the target."""
     run_dir = tmp_path / "run"
     config = _config(tmp_path, 50 * SLOTS_PER_ITERATION)
     command = cli_command(
         "train", "--config", config, "--run-dir", run_dir, "--address", cluster.address
     )
     env = {**cli_env(), "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
-    proc = subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         deadline = time.monotonic() + TIMEOUT_S
         while not (run_dir / "checkpoints" / "latest.json").exists():
             assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint"
             time.sleep(0.2)
-        proc.send_signal(signal.SIGINT)
-        stdout, _ = proc.communicate(timeout=TIMEOUT_S)
+        proc.send_signal(signum)
+        stdout, stderr = proc.communicate(timeout=TIMEOUT_S)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130, stdout
+    assert proc.returncode == 130, f"{stdout}\n{stderr}"
     assert "interrupted (checkpoint saved; continue with --resume)" in stdout
+    assert "Traceback" not in stderr, stderr
     step = json.loads((run_dir / "checkpoints" / "latest.json").read_text())["step"]
     assert SLOTS_PER_ITERATION <= step < 50 * SLOTS_PER_ITERATION
     assert _progress_steps(run_dir)[-1] <= step  # the last row: the last whole iteration
+    policy = LearnedPolicy.load(run_dir)
+    assert policy.task == "balance"
     config_data = yaml.safe_load((run_dir / "config.yaml").read_text())
     config_data["train"]["total_timesteps"] = step + SLOTS_PER_ITERATION  # finish soon
     (run_dir / "config.yaml").write_text(yaml.safe_dump(config_data))

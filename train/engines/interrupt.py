@@ -5,8 +5,10 @@ when control comes back to the interpreter, which during a compiled (numba) env 
 the dispatcher's return. An exception raised there surfaces as ``SystemError: ...
 returned a result with an exception set``, not as an interrupt, and the run ends without
 its checkpoint. The flag is read between env steps (stable-baselines3: a callback,
-:class:`rcdpr_train.engines.callbacks.StopOnRequest`) and between rollouts (ARS), where stopping
-loses nothing; a warm start's cloning does not read it and finishes first. A second
+:class:`rcdpr_train.engines.callbacks.StopOnRequest`), between rollouts (ARS) and between
+iterations (RLlib, where an exception inside ``algo.train()`` can be lost in Ray's own
+handling), where stopping loses nothing; a warm start's cloning does not read it and
+finishes first. A second
 signal raises ``KeyboardInterrupt`` at once, which the loops catch, also in the
 ``SystemError`` it becomes during compiled code (:func:`is_interrupt`). Worker processes
 (SB3's ``SubprocVecEnv``, ARS's pool) ignore both signals (:func:`ignore_signals`): a

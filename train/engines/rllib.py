@@ -14,7 +14,9 @@ The run folder is an SB3 run's: ``config.yaml``, ``checkpoints/`` (RLlib's own, 
 metrics, every reward term's mean episode sum under ``reward_terms/`` and the count of
 each termination reason under ``termination/``) and ``tb/progress.csv``. ``address``
 (``rcdpr-train --address``, or ``RAY_ADDRESS``) joins a running cluster; otherwise a
-local Ray instance starts and stops with the run.
+local Ray instance starts and stops with the run. SIGINT and SIGTERM stop a run as they
+stop the other engines' (:mod:`rcdpr_train.engines.interrupt`): after the iteration under
+way, with a checkpoint (the run's policy, which ``rcdpr-eval`` loads).
 """
 
 from __future__ import annotations
@@ -23,11 +25,7 @@ import csv
 import json
 import os
 import shutil
-import signal
-import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +53,7 @@ from rcdpr_train.checkpoints import (
     resume_from_checkpoint,
 )
 from rcdpr_train.config import TrainConfig
+from rcdpr_train.engines.interrupt import is_interrupt, stop_on_signals, stop_requested
 from rcdpr_train.engines.ppo import DEFAULT_PPO
 
 
@@ -263,58 +262,38 @@ def _progress_row(
     }
 
 
-@contextmanager
-def _stop_on_sigint() -> Iterator[threading.Event]:
-    """While inside, Ctrl-C (SIGINT) sets the yielded event instead of raising, and a
-    second Ctrl-C raises ``KeyboardInterrupt`` as usual.
-
-    Why: a ``KeyboardInterrupt`` raised inside ``algo.train()`` can be lost in Ray's and
-    RLlib's own handling (a CI run once trained on to the end after a Ctrl-C); a flag the
-    loop reads between iterations cannot. Outside the main thread (where Python allows no
-    handlers) the event is never set and Ctrl-C behaves as usual."""
-    stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
-        return
-
-    def request_stop(signum: int, frame: Any) -> None:
-        stop.set()
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-
-    previous = signal.signal(signal.SIGINT, request_stop)
-    try:
-        yield stop
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 def _train_loop(
     cfg: TrainConfig, run_dir: Path, algo: Algorithm, step: int, num_drones: int
 ) -> bool:
-    """Iterate until ``total_timesteps`` drone steps; False if interrupted (Ctrl-C: the
-    iteration under way is finished first; a second Ctrl-C stops at once). A checkpoint
-    is saved every ``checkpoint_every`` drone steps and at the end either way."""
+    """Iterate until ``total_timesteps`` drone steps; False if a stop was requested
+    (:mod:`rcdpr_train.engines.interrupt`: the iteration under way is finished first; a
+    second signal stops at once). A checkpoint is saved every ``checkpoint_every`` drone
+    steps and at the end either way.
+
+    The request is a flag read between iterations because a ``KeyboardInterrupt`` raised
+    inside ``algo.train()`` can be lost in Ray's and RLlib's own handling (a CI run once
+    trained on to the end after a Ctrl-C). The caller holds the signals
+    (:func:`~rcdpr_train.engines.interrupt.stop_on_signals`)."""
     tb = run_dir / "tb"
     tb.mkdir(parents=True, exist_ok=True)
     writer = SummaryWriter(str(tb))
     saved, start = step, time.monotonic()
     try:
-        with _stop_on_sigint() as stop:
-            while step < cfg.total_timesteps and not stop.is_set():
-                began = time.monotonic()
-                result = algo.train()
-                step = _env_steps(algo) * num_drones
-                for key, value in _scalars(result).items():
-                    writer.add_scalar(key, value, step)
-                row = _progress_row(result, step, time.monotonic() - began, began - start)
-                _append_progress(tb / "progress.csv", row)
-                print(json.dumps(row), flush=True)
-                if step - saved >= cfg.checkpoint_every:
-                    save(run_dir, algo, step, cfg)
-                    saved = step
-            completed = step >= cfg.total_timesteps
-    except KeyboardInterrupt:
-        completed = False
+        while step < cfg.total_timesteps and not stop_requested():
+            began = time.monotonic()
+            result = algo.train()
+            step = _env_steps(algo) * num_drones
+            for key, value in _scalars(result).items():
+                writer.add_scalar(key, value, step)
+            row = _progress_row(result, step, time.monotonic() - began, began - start)
+            _append_progress(tb / "progress.csv", row)
+            print(json.dumps(row), flush=True)
+            if step - saved >= cfg.checkpoint_every:
+                save(run_dir, algo, step, cfg)
+                saved = step
+    except (KeyboardInterrupt, SystemError) as err:  # a second signal
+        if not is_interrupt(err):
+            raise
     finally:
         writer.close()
     # Interrupted inside an iteration, the algorithm may have sampled more than the last
@@ -322,7 +301,7 @@ def _train_loop(
     step = _env_steps(algo) * num_drones
     if step != saved or not (run_dir / "checkpoints" / "latest.json").exists():
         save(run_dir, algo, step, cfg)
-    return completed
+    return step >= cfg.total_timesteps
 
 
 def _env_steps(algo: Algorithm) -> int:
@@ -358,26 +337,32 @@ def _run(
     step: int,
     prepared: tuple[PPOConfig, int] | None = None,
 ) -> bool:
+    """Build the algorithm (restored from ``checkpoint`` at ``step``), train it, stop it.
+
+    SIGINT and SIGTERM request a stop from once Ray is up: ``ray.init`` replaces the
+    process's SIGTERM handler with one that exits at once (a driver that started a local
+    Ray also takes down its nodes), so a handler set before it would lose ``kill``; Ray's
+    come back before it shuts down. A request while the algorithm is built stops the run
+    before its first iteration, with a checkpoint."""
     config, num_drones = prepared or _prepare(cfg)
     started = _connect(address)
     try:
-        algo = config.build_algo()
-        try:
-            if checkpoint is not None:
-                algo.restore_from_path(str(checkpoint.resolve()))
-                if _env_steps(algo) * num_drones != step:  # the checkpoint's own count rules
-                    raise CheckpointError(
-                        f"{run_dir}: latest.json says step {step}, its checkpoint has "
-                        f"{_env_steps(algo) * num_drones}; the checkpoint index is corrupt"
-                    )
-            nodes = _describe_nodes(algo)
-            atomic_write_text(
-                run_dir / "cluster.json",
-                json.dumps({"env_runner_nodes": nodes, "nodes": len(set(nodes))}, indent=2) + "\n",
-            )
-            return _train_loop(cfg, run_dir, algo, step, num_drones)
-        finally:
-            algo.stop()
+        with stop_on_signals():
+            algo = config.build_algo()
+            try:
+                if checkpoint is not None:
+                    algo.restore_from_path(str(checkpoint.resolve()))
+                    if _env_steps(algo) * num_drones != step:  # the checkpoint's count rules
+                        raise CheckpointError(
+                            f"{run_dir}: latest.json says step {step}, its checkpoint has "
+                            f"{_env_steps(algo) * num_drones}; the checkpoint index is corrupt"
+                        )
+                nodes = _describe_nodes(algo)
+                placement = {"env_runner_nodes": nodes, "nodes": len(set(nodes))}
+                atomic_write_text(run_dir / "cluster.json", json.dumps(placement, indent=2) + "\n")
+                return _train_loop(cfg, run_dir, algo, step, num_drones)
+            finally:
+                algo.stop()
     finally:
         if started:
             ray.shutdown()
