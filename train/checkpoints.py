@@ -75,15 +75,23 @@ _TEMPORARY = re.compile(
 """Names :func:`atomic_write` gives its temporary files in a run folder."""
 
 
+def _temporaries(run_dir: Path) -> list[Path]:
+    """The temporary files of :func:`atomic_write` in a run folder and its ``checkpoints/``."""
+    return [
+        path
+        for folder in (run_dir, run_dir / "checkpoints")
+        for path in (folder.glob(".*") if folder.is_dir() else ())
+        if path.is_file() and _TEMPORARY.fullmatch(path.name)
+    ]
+
+
 def remove_stale_temporaries(run_dir: Path) -> list[Path]:
     """Delete the temporary files a killed :func:`atomic_write` left in a run folder (and
-    its ``checkpoints/``); the removed paths."""
-    removed = []
-    for folder in (run_dir, run_dir / "checkpoints"):
-        for path in folder.glob(".*") if folder.is_dir() else ():
-            if path.is_file() and _TEMPORARY.fullmatch(path.name):
-                path.unlink()
-                removed.append(path)
+    its ``checkpoints/``); the removed paths. Only for a run about to write there: a run
+    still writing would lose its file."""
+    removed = _temporaries(run_dir)
+    for path in removed:
+        path.unlink()
     return removed
 
 
@@ -108,15 +116,15 @@ def trained_output(run_dir: Path) -> Path | None:
 
 
 def run_state(run_dir: Path) -> RunState:
-    """What ``run_dir`` holds, once the temporaries of this package's killed writes are
-    removed (a run killed while writing its config leaves only a temporary)."""
+    """What ``run_dir`` holds; temporaries of this package's writes do not count (a run
+    killed while writing its config leaves only one). Nothing is changed."""
     if not run_dir.exists():
         return RunState.NEW
     if not run_dir.is_dir():
         return RunState.FOREIGN
-    remove_stale_temporaries(run_dir)
     if not (run_dir / "config.yaml").exists():
-        return RunState.FOREIGN if any(run_dir.iterdir()) else RunState.NEW
+        others = set(run_dir.iterdir()) - set(_temporaries(run_dir))
+        return RunState.FOREIGN if others else RunState.NEW
     if (run_dir / "checkpoints" / "latest.json").exists():
         return RunState.CHECKPOINTED
     return RunState.ORPHANED if trained_output(run_dir) else RunState.STARTED
@@ -125,8 +133,10 @@ def run_state(run_dir: Path) -> RunState:
 def check_new_run_dir(run_dir: Path) -> None:
     """Refuse a folder a new run must not use: one holding a run (resume it instead), a
     trained run whose checkpoints are gone, anything else (the run's files could overwrite
-    it), or a file."""
+    it), or a file. A new or empty folder is cleared of the temporaries of killed writes."""
     state = run_state(run_dir)
+    if state is RunState.NEW and run_dir.is_dir():
+        remove_stale_temporaries(run_dir)
     if state in (RunState.STARTED, RunState.CHECKPOINTED):
         raise CheckpointError(
             f"{run_dir} already holds a run; use --resume {run_dir} or choose another --run-dir"
@@ -149,14 +159,15 @@ def resume_from_checkpoint(run_dir: Path, cfg: TrainConfig) -> bool:
     """What ``--resume`` does with the run ``cfg`` (its ``config.yaml``) in ``run_dir``:
     True, continue from the latest checkpoint (which was trained with ``cfg``'s settings:
     :func:`check_trained_with`); False, start it over (it stopped before its first
-    checkpoint and has trained nothing). ``CheckpointError`` where it may do neither: a
+    checkpoint and has trained nothing); either way the temporaries of killed writes are
+    removed first. ``CheckpointError``, with nothing changed, where it may do neither: a
     trained policy is there without a checkpoint, and starting over would overwrite it."""
     state = run_state(run_dir)
-    if state is RunState.STARTED:
-        return False
     if state is RunState.CHECKPOINTED:
         check_trained_with(run_dir, cfg)
-        return True
+    if state in (RunState.STARTED, RunState.CHECKPOINTED):
+        remove_stale_temporaries(run_dir)
+        return state is RunState.CHECKPOINTED
     if state is RunState.ORPHANED:
         raise CheckpointError(
             f"{trained_output(run_dir)}: this run has trained but has no checkpoint to "

@@ -57,8 +57,12 @@ ENTRIES: dict[str, bytes] = {
     "eval.json": b"[]\n",
     "tb/progress.csv": b"time/total_timesteps\n64\n",
     "notes.txt": b"someone else's file",
+    # temporaries of writes under way (or killed): a refusal leaves them too
+    ".config.yaml.k1ll3d.yaml": b"train: {tas",
+    "checkpoints/.step_64.zip.k1ll3d.zip": b"partial",
 }
 """What a folder may hold, each with stand-in contents (nothing here is loaded)."""
+TEMPORARIES = {name for name in ENTRIES if name.split("/")[-1].startswith(".")}
 
 
 def _train(argv: Sequence[Any]) -> tuple[int, str]:
@@ -93,13 +97,18 @@ def test_no_start_writes_into_a_folder_it_may_not_use(entries: set[str], as_file
                 (run_dir / name).write_bytes(ENTRIES[name])
         before = snapshot(Path(tmp))
         line = assert_one_line_error(_train(["--resume", run_dir, "--no-progress"]), "rcdpr-train")
-        if not as_file and "config.yaml" in entries and "checkpoints/latest.json" not in entries:
+        checkpointed = {"config.yaml", "checkpoints/latest.json"} <= entries and not as_file
+        if not as_file and "config.yaml" in entries and not checkpointed:
             # a trained run whose checkpoints are gone (nothing trained: _trains)
             trained = next(n for n in TRAINED if (run_dir / n).exists())
             assert f"{run_dir / trained}:" in line and "would overwrite it" in line, line
+        if checkpointed:  # resumed up to the missing checkpoint: stale temporaries went first
+            before = {k: v for k, v in before.items() if k.split("/")[-1][0] != "."}
         assert snapshot(Path(tmp)) == before
-        assert_one_line_error(_train([*NEW_RUN, "--run-dir", run_dir]), "rcdpr-train", str(run_dir))
-        assert snapshot(Path(tmp)) == before
+        if as_file or not entries <= TEMPORARIES:  # else a new folder: a new run takes it
+            new = _train([*NEW_RUN, "--run-dir", run_dir])
+            assert_one_line_error(new, "rcdpr-train", str(run_dir))
+            assert snapshot(Path(tmp)) == before
 
 
 SHAPING: list[tuple[str, Any]] = [
