@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rcdpr_env.config import ConfigError
-from rcdpr_train.interrupt import stop_on_signals
+from rcdpr_train.engines.interrupt import stop_on_signals
 
 if TYPE_CHECKING:
     from rcdpr_train.config import TrainConfig
@@ -28,6 +28,27 @@ def output_name(scenario: str) -> str:
     stem = Path(scenario).stem
     safe = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".")
     return safe or "scenario"
+
+
+def output_dirs(scenarios: Sequence[str], out: Path) -> list[Path]:
+    """Each scenario's output folder: ``out`` itself for one scenario, ``out/NAME`` for
+    several (:func:`output_name`: a name given as a path, relative with '..' or absolute,
+    never reaches outside ``out``). ``OutputError`` where two would share a folder, the
+    second writing over the first: the same scenario twice, two files with one stem, or
+    names that differ only in unsafe characters or in case (one folder on a
+    case-insensitive file system)."""
+    if len(scenarios) == 1:
+        return [out]
+    first: dict[str, str] = {}
+    for scenario in scenarios:
+        name = output_name(scenario)
+        if name.casefold() in first:
+            raise OutputError(
+                f"{first[name.casefold()]} and {scenario} would both write {out / name}; "
+                "reproduce them in separate calls, each with its own --out"
+            )
+        first[name.casefold()] = scenario
+    return [out / output_name(scenario) for scenario in scenarios]
 
 
 def reproduce_main(argv: Sequence[str] | None = None) -> int:
@@ -59,16 +80,14 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
     if args.video:
         # Headless by default; must be set before MuJoCo is first imported.
         os.environ.setdefault("MUJOCO_GL", "egl")
-    from rcdpr_train.reproduce import reproduce
+    from rcdpr_train.apps.reproduce import reproduce
 
     try:
         check_writable(args.out, "--out")
+        out_dirs = output_dirs(args.scenarios, args.out)
     except OutputError as err:
         return _fail("rcdpr-reproduce", err)
-    for name in args.scenarios:
-        # One folder per scenario, named by the file's stem alone: a name given as a
-        # path (relative with '..', or absolute) never reaches outside --out.
-        out_dir = args.out if len(args.scenarios) == 1 else args.out / output_name(name)
+    for name, out_dir in zip(args.scenarios, out_dirs, strict=True):
         try:
             metrics = reproduce(
                 name,
@@ -98,7 +117,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
 def _train_rllib(cfg: TrainConfig, run_dir: Path, resuming: bool, address: str | None) -> bool:
     """The RLlib engine (``engine: rllib``), which needs Ray in this venv."""
     try:
-        from rcdpr_train import rllib
+        from rcdpr_train.engines import rllib
     except ImportError as err:
         raise ValueError(
             f"engine: rllib needs Ray RLlib ({err}); `make install-rllib` sets up .venv-rllib"
@@ -160,11 +179,9 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         help="engine: rllib: the Ray cluster to join (default: RAY_ADDRESS, else a local Ray)",
     )
     args = parser.parse_args(argv)
-    from rcdpr_train.checkpoints import CheckpointError
+    from rcdpr_train.checkpoints import CheckpointError, load_run_config
 
     try:
-        from rcdpr_train.ppo import load_run_config
-
         if args.resume is not None:
             if args.override:
                 raise ValueError(
@@ -181,10 +198,10 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             run_dir = args.run_dir or Path("runs") / f"{Path(args.config).stem}-{stamp}"
             if not (run_dir / "config.yaml").exists():  # else train() names the run it holds
                 check_writable(run_dir, "--run-dir")
-        if cfg.engine == "rllib":  # it stops on SIGINT its own way (rcdpr_train.rllib)
+        if cfg.engine == "rllib":  # it holds the signals once Ray is up (engines.rllib._run)
             done = _train_rllib(cfg, run_dir, args.resume is not None, args.address)
         else:
-            from rcdpr_train.ppo import resume, train
+            from rcdpr_train.engines.ppo import resume, train
 
             progress = not args.no_progress
             with stop_on_signals():
@@ -231,7 +248,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
     try:
         from rcdpr_train.config import MAX_SEED, nested_overrides
-        from rcdpr_train.evaluate import run_evaluation
+        from rcdpr_train.report.evaluate import run_evaluation
 
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")

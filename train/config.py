@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -80,7 +81,7 @@ ARS_KEYS = {
     "harmonics",
     "reward_weights",
 }
-"""Settings of augmented random search (``ars:``, :mod:`rcdpr_train.ars`)."""
+"""Settings of augmented random search (``ars:``, :mod:`rcdpr_train.engines.ars`)."""
 
 ALGOS = {"ppo": PPO_KEYS, "sac": SAC_KEYS, "mappo": PPO_KEYS, "ars": ARS_KEYS}
 """The algorithm of a run (``algo:``) and the keys of its section: stable-baselines3's
@@ -107,6 +108,23 @@ RLLIB_KEYS = ("num_env_runners", "num_learners", "policies")
 driver), learner actors (0: in the driver), one policy ``shared`` by the drones or one
 ``per_drone``."""
 RLLIB_POLICIES = ("shared", "per_drone")
+
+RESUME_SETTINGS = (
+    "total_timesteps",
+    "checkpoint_every",
+    "eval_every",
+    "eval_baselines",
+    "device",
+    "torch_threads",
+    "vec_env",
+)
+"""The settings a run's ``config.yaml`` may change before ``--resume``: how far the run goes,
+how often it saves and evaluates, which baselines it is compared with, where and on how
+many threads it computes, how its envs are stepped (every ``vec_env`` gives the same
+trajectories). Every other setting shapes what the run learns (the task and its env, the
+algorithm and its settings, the seed, the number of envs, the evaluation seeds that pick
+``best/``) and must stay what the checkpoint was trained with
+(:meth:`TrainConfig.training_settings`)."""
 
 LR_SCHEDULES = ("constant", "linear")
 """The learning rate over a run: ``constant``, or ``linear`` from the section's
@@ -225,7 +243,7 @@ class TrainConfig:
     init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
     lr_schedule: str = "constant"  # constant | linear (to 0 at total_timesteps), LR_SCHEDULES
     residual: str | None = None  # learn a correction to this feedback law (RESIDUAL_LAWS)
-    engine: str = "sb3"  # sb3 | rllib (rcdpr_train.rllib)
+    engine: str = "sb3"  # sb3 | rllib (rcdpr_train.engines.rllib)
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
 
     def __post_init__(self) -> None:
@@ -271,7 +289,7 @@ class TrainConfig:
 
     def _check_algorithm(self) -> None:
         """``algo``, the mapping sections, the algorithm settings and the warm start."""
-        from rcdpr_train.pretrain import check_labeller, check_pretrain
+        from rcdpr_train.engines.pretrain import check_labeller, check_pretrain
 
         choice(self.algo, tuple(ALGOS), "train.algo")
         choice(self.lr_schedule, LR_SCHEDULES, "train.lr_schedule")
@@ -326,7 +344,7 @@ class TrainConfig:
         for path, (ok, wanted) in needs.items():
             if not ok:
                 raise ConfigError(path, f"must be {wanted} with algo: ars")
-        from rcdpr_train.ars import DEFAULT_ARS
+        from rcdpr_train.engines.ars import DEFAULT_ARS
 
         directions = self.ars.get("directions", DEFAULT_ARS["directions"])
         top = self.ars.get("top_directions", DEFAULT_ARS["top_directions"])
@@ -432,6 +450,14 @@ class TrainConfig:
         out["ars"] = dict(self.ars)
         out["pretrain"], out["rllib"] = dict(self.pretrain), dict(self.rllib)
         return out
+
+    def training_settings(self) -> dict[str, Any]:
+        """The settings that shape what the run learns (all but :data:`RESUME_SETTINGS`), as
+        JSON data: what every checkpoint records it was trained with, so that ``--resume``
+        can refuse a ``config.yaml`` edited since."""
+        shaping = {k: v for k, v in self.to_dict().items() if k not in RESUME_SETTINGS}
+        data: dict[str, Any] = json.loads(json.dumps(shaping, default=str))
+        return data
 
 
 def _set_dotted(data: dict[str, Any], key: str, value: Any, root: str = "train") -> None:

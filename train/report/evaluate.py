@@ -311,7 +311,8 @@ def _with_note(table: str, note: str) -> str:
 def episode_timeseries(
     stats: EpisodeStats, core_t_min: float, core_t_max: float
 ) -> dict[str, np.ndarray]:
-    """The recorded traces of an episode in the layout ``rcdpr_train.plots.plot_episode`` reads."""
+    """The recorded traces of an episode in the layout
+    ``rcdpr_train.report.plots.plot_episode`` reads."""
     assert stats.tension_cmd is not None and stats.time is not None
     ts: dict[str, np.ndarray] = {
         "t": stats.time,
@@ -327,9 +328,9 @@ def episode_timeseries(
 def evaluation_during_training(
     cfg: Any, run_dir: Path, venv: Any
 ) -> Callable[[Any], dict[str, dict[str, Any]]]:
-    """A callable for :class:`rcdpr_train.callbacks.PeriodicEvaluation`: evaluates the live model
-    (with the current normalisation) and, once, the configured baselines, on held-out
-    seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
+    """A callable for :class:`rcdpr_train.engines.callbacks.PeriodicEvaluation`: evaluates
+    the live model (with the current normalisation) and, once, the configured baselines, on
+    held-out seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
     evaluations of the steps before its checkpoint (later ones belong to the lost part).
 
     The policy with the highest mean episode reward so far on these (tuning) seeds is kept
@@ -381,14 +382,18 @@ def _frame_recorder(frames: list[np.ndarray]) -> Callable[..., None]:
 
 
 def _unique_labels(names: Sequence[str]) -> list[str]:
-    """Short labels (a run folder's name), made unique with ``-2``, ``-3`` ... suffixes."""
+    """Short labels (a run folder's name), made unique with ``-2``, ``-3`` ... suffixes, also
+    when case is ignored: each names its policy's files (``episode_LABEL.png``, ``.mp4``),
+    which labels differing only in case would share on a case-insensitive file system."""
     labels: list[str] = []
+    taken: set[str] = set()
     for name in names:
         base = name if name in BASELINES else Path(name).name
         label, k = base, 2
-        while label in labels:
+        while label.casefold() in taken:
             label, k = f"{base}-{k}", k + 1
         labels.append(label)
+        taken.add(label.casefold())
     return labels
 
 
@@ -457,7 +462,7 @@ def run_evaluation(
     Trained policies are checked against the task's spaces before any episode runs, and
     a policy trained on another task is refused.
     """
-    from rcdpr_train.plots import plot_episode
+    from rcdpr_train.report.plots import plot_episode
 
     resolved = [
         (label, resolve_policy(name, task))

@@ -1,6 +1,6 @@
 """PPO or SAC (stable-baselines3) on the transport task: one policy, or one shared by drones.
 
-(``algo: ars``, random search of a linear policy, is :mod:`rcdpr_train.ars`; ``train`` and
+(``algo: ars``, random search of a linear policy, is :mod:`rcdpr_train.engines.ars`; ``train`` and
 ``resume`` hand such runs to it.)
 
 ``algo`` in the config picks the algorithm, its section (``ppo:`` / ``sac:``; ``mappo``,
@@ -10,7 +10,7 @@ the defaults in :data:`ALGORITHMS`. ``train(cfg, run_dir)`` starts a run;
 optimiser and normalisation state (SAC's replay buffer is not checkpointed: a resumed SAC
 run refills it). ``init_from`` fine-tunes: a new run (its own step count, settings and
 reward normalisation) that starts from another run's weights. A stop request (Ctrl-C or
-SIGTERM under :func:`rcdpr_train.interrupt.stop_on_signals`, or a KeyboardInterrupt)
+SIGTERM under :func:`rcdpr_train.engines.interrupt.stop_on_signals`, or a KeyboardInterrupt)
 saves a checkpoint before returning.
 """
 
@@ -38,25 +38,26 @@ from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from rcdpr_env.config import ConfigError
-from rcdpr_train.callbacks import (
-    EpisodeInfoLogger,
-    PeriodicCheckpoint,
-    PeriodicEvaluation,
-    StopOnRequest,
-)
 from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write,
     atomic_write_text,
     check_new_run_dir,
     latest_checkpoint,
-    remove_stale_temporaries,
+    load_run_config,
+    resume_from_checkpoint,
     save_checkpoint,
     save_obs_norm,
 )
-from rcdpr_train.config import SECTIONS, TrainConfig, train_config_from_dict
-from rcdpr_train.interrupt import is_interrupt
-from rcdpr_train.vec import make_vec_env
+from rcdpr_train.config import SECTIONS, TrainConfig
+from rcdpr_train.engines.callbacks import (
+    EpisodeInfoLogger,
+    PeriodicCheckpoint,
+    PeriodicEvaluation,
+    StopOnRequest,
+)
+from rcdpr_train.engines.interrupt import is_interrupt
+from rcdpr_train.engines.vec import make_vec_env
 
 DEFAULT_PPO: dict[str, Any] = {
     "learning_rate": 3e-4,
@@ -149,16 +150,16 @@ def training_logger(run_dir: Path) -> Logger:
 
 
 def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bool) -> CallbackList:
-    from rcdpr_train.evaluate import evaluation_during_training
+    from rcdpr_train.report.evaluate import evaluation_during_training
 
     callbacks = [
         StopOnRequest(),
         EpisodeInfoLogger(),
-        PeriodicCheckpoint(run_dir, cfg.checkpoint_every, _vecnorm(venv)),
+        PeriodicCheckpoint(run_dir, cfg, _vecnorm(venv)),
     ]
     critic_rollouts = int(cfg.pretrain.get("critic_rollouts", 0))
     if critic_rollouts > 0 and model_is_fresh:
-        from rcdpr_train.pretrain import FrozenActor
+        from rcdpr_train.engines.pretrain import FrozenActor
 
         callbacks.append(FrozenActor(critic_rollouts))
     if cfg.eval_episodes > 0:
@@ -187,7 +188,10 @@ def _learn(
             progress_bar=progress_bar,
             tb_log_name=cfg.algo,
         )
-    except (KeyboardInterrupt, SystemError) as err:  # a second signal (rcdpr_train.interrupt)
+    except (
+        KeyboardInterrupt,
+        SystemError,
+    ) as err:  # a second signal (rcdpr_train.engines.interrupt)
         if not is_interrupt(err):
             raise
     finally:
@@ -195,7 +199,7 @@ def _learn(
     completed = model.num_timesteps >= target
     # The deployable policy is refreshed on interruption too, so an interrupted run
     # can be evaluated; resuming continues from the checkpoint.
-    save_checkpoint(run_dir, model, _vecnorm(venv))
+    save_checkpoint(run_dir, model, _vecnorm(venv), cfg)
     _final_save(run_dir, model, venv)
     return completed
 
@@ -250,7 +254,7 @@ def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
 def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
     """Train ``cfg`` from scratch in ``run_dir`` (writing or rewriting its config)."""
     if cfg.algo == "ars":
-        from rcdpr_train import ars
+        from rcdpr_train.engines import ars
 
         return ars.start(cfg, run_dir)
     # The env and the model are built before anything is written, so bad settings leave
@@ -279,7 +283,7 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
             run_dir / "config.yaml", yaml.safe_dump({"train": cfg.to_dict()}, sort_keys=False)
         )
         if cfg.pretrain:
-            from rcdpr_train.pretrain import warm_start
+            from rcdpr_train.engines.pretrain import warm_start
 
             fit = warm_start(
                 model, _vecnorm(venv), cfg.pretrain, cfg.task, cfg.env, shared=cfg.mode == "shared"
@@ -288,17 +292,6 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
         return _learn(model, cfg, run_dir, venv, cfg.total_timesteps, progress_bar)
     finally:
         venv.close()
-
-
-def load_run_config(run_dir: Path) -> TrainConfig:
-    """The resolved config saved in a run folder."""
-    path = run_dir / "config.yaml"
-    if not path.is_file():
-        raise CheckpointError(f"{run_dir} is not a run folder (no config.yaml)")
-    try:
-        return train_config_from_dict(yaml.safe_load(path.read_text()))
-    except yaml.YAMLError as err:
-        raise CheckpointError(f"{path}: unreadable ({err})") from None
 
 
 def _final_save(run_dir: Path, model: Any, venv: VecEnv) -> None:
@@ -321,14 +314,14 @@ def _final_save_matches(run_dir: Path, step: int) -> bool:
 
 def resume(run_dir: Path, progress_bar: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
-    failed before its first checkpoint starts again from its saved config."""
+    failed before its first checkpoint starts again from its saved config
+    (:func:`~rcdpr_train.checkpoints.resume_from_checkpoint` says which, or refuses)."""
     cfg = load_run_config(run_dir)
-    remove_stale_temporaries(run_dir)
-    if not (run_dir / "checkpoints" / "latest.json").exists():
+    if not resume_from_checkpoint(run_dir, cfg):
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
         return _start(cfg, run_dir, progress_bar)
     if cfg.algo == "ars":
-        from rcdpr_train import ars
+        from rcdpr_train.engines import ars
 
         return ars.resume(cfg, run_dir)
     torch.set_num_threads(cfg.torch_threads)
