@@ -216,12 +216,15 @@ def train_main(argv: Sequence[str] | None = None) -> int:
 def eval_main(argv: Sequence[str] | None = None) -> int:
     """Evaluate baselines and trained policies side by side on the same seeds, in the
     trained policies' training configuration (``-e`` goes on top, and is reported)."""
+    from rcdpr_agents.baselines import BASELINES
+    from rcdpr_env.envs.scenes import DEFAULT_TASK, task_names
+
     parser = argparse.ArgumentParser(
         prog="rcdpr-eval",
-        description="Evaluate policies: zero, fixed-frame, shrink-bloom, greedy, "
-        "tension-feedback, radius-feedback (balance, formation), or a trained run folder / "
-        ".zip. Several --policy put them side by side. A trained run is evaluated with the "
-        "env overrides it was trained with, and the baselines beside it with the same ones.",
+        description=f"Evaluate policies: the baselines ({', '.join(BASELINES)}; each on the "
+        "tasks it applies to), the privileged shape-oracle, or a trained run folder / .zip. "
+        "Several --policy put them side by side. A trained run is evaluated with the env "
+        "overrides it was trained with, and the baselines beside it with the same ones.",
     )
     parser.add_argument(
         "--policy",
@@ -229,7 +232,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         required=True,
         help="baseline name or RUN_DIR_OR_ZIP (repeatable)",
     )
-    parser.add_argument("--task", default="balance", help="balance, formation or gap")
+    parser.add_argument("--task", default=DEFAULT_TASK, help=f"one of {', '.join(task_names())}")
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
     parser.add_argument("--out", type=Path, default=Path("results/eval"))

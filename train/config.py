@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from rcdpr_env.config import config_dir
+from rcdpr_env.envs.scenes import DEFAULT_TASK
 from rcdpr_env.envs.tasks import parse_reward_weights
 from rcdpr_env.validation import (
     ConfigError,
@@ -219,7 +220,7 @@ def _check_algorithm_settings(section: str, settings: Mapping[str, Any]) -> dict
 class TrainConfig:
     """A resolved training run: task and env overrides, algorithm settings, logistics."""
 
-    task: str = "balance"
+    task: str = DEFAULT_TASK
     mode: str = "single"  # single policy (Gymnasium) or one policy shared by drones (PettingZoo)
     algo: str = "ppo"  # ppo | sac | mappo (stable-baselines3) | ars; settings in SECTIONS[algo]
     env: Mapping[str, Any] = field(default_factory=dict)  # overrides for the task

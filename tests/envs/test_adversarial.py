@@ -110,6 +110,8 @@ def test_the_old_failure_is_refused_naming_the_field() -> None:
 class _Sink:
     """Collects the forces the wind applies (a stand-in for the simulator)."""
 
+    time = 0.0  # the task schedules no forces of its own
+
     def __init__(self) -> None:
         self.samples: list[np.ndarray] = []
 
@@ -123,7 +125,7 @@ def test_wind_keeps_its_stated_statistics_whatever_its_time_constant(tau: float)
     also τ far below the env step (where an Euler step of the same process diverges)."""
     task = TransportCore("balance", wind_force_std=0.3, wind_time_constant=tau, **SMALL)
     dt = task.step_dt
-    wind = Disturbances(task.task, task.system, dt)
+    wind = Disturbances(task.task, task.system, task.scene, dt)
     sink, rng = _Sink(), np.random.default_rng(0)
     for _ in range(6000):
         wind.blow(rng, sink)  # type: ignore[arg-type]
@@ -166,7 +168,7 @@ def test_integer_seeds_of_any_integer_type_are_accepted(faces: dict, seed: objec
         assert np.array_equal(a, b)
 
 
-@pytest.mark.parametrize("seed", BAD_SEEDS, ids=repr)
+@pytest.mark.parametrize("seed", BAD_SEEDS, ids=lambda seed: type(seed).__name__)
 def test_a_bad_seed_raises_value_error_at_every_face(faces: dict, seed: object) -> None:
     for env in faces.values():
         with pytest.raises(ValueError, match="seed must be None or an integer >= 0"):

@@ -72,19 +72,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     import shutil
 
+    from rcdpr_agents.baselines import baselines_for
     from rcdpr_train.apps.reproduce import reproduce
     from rcdpr_train.config import load_train_config
     from rcdpr_train.engines.ppo import train
-    from rcdpr_train.report.evaluate import BASELINES, run_evaluation
+    from rcdpr_train.report.evaluate import run_evaluation
 
     run_dir = args.out / "demo_run"
     shutil.rmtree(run_dir, ignore_errors=True)
     print("[demo] training PPO (configs/train/demo.yaml) ...", flush=True)
-    train(load_train_config("demo"), run_dir, progress_bar=False)
+    config = load_train_config("demo")
+    train(config, run_dir, progress_bar=False)
     print("[demo] evaluating against the baselines ...", flush=True)
     eval_table = run_evaluation(
-        [*BASELINES, str(run_dir)],
-        "balance",
+        [*baselines_for(config.task), str(run_dir)],
+        config.task,
         {},
         EVAL_EPISODES,
         EVAL_SEED,

@@ -34,7 +34,7 @@ from rcdpr_agents.baselines import BASELINES, ShrinkBloom, baselines_for, make_b
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.scenes import formation_radius
+from rcdpr_env.envs.scenes import DEFAULT_TASK, formation_radius, task_names
 from rcdpr_env.envs.spaces import has_display
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_env.envs.terminations import termination_reason
@@ -144,7 +144,7 @@ class PilotReference:
 class TeleopSettings:
     """What a session is made of (saved with it, so that it can be replayed)."""
 
-    task: str = "balance"
+    task: str = DEFAULT_TASK
     seed: int = 0
     speed: float = 0.2  # m/s per direction key
     hold: float = 0.5  # s of simulated time a press commands
@@ -489,7 +489,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Fly the payload with the keyboard while the team reconfigures "
         "(MuJoCo's viewer; keys in the window's top-left corner).",
     )
-    parser.add_argument("--task", default="balance", help="balance, formation or gap")
+    parser.add_argument("--task", default=DEFAULT_TASK, help=f"one of {', '.join(task_names())}")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--policy", dest="learned", default=None, help=f"run folder for key {len(POLICIES)}"
