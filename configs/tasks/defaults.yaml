@@ -16,6 +16,7 @@ task:
   reference: {}
   goal: {}
   reward_weights: {}
+  disturbance: {}                  # what goes wrong in an episode (gusts, a fault): the task's scene reads it
   agent_reward: team               # team | local (each drone's own share)
   termination:
     slack_tension: 0.02            # N: a measured tension below this counts as slack

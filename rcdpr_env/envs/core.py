@@ -67,6 +67,7 @@ class TransportCore:
             start,
             formation_radius(np.zeros(3), rest_anchor),
             sys_cfg.drone.radius,
+            self.task.disturbance,
         )
         self.rates = FilteredRates(
             self.num_agents, self.task.action_frame, self.task.action_time_constant, self.control_dt
@@ -80,7 +81,7 @@ class TransportCore:
         self.safe_distance = term.min_drone_distance or 2 * sys_cfg.drone.radius
         compiled = sys_cfg.backend == "numba"
         self.actions = ActionInterface(self.task, rest_dirs, compiled)
-        self.disturbances = Disturbances(self.task, sys_cfg, self.step_dt)
+        self.disturbances = Disturbances(self.task, sys_cfg, self.scene, self.step_dt)
         self.readout = Readout(self.task, sys_cfg, self.scene, self.safe_distance, compiled)
         self._rng = np.random.default_rng()
         self._renderer: Any = None

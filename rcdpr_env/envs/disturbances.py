@@ -1,4 +1,4 @@
-"""What a task does to the team beyond its reference: physics randomisation and wind.
+"""What a task does to the team beyond its reference: physics randomisation, wind, gusts.
 
 At every reset :meth:`Disturbances.physics` draws the episode's physical system from the
 nominal one (``randomize``: payload mass, centre of mass, inertia, cable lengths); the
@@ -7,7 +7,8 @@ measured). During the episode :meth:`Disturbances.blow` applies wind: an
 Ornstein-Uhlenbeck force per body (payload and each drone) with stationary standard
 deviation ``wind_force_std`` N and correlation time ``wind_time_constant`` s, integrated
 exactly over each env step (``w ← a w + σ √(1 − a²) ξ``, ``a = exp(−Δt/τ)``), so any
-time constant is stable.
+time constant is stable; to it are added the forces the task's scene schedules
+(:meth:`rcdpr_env.envs.scenes.Scene.external_forces`, e.g. ``gusts``), held over the step.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from dataclasses import replace
 import numpy as np
 
 from rcdpr_env.config import SystemConfig
+from rcdpr_env.envs.scenes import Scene
 from rcdpr_env.envs.tasks import TaskConfig
 from rcdpr_env.sim.simulator import Simulator
 
@@ -25,9 +27,12 @@ from rcdpr_env.sim.simulator import Simulator
 class Disturbances:
     """The task's physics randomisation and wind, for one team."""
 
-    def __init__(self, task: TaskConfig, nominal: SystemConfig, step_dt: float) -> None:
+    def __init__(
+        self, task: TaskConfig, nominal: SystemConfig, scene: Scene, step_dt: float
+    ) -> None:
         self.spreads = dict(task.randomize)
         self.nominal = nominal
+        self.scene = scene
         self.randomizes = any(self.spreads.values())
         """Whether every reset draws a new physical system (and so a new simulator)."""
         self.wind_std = task.wind_force_std
@@ -62,10 +67,16 @@ class Disturbances:
         return replace(cfg, payload=payload, cable_lengths=lengths)
 
     def blow(self, rng: np.random.Generator, sim: Simulator) -> None:
-        """Advance the wind by one env step and apply it (no draw without wind)."""
-        if self.wind_std == 0.0:
+        """Advance the wind by one env step and apply it with the scene's forces of the
+        step (no draw without wind, no call without either)."""
+        scheduled = self.scene.external_forces(sim.time, self.nominal.num_drones)
+        if self.wind_std == 0.0 and scheduled is None:
             return
-        a = self.wind_decay
-        noise = rng.normal(size=self.wind.shape)
-        self.wind = a * self.wind + self.wind_std * math.sqrt(1.0 - a * a) * noise
-        sim.apply_forces(self.wind[0], self.wind[1:])
+        if self.wind_std > 0.0:
+            a = self.wind_decay
+            noise = rng.normal(size=self.wind.shape)
+            self.wind = a * self.wind + self.wind_std * math.sqrt(1.0 - a * a) * noise
+        payload, drones = self.wind[0], self.wind[1:]
+        if scheduled is not None:
+            payload, drones = payload + scheduled[0], drones + scheduled[1]
+        sim.apply_forces(payload, drones)

@@ -113,6 +113,7 @@ class TaskConfig:
     reference: Mapping[str, Any]
     goal: Mapping[str, Any]
     reward_weights: Mapping[str, float]
+    disturbance: Mapping[str, Any]  # what goes wrong, read by the task's scene
     agent_reward: str  # AGENT_REWARDS
     termination: TerminationConfig
     randomize: Mapping[str, float]
@@ -146,7 +147,7 @@ class TaskConfig:
             "action_delay_steps",
             integer(self.action_delay_steps, "task.action_delay_steps", 0, MAX_EPISODE_STEPS),
         )
-        for name in ("reference", "goal", "reward_weights", "randomize"):
+        for name in ("reference", "goal", "reward_weights", "randomize", "disturbance"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(f"task.{name}", f"must be a mapping, got {getattr(self, name)!r}")
         store(

@@ -8,6 +8,8 @@
   the resting formation, drawn per episode.
 * :mod:`~rcdpr_env.envs.scenes.unknown_load` — ``balance`` with a payload the controller
   does not know, drawn per episode.
+* :mod:`~rcdpr_env.envs.scenes.gusts` — ``balance`` under strong discrete gusts and
+  turbulence.
 
 A task is a module with a :class:`Scene` subclass (its reference, goal, obstacles, task
 cost and the settings the baselines need for it), a YAML file with its settings (over
@@ -25,6 +27,7 @@ from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import Scene, formation_radius
 from rcdpr_env.envs.scenes.formation import FormationScene
 from rcdpr_env.envs.scenes.gap import GAP_LOOKAHEAD, WALL_NAMES, GapPath, GapScene
+from rcdpr_env.envs.scenes.gusts import GustsScene
 from rcdpr_env.envs.scenes.unknown_load import UnknownLoadScene
 from rcdpr_env.validation import ConfigError
 
@@ -75,7 +78,7 @@ def task_spec(name: object) -> TaskSpec:
     return spec
 
 
-for _scene in (BalanceScene, FormationScene, GapScene, UnknownLoadScene):
+for _scene in (BalanceScene, FormationScene, GapScene, UnknownLoadScene, GustsScene):
     register_task(_scene)
 
 __all__ = [
@@ -86,6 +89,7 @@ __all__ = [
     "FormationScene",
     "GapPath",
     "GapScene",
+    "GustsScene",
     "Scene",
     "TaskSpec",
     "UnknownLoadScene",

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.sim.references import ReferenceSource
-from rcdpr_env.validation import ConfigError, number
+from rcdpr_env.validation import ConfigError, check_keys, number
 
 
 def formation_radius(payload_pos: Array, drone_pos: Array) -> float:
@@ -94,16 +94,28 @@ class Scene:
         start: Array,
         rest_radius: float,
         drone_radius: float,
+        disturbance: Mapping[str, Any] = MappingProxyType({}),
     ) -> None:
         self.start = np.asarray(start, dtype=float)
         self.rest_radius = rest_radius
         self.drone_radius = drone_radius
         self.targets = np.array([rest_radius])
         self.parse(reference, goal)
+        self.parse_disturbance(disturbance)
 
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         """Read and check the task's settings (``task.reference``, ``task.goal``)."""
         raise NotImplementedError
+
+    def parse_disturbance(self, spec: Mapping[str, Any]) -> None:
+        """Read and check ``task.disturbance``, what goes wrong in an episode (gusts, a
+        fault); a task without one takes no settings there."""
+        check_keys(spec, (), "task.disturbance")
+
+    def external_forces(self, t: float, num_drones: int) -> tuple[Array, Array] | None:
+        """World forces (N) on the payload ``(3,)`` and the drones ``(m, 3)`` at time t,
+        held over the env step that starts then (None: none)."""
+        return None
 
     def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
         """Draw this episode's reference (and goal schedule, obstacles)."""

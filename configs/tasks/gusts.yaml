@@ -1,0 +1,15 @@
+# Gusts: balance's trajectories and rewards under strong, bounded discrete gusts (1-cosine
+# pulses) and turbulence on the payload and the drones (rcdpr_env/envs/scenes/gusts.py).
+# The ranges are where eq. (29) loses its load often and the shape oracle almost never
+# (docs/learning.md, robust transport).
+task:
+  extends: balance
+  wind_force_std: 0.3                # N, turbulence (Ornstein-Uhlenbeck) on every body
+  wind_time_constant: 1.0            # s
+  disturbance:                       # [low, high]: drawn per episode (per gust); a number: fixed
+    count: [2, 4]                    # gusts per episode
+    peak_force: [4.0, 8.0]           # N on the payload
+    duration: [1.0, 3.0]             # s
+    vertical: [-0.3, 0.3]            # vertical share of the direction
+    drone_fraction: [0.3, 0.5]       # force on each drone, as a share of the payload's
+    window: [2.0, 17.0]              # s, when a gust may start (after the 2 s ramp)

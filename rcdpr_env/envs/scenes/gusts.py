@@ -1,0 +1,101 @@
+"""``gusts``: ``balance``'s trajectories under strong, bounded gusts on the payload and drones.
+
+Every episode draws ``count`` discrete gusts (``configs/tasks/gusts.yaml``,
+``task.disturbance``), each a "1-cosine" pulse, the discrete-gust shape of aircraft
+certification: over its duration ``T`` from its onset ``t0`` the force is
+``F(t) = (F_peak / 2) (1 − cos(2π (t − t0) / T))`` along a direction drawn per gust
+(horizontal azimuth uniform, a vertical share in ``vertical``), on the payload and, times
+``drone_fraction``, on every drone. Gusts may overlap. On top blows the task's
+Ornstein-Uhlenbeck turbulence (``wind_force_std``, ``wind_time_constant``). The agents
+observe neither: they feel the gusts through the payload's error and their tensions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rcdpr_env.core.geometry import Array
+from rcdpr_env.envs.scenes.balance import BalanceScene
+from rcdpr_env.envs.scenes.base import read_range
+from rcdpr_env.sim.references import ReferenceSource
+from rcdpr_env.validation import ConfigError, check_keys
+
+KEYS = ("count", "peak_force", "duration", "vertical", "drone_fraction", "window")
+
+
+@dataclass(frozen=True)
+class GustParams:
+    """``task.disturbance`` of ``gusts``: each a ``[low, high]`` range drawn from (a
+    number: fixed)."""
+
+    count: tuple[float, float]  # gusts per episode (integers)
+    peak_force: tuple[float, float]  # N on the payload
+    duration: tuple[float, float]  # s
+    vertical: tuple[float, float]  # vertical share of the unit direction, in [-1, 1]
+    drone_fraction: tuple[float, float]  # force on each drone / the payload's
+    window: tuple[float, float]  # s, when gusts may start
+
+    @classmethod
+    def parse(cls, spec: Mapping[str, Any], path: str = "task.disturbance") -> GustParams:
+        check_keys(spec, KEYS, path, required=KEYS)
+        ranges = {key: read_range(spec, key, path) for key in KEYS}
+        low, high = ranges["count"]
+        if low < 0 or low != int(low) or high != int(high):
+            raise ConfigError(f"{path}.count", f"must be integers >= 0, got {spec['count']!r}")
+        for key in ("peak_force", "drone_fraction", "window"):
+            if ranges[key][0] < 0:
+                raise ConfigError(f"{path}.{key}", f"must be >= 0, got {spec[key]!r}")
+        if ranges["duration"][0] <= 0:
+            raise ConfigError(f"{path}.duration", f"must be > 0 s, got {spec['duration']!r}")
+        if not -1.0 <= ranges["vertical"][0] <= ranges["vertical"][1] <= 1.0:
+            raise ConfigError(f"{path}.vertical", f"must lie in [-1, 1], got {spec['vertical']!r}")
+        return cls(**ranges)
+
+
+class GustsScene(BalanceScene):
+    """``balance``'s reference and goal, with this episode's gusts (module docstring)."""
+
+    task = "gusts"
+    summary = (
+        "``balance``'s trajectories under strong, bounded discrete gusts (1-cosine pulses "
+        "of random direction, strength and length) plus turbulence, on the payload and "
+        "the drones; the agents do not observe the wind."
+    )
+
+    def parse_disturbance(self, spec: Mapping[str, Any]) -> None:
+        self.gusts = GustParams.parse(spec)
+        self.onsets = self.durations = np.zeros(0)
+        self.forces = self.drone_shares = np.zeros((0, 3))
+
+    def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
+        """``balance``'s draws, then the gusts: count, onsets, durations, peaks, directions."""
+        reference = super().new_episode(rng)
+        g = self.gusts
+        count = int(rng.integers(int(g.count[0]), int(g.count[1]) + 1))
+        self.onsets = rng.uniform(*g.window, count)
+        self.durations = rng.uniform(*g.duration, count)
+        azimuth = rng.uniform(0.0, 2 * np.pi, count)
+        up = rng.uniform(*g.vertical, count)
+        flat = np.sqrt(1.0 - up * up)
+        direction = np.stack([flat * np.cos(azimuth), flat * np.sin(azimuth), up], axis=1)
+        self.forces = rng.uniform(*g.peak_force, count)[:, None] * direction
+        self.drone_shares = rng.uniform(*g.drone_fraction, count)[:, None] * self.forces
+        return reference
+
+    def _pulses(self, t: float) -> Array:
+        """Each gust's share of its peak at time t, in [0, 1]."""
+        phase = (t - self.onsets) / self.durations
+        inside = (phase >= 0.0) & (phase <= 1.0)
+        return np.where(inside, 0.5 * (1.0 - np.cos(2 * np.pi * phase)), 0.0)
+
+    def external_forces(self, t: float, num_drones: int) -> tuple[Array, Array] | None:
+        """The gusts' force on the payload and on each drone at time t."""
+        pulses = self._pulses(t)
+        if not pulses.any():
+            return None
+        drone = pulses @ self.drone_shares
+        return pulses @ self.forces, np.tile(drone, (num_drones, 1))
