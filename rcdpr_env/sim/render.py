@@ -53,5 +53,5 @@ def write_video(frames: list[Array], path: Path, fps: float) -> Path:
         path, fps=fps, codec="libx264", quality=7, macro_block_size=8
     ) as writer:
         for frame in frames:
-            writer.append_data(frame)  # type: ignore[attr-defined]
+            writer.append_data(frame)
     return path
