@@ -16,37 +16,63 @@ RESULTS   ?= results
 PYTEST_WORKERS ?= 2
 XDIST      = $(if $(filter 1,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup)
 
-.PHONY: install install-benchmarl install-rllib test test-benchmarl test-rllib test-fast test-explore lint format demo bench clean distclean
+.PHONY: install install-benchmarl install-rllib lock test test-benchmarl test-rllib test-fast test-explore lint format demo bench clean distclean
 
 install: $(STAMP)
-
-# The venv is created only if it is missing (order-only prerequisite below,
-# so its mtime never triggers a reinstall).
-$(PY):
-	$(PYTHON) -m venv $(VENV)
-
-# Re-installs only when pyproject.toml or constraints.txt change.
-$(STAMP): pyproject.toml constraints.txt | $(PY)
-	$(PY) -m pip install -c constraints.txt -e ".[train,interop,dev]"
-	touch $@
 
 # BenchMARL pins an older TorchRL than the main venv's and needs torchvision: a venv of
 # its own (constraints-benchmarl.txt says why its torch differs).
 install-benchmarl: $(BM_STAMP)
 
-$(BM_STAMP): pyproject.toml constraints-benchmarl.txt
-	[ -x $(BM_VENV)/bin/python ] || $(PYTHON) -m venv $(BM_VENV)
-	$(BM_VENV)/bin/python -m pip install -c constraints-benchmarl.txt -e ".[benchmarl,dev]"
-	touch $@
-
 # Ray RLlib (engine: rllib) pins gymnasium==1.2.2: a venv of its own, with the main
 # venv's extras too, so that the suite also runs on gymnasium 1.2.x there.
 install-rllib: $(RL_STAMP)
 
-$(RL_STAMP): pyproject.toml constraints-rllib.txt
-	[ -x $(RL_VENV)/bin/python ] || $(PYTHON) -m venv $(RL_VENV)
-	$(RL_VENV)/bin/python -m pip install -c constraints-rllib.txt -e ".[train,interop,rllib,dev]"
-	touch $@
+# Each venv installs from its lock, requirements/NAME.txt: every package it holds, pip
+# included, at one version. Only `make lock` writes the locks: for each venv a fresh
+# resolution of pyproject.toml's ranges (the venv's extras) under its constraints file
+# (the torch pins), installed into a new venv and frozen. A venv is made anew when its
+# lock or pyproject.toml changes (the locked pip, then the lock and this checkout,
+# editable) and must then hold exactly its lock: anything else fails, such as a
+# dependency that pyproject.toml gained without a `make lock`.
+#
+# $(call venv,NAME,FOLDER,EXTRAS,CONSTRAINTS) defines FOLDER/.installed and lock-NAME;
+# a new venv is one more such line below, and its install target.
+empty :=
+space := $(empty) $(empty)
+comma := ,
+define venv
+LOCKS += lock-$(1)
+
+$(2)/.installed: requirements/$(1).txt pyproject.toml
+	rm -rf $(2)
+	$(PYTHON) -m venv $(2)
+	$(2)/bin/python -m pip install -c requirements/$(1).txt pip
+	$(2)/bin/python -m pip install -r requirements/$(1).txt -e ".[$(subst $(space),$(comma),$(3))]"
+	$(2)/bin/python -m pip freeze --all --exclude-editable > $(2)/.frozen
+	grep -v '^#' requirements/$(1).txt | diff -u --label requirements/$(1).txt --label $(2) - $(2)/.frozen \
+		|| { echo "$(2) is not its lock (diff above): run make lock if pyproject.toml changed" >&2; exit 1; }
+	touch $$@
+
+lock-$(1):
+	rm -rf build/lock/$(1)
+	$(PYTHON) -m venv build/lock/$(1)
+	build/lock/$(1)/bin/python -m pip install $(if $(4),-c $(4)) -e ".[$(subst $(space),$(comma),$(3))]"
+	{ echo "# requirements/$(1).txt, the lock of $(2): written by \`make lock\`, never by hand."; \
+	  build/lock/$(1)/bin/python -c "import platform as p; print('# It is \`pip freeze --all --exclude-editable\` of a fresh venv ({} {}, {} {})'.format(p.python_implementation(), p.python_version(), p.system(), p.machine()))"; \
+	  echo "# after \`pip install $(if $(4),-c $(4) )-e .[$(subst $(space),$(comma),$(3))]\`."; \
+	  build/lock/$(1)/bin/python -m pip freeze --all --exclude-editable; } > requirements/$(1).txt.new
+	mv requirements/$(1).txt.new requirements/$(1).txt
+	rm -rf build/lock/$(1)
+endef
+
+$(eval $(call venv,main,$(VENV),train interop dev,constraints.txt))
+$(eval $(call venv,benchmarl,$(BM_VENV),benchmarl dev,constraints-benchmarl.txt))
+$(eval $(call venv,rllib,$(RL_VENV),train interop rllib dev,constraints-rllib.txt))
+
+# Every lock afresh (then `make install` and the others re-make their venvs).
+lock: $(LOCKS)
+.PHONY: $(LOCKS)
 
 # Tests of the code under the env API (the maths core, the simulator, the envs and the
 # baselines, which is where the two backends differ), for the numpy pass below: the
