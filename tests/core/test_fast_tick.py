@@ -17,6 +17,8 @@ from rcdpr_env.core.tension_kernels import solve_tensions
 from rcdpr_env.sim.loop import ClosedLoop, TickOutput
 from rcdpr_env.sim.scenario import load_scenario
 
+pytestmark = pytest.mark.equivalence
+
 RTOL = 1e-9
 
 

@@ -1,5 +1,12 @@
 """The compiled per-step kernels against the numpy functions they replace on the hot path:
-observations, measures and reward values (:func:`step_readout`), target rates."""
+observations, measures and reward values (:func:`step_readout`), target rates.
+
+Bit for bit where both sides do the same IEEE operations in the same order; within a few
+ulp where numpy's transcendental functions (its own SIMD kernels, chosen by the CPU) or
+OpenBLAS's products (kernels chosen by the CPU too) meet numba's libm calls and loops.
+``make test`` runs the tests marked ``equivalence`` again with both held to the x86-64
+baseline, as on a host without AVX2 or AVX-512.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +15,11 @@ import pytest
 
 from rcdpr_env.core.geometry import exp_so3, rotation_error, segment_distances
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.observations import ObservationInputs, build_observations
+from rcdpr_env.envs.observations import (
+    ObservationInputs,
+    build_observations,
+    observation_structure,
+)
 from rcdpr_env.envs.rewards import AGENT_TERMS, TERMS, RewardInputs
 from rcdpr_env.envs.step_kernels import (
     OFFSET_MODE,
@@ -23,6 +34,30 @@ from rcdpr_env.envs.tasks import ACTION_MODES
 from .env_testlib import TASKS
 
 T_MIN, T_MAX = 0.5, 9.0
+EPS = float(np.finfo(np.float64).eps)
+
+INEXACT_OBSERVATIONS = ("payload_rot_err", "cable_dir", "neighbours")
+"""The observation parts that the kernel and :func:`build_observations` do not compute
+with the same operations: the rotation error (numpy's arctan2 and its matrix product
+against numba's libm call and its own) and the products with the payload rotation
+(OpenBLAS's gemm for numpy, gemv for numba). Their float64 values lie a few ulp apart,
+which moves a float32 rounding by one unit at most; every other part is the same
+differences, quotients and copies on both sides."""
+
+
+def assert_observations_match(compiled: np.ndarray, reference: np.ndarray, k: int) -> None:
+    """The kernel's float64 observations against :func:`build_observations`' float32
+    ones (``k`` neighbours): the same float32 values, within one unit of the last place
+    in :data:`INEXACT_OBSERVATIONS`."""
+    assert compiled.shape == reference.shape
+    compiled, start = compiled.astype(np.float32), 0
+    for name, size in observation_structure(k).items():
+        part = (slice(None), slice(start, start + size))
+        if name in INEXACT_OBSERVATIONS:
+            np.testing.assert_array_max_ulp(compiled[part], reference[part], maxulp=1)
+        else:
+            np.testing.assert_array_equal(compiled[part], reference[part], err_msg=name)
+        start += size
 
 
 def random_state(rng: np.random.Generator, m: int, ties: bool, near_pi: bool) -> dict:
@@ -66,6 +101,7 @@ CASES = [
 ]
 
 
+@pytest.mark.equivalence
 @pytest.mark.parametrize(("m", "ties", "near_pi", "seed"), CASES)
 def test_step_readout_is_the_numpy_readout(m: int, ties: bool, near_pi: bool, seed: int) -> None:
     rng = np.random.default_rng(seed)
@@ -84,6 +120,7 @@ def test_step_readout_is_the_numpy_readout(m: int, ties: bool, near_pi: bool, se
     assert pos_err == pytest.approx(np.linalg.norm(s["ref_pos"] - s["pay_pos"]), abs=1e-15)
     expected_d = np.linalg.norm(s["drone_pos"][:, None] - s["drone_pos"][None], axis=-1)
     np.fill_diagonal(expected_d, np.inf)
+    # Squares, two additions in order and a square root on both sides: bit for bit.
     np.testing.assert_array_equal(distances, expected_d)
 
     x = ObservationInputs(
@@ -104,9 +141,7 @@ def test_step_readout_is_the_numpy_readout(m: int, ties: bool, near_pi: bool, se
         drone_distances=expected_d,
         last_action=s["action"],
     )
-    reference = build_observations(x, neighbours)
-    assert obs.shape == reference.shape
-    np.testing.assert_array_equal(obs.astype(np.float32), reference)
+    assert_observations_match(obs, build_observations(x, neighbours), neighbours)
 
     r = RewardInputs(
         tension_cmd=s["tension_cmd"],
@@ -148,12 +183,28 @@ def test_kernel_mode_numbers_are_the_action_mode_indices() -> None:
     )
 
 
+@pytest.mark.equivalence
 @pytest.mark.parametrize("mode", ACTION_MODES)
 def test_target_rates_are_the_numpy_ones(mode: str) -> None:
-    """Random cable directions, the vertical (tangent-basis fallback) among them."""
+    """Random cable directions, the vertical (tangent-basis fallback) among them.
+
+    The rate interface is products, differences and square roots on both sides, in the
+    same order: bit for bit. The others take sin and cos (offset) or arctan2
+    (polar_rate), numpy's SIMD kernels against libm, which may differ by an ulp. In
+    ``offset`` that moves each entry of the unit target direction by a few eps, and
+    ω = offset_gain · n × target (capped) by a few eps · offset_gain: 8 here. In
+    ``polar_rate`` the azimuth error e = target − arctan2(n_y, n_x), up to
+    2π + max_offset / 0.1 before it is wrapped, moves by an ulp of arctan2 and one of e,
+    at most 2 eps · |e|, and ω by offset_gain times that.
+    """
     core = TransportCore("balance", action_mode=mode, action_frame="world")  # n as given
     rng = np.random.default_rng(1)
     task = core.task
+    atol = {
+        "rate": 0.0,
+        "offset": 8 * EPS * task.offset_gain,
+        "polar_rate": 2 * EPS * task.offset_gain * (2 * np.pi + task.max_offset / 0.1),
+    }[mode]
     for i in range(200):
         n = rng.normal(size=(core.num_agents, 3))
         n /= np.linalg.norm(n, axis=1, keepdims=True)
@@ -167,14 +218,24 @@ def test_target_rates_are_the_numpy_ones(mode: str) -> None:
         )  # fmt: skip
         core.loop.n_ref = n
         core.compiled_readout = False
-        np.testing.assert_array_equal(compiled, core.target_rates(actions))
+        np.testing.assert_allclose(compiled, core.target_rates(actions), rtol=0, atol=atol)
 
 
+@pytest.mark.equivalence
 @pytest.mark.parametrize("task", TASKS)
 @pytest.mark.parametrize("overrides", [{}, {"agent_reward": "local", "action_mode": "offset"}])
 def test_compiled_readout_episode_is_the_numpy_one(task: str, overrides: dict) -> None:
-    """Whole env rollouts: the same observations bit for bit, rewards and every info
-    entry to 1e-12, the same terminations."""
+    """Whole env rollouts: the same observations (as in :func:`assert_observations_match`),
+    rewards and every info entry to 1e-12, the same terminations.
+
+    That is in the rate interface, whose target rates are the same operations on both
+    sides, so that both rollouts are one trajectory and only the readouts differ. The
+    offset interface's take sin and cos (see :func:`test_target_rates_are_the_numpy_ones`):
+    where numpy's and libm's differ by an ulp, the closed loop carries that on. Rollouts
+    whose every target rate was nudged by up to 2 ulp either way ended up to 1.2e-10 apart
+    in the info and 6e-12 in the reward after 150 steps, hence 1e-9 there, on observations
+    too (with a float32 unit of the last place, rtol).
+    """
     numba = {"system_overrides": ["backend=numba"]}  # also under RCDPR_BACKEND=numpy
     compiled, reference = (
         TransportCore(task, **numba, **overrides),
@@ -182,18 +243,28 @@ def test_compiled_readout_episode_is_the_numpy_one(task: str, overrides: dict) -
     )
     assert compiled.compiled_readout
     reference.compiled_readout = False
+    one_trajectory = compiled.task.action_mode == "rate"
+    atol = 1e-12 if one_trajectory else 1e-9
+    k = compiled.task.neighbours
+
+    def assert_same_observations(a: np.ndarray, b: np.ndarray) -> None:
+        if one_trajectory:
+            assert_observations_match(a, b, k)
+        else:
+            np.testing.assert_allclose(a, b, rtol=np.finfo(np.float32).eps, atol=atol)
+
     rng = np.random.default_rng(3)
     for seed in (5, 6):
         obs_a, _ = compiled.reset(np.random.default_rng(seed))
         obs_b, _ = reference.reset(np.random.default_rng(seed))
-        np.testing.assert_array_equal(obs_a, obs_b)
+        assert_same_observations(obs_a, obs_b)
         for _ in range(150):
             actions = rng.uniform(-0.6, 0.6, (compiled.num_agents, 2))
             a, b = compiled.step(actions), reference.step(actions)
-            np.testing.assert_array_equal(a.observations, b.observations)
-            assert a.reward == pytest.approx(b.reward, abs=1e-12)
+            assert_same_observations(a.observations, b.observations)
+            assert a.reward == pytest.approx(b.reward, abs=atol)
             assert a.terminated == b.terminated
             for key in a.info:
-                np.testing.assert_allclose(a.info[key], b.info[key], rtol=0, atol=1e-12)
+                np.testing.assert_allclose(a.info[key], b.info[key], rtol=0, atol=atol)
             if a.terminated:
                 break

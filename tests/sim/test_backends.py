@@ -4,8 +4,11 @@ dependency of the package: the whole core imports it)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from rcdpr_env.sim.scenario import load_scenario, run_scenario
+
+pytestmark = pytest.mark.equivalence
 
 
 def _run(overrides: list[str], duration: float) -> dict[str, np.ndarray]:

@@ -180,6 +180,7 @@ def test_trajectory_starts_at_center_at_rest():
     np.testing.assert_array_equal(r.acceleration, np.zeros(6))
 
 
+@pytest.mark.equivalence  # the compiled sampler against numpy's sin and cos
 def test_trajectory_matches_documented_formula_after_ramp():
     center = np.array([0.5, -0.2, 1.5])
     A = np.array([0.3, 0.2, 0.1, 0.2, 0.25, 0.6])
