@@ -16,7 +16,7 @@ RESULTS   ?= results
 PYTEST_WORKERS ?= 2
 XDIST      = $(if $(filter 1,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup)
 
-.PHONY: install install-benchmarl install-rllib lock test test-benchmarl test-rllib test-fast test-explore lint format demo bench clean distclean
+.PHONY: install install-benchmarl install-rllib lock test test-benchmarl test-rllib test-equivalence test-fast test-explore lint format demo bench clean distclean
 
 install: $(STAMP)
 
@@ -85,9 +85,24 @@ BACKEND_TESTS = tests/core tests/sim tests/envs tests/agents tests/test_config.p
 GYM_API_TESTS = tests/envs tests/train tests/clients tests/agents/test_safe_load.py tests/test_config.py
 
 # Full suite, slow physics runs included: CI runs exactly this.
-test: install test-benchmarl test-rllib  # then the suite on the compiled backend (default), and the backend's tests on the numpy reference (OSQP; slow runs included, CLI runs not: see the cli marker)
+test: install test-benchmarl test-rllib test-equivalence  # then the suite on the compiled backend (default), and the backend's tests on the numpy reference (OSQP; slow runs included, CLI runs not: see the cli marker)
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest $(XDIST)
 	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest $(XDIST) -m "not cli" $(BACKEND_TESTS)
+
+# numpy runs SIMD kernels of its own for sin, cos, arctan2, exp, ..., picked by the CPU,
+# and OpenBLAS picks its kernels by the CPU too, where numba calls libm and compiles its
+# own loops: the tests marked equivalence (numba kernels against the numpy code they
+# mirror) run again with both held to the x86-64 baseline, as on a host without AVX2 or
+# AVX-512. BASELINE_CPU turns off numpy's whole x86 dispatch list (that of the locked
+# numpy; the check before the tests fails if a name is unknown or a ufunc still
+# dispatches) and puts OpenBLAS on its Nehalem (SSE4.2) kernels.
+BASELINE_CPU = NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Nehalem
+
+test-equivalence: install
+	$(BASELINE_CPU) $(PY) -W error::ImportWarning -c "from numpy.lib.introspect import opt_func_info; \
+		left = {t['current'] for f in opt_func_info().values() for t in f.values()}; \
+		assert all(c.startswith('baseline') for c in left), f'numpy still dispatches: {left}'"
+	MUJOCO_GL=$(MUJOCO_GL) $(BASELINE_CPU) $(PY) -m pytest $(XDIST) -m equivalence $(BACKEND_TESTS)
 
 test-benchmarl: install-benchmarl
 	MUJOCO_GL=$(MUJOCO_GL) $(BM_VENV)/bin/python -m pytest tests/clients/test_benchmarl.py
