@@ -38,11 +38,12 @@ EPS = float(np.finfo(np.float64).eps)
 
 INEXACT_OBSERVATIONS = ("payload_rot_err", "cable_dir", "neighbours")
 """The observation parts that the kernel and :func:`build_observations` do not compute
-with the same operations: the rotation error (numpy's arctan2 and its matrix product
-against numba's libm call and its own) and the products with the payload rotation
-(OpenBLAS's gemm for numpy, gemv for numba). Their float64 values lie a few ulp apart,
-which moves a float32 rounding by one unit at most; every other part is the same
-differences, quotients and copies on both sides."""
+with the same operations: the rotation error (arctan2 and cos by numpy's SIMD kernels or
+libm, ``R_d Rᵀ`` by numpy's OpenBLAS or scipy's, which numba calls) and the products with
+the payload rotation (gemm in numpy's OpenBLAS, gemv in scipy's; each picks its kernels
+by the CPU). Their float64 values lie a few ulp apart, which moves a float32 rounding by
+one unit at most; every other part is the same differences, quotients and copies on
+both sides."""
 
 
 def assert_observations_match(compiled: np.ndarray, reference: np.ndarray, k: int) -> None:
