@@ -4,6 +4,8 @@
 # (docs/learning.md, robust transport).
 task:
   extends: balance
+  reward_weights:
+    termination: 50.0                # losing the load costs 50: never worth more than trying
   wind_force_std: 0.3                # N, turbulence (Ornstein-Uhlenbeck) on every body
   wind_time_constant: 1.0            # s
   disturbance:                       # [low, high]: drawn per episode (per gust); a number: fixed

@@ -4,7 +4,9 @@
 # never (docs/learning.md, robust transport); larger ones are refused.
 task:
   extends: balance
+  reward_weights:
+    termination: 50.0                # losing the load costs 50: never worth more than trying
   randomize:
-    payload_mass: 0.3        # relative: 0.7-1.3 kg
+    payload_mass: 0.2        # relative: 0.8-1.2 kg
     payload_com: 0.015       # m, each axis (clipped into the box)
     payload_inertia: 0.3     # relative

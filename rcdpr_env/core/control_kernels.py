@@ -21,8 +21,8 @@ from rcdpr_env.core.tension_kernels import _cross, _log_so3, _matmul, _matvec, s
 
 # Layout of the ``scalars`` vector of :func:`control_tick`.
 S_MASS, S_GRAVITY, S_DRONE_KP, S_DRONE_KD, S_ATT_KR, S_ATT_KOMEGA = 0, 1, 2, 3, 4, 5
-S_MAX_THRUST, S_T_MIN, S_T_MAX, S_RELAX_WEIGHT = 6, 7, 8, 9
-NUM_SCALARS = 10
+S_MAX_THRUST, S_RELAX_WEIGHT = 6, 7
+NUM_SCALARS = 8
 
 
 @numba.njit(cache=True)
@@ -52,6 +52,8 @@ def control_tick(
     drone_inertia: Array,
     max_torque: Array,
     yaw_d: Array,
+    t_lower: Array,
+    t_upper: Array,
     scalars: Array,
     lam0: Array,
     t_relax0: Array,
@@ -174,7 +176,7 @@ def control_tick(
                 s += selection[a, k] * J[j, k]
             A[a, j] = s
     tensions, feasible, rank_def, iters, lam, t_relaxed, t_no_td = solve_tensions(
-        A, f, scalars[S_T_MIN], scalars[S_T_MAX], scalars[S_RELAX_WEIGHT], lam0, t_relax0
+        A, f, t_lower, t_upper, scalars[S_RELAX_WEIGHT], lam0, t_relax0
     )
 
     # Drone forces (drone_force) and the geometric attitude law (geometric_attitude).

@@ -122,6 +122,26 @@ class BoundedProblem:
     def _init_solver(self) -> None:
         """A concrete solver's own state, set up once the bounds are (none here)."""
 
+    def set_upper_bounds(self, t_hi: Array) -> None:
+        """Each cable's upper bound from now on (a weakened drone carries less); every
+        cable's target ``t_m`` stays the middle of its own range."""
+        t_hi = np.asarray(t_hi, dtype=float)
+        if (
+            t_hi.shape != (self.m,)
+            or not np.all(t_hi > self.t_lo)
+            or not np.all(t_hi <= self.t_max)
+        ):
+            raise ValueError(
+                f"upper bounds must be {self.m} values in ({self.t_min:g}, {self.t_max:g}], "
+                f"got {t_hi}"
+            )
+        self.t_hi = t_hi.copy()
+        self.t_mid = 0.5 * (self.t_lo + self.t_hi)
+        self._bounds_changed()
+
+    def _bounds_changed(self) -> None:
+        """Follow new bounds in a concrete solver's own state (nothing here)."""
+
     def _check(self, A: Array, f: Array) -> None:
         if A.shape != (self.n, self.m) or f.shape != (self.n,):
             raise ValueError(
@@ -153,8 +173,8 @@ class BoundedProblem:
         residual, active bounds and margins: how every solver reports, the compiled
         tick's included."""
         t = np.clip(t, self.t_lo, self.t_hi)
-        lower = t - self.t_min
-        upper = self.t_max - t
+        lower = t - self.t_lo
+        upper = self.t_hi - t
         return TensionResult(
             tensions=t,
             feasible=feasible,
@@ -235,6 +255,11 @@ class OsqpTensionSolver(BoundedProblem):
         )
         for name, (x, y) in self._last.items():
             getattr(self, name).warm_start(x=x, y=y)
+
+    def _bounds_changed(self) -> None:
+        n = self.n
+        self._exact.update(q=-self.t_mid)
+        self._relaxed.update(q=np.r_[-self.t_mid, np.zeros(n)])
 
     def __getstate__(self) -> dict[str, object]:
         """Everything but the OSQP workspaces (C objects that cannot be pickled)."""

@@ -87,15 +87,15 @@ def _rmatvec(A: Array, x: Array) -> Array:
 
 
 @numba.njit(cache=True)
-def _dual_evaluate(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam: Array):
+def _dual_evaluate(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam: Array):
     m = A.shape[1]
     z = _rmatvec(A, lam)
     t = np.empty(m)
     dd = 0.0
     for j in range(m):
-        z[j] += t_mid
-        t[j] = min(max(z[j], t_lo), t_hi)
-        d = t[j] - t_mid
+        z[j] += t_mid[j]
+        t[j] = min(max(z[j], t_lo[j]), t_hi[j])
+        d = t[j] - t_mid[j]
         dd += d * d
     r = _matvec(A, t) - f  # A t − f
     grad = -r
@@ -104,8 +104,8 @@ def _dual_evaluate(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, l
 
 
 @numba.njit(cache=True)
-def dual_newton(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam: Array):
-    """:func:`rcdpr_env.core.tension.dual_newton` with ``reg = 0`` and scalar bounds.
+def dual_newton(A: Array, f: Array, t_mid: Array, t_lo: Array, t_hi: Array, lam: Array):
+    """:func:`rcdpr_env.core.tension.dual_newton` with ``reg = 0`` (bounds per cable).
 
     Returns ``(t, λ, converged, iterations)``.
     """
@@ -120,7 +120,7 @@ def dual_newton(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam:
         for j in range(m):
             s += abs(A[i, j])
         rowmax = max(rowmax, s)
-    scale = 1.0 + fmax + rowmax * t_hi
+    scale = 1.0 + fmax + rowmax * t_hi.max()
     threshold = tol * scale
     lam = lam.copy()
     z, t, grad, value = _dual_evaluate(A, f, t_mid, t_lo, t_hi, lam)
@@ -131,7 +131,7 @@ def dual_newton(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam:
             return t, lam, True, it
         H = np.zeros((n, n))
         for j in range(m):
-            if z[j] > t_lo and z[j] < t_hi:
+            if z[j] > t_lo[j] and z[j] < t_hi[j]:
                 for a in range(n):
                     for b in range(n):
                         H[a, b] += A[a, j] * A[b, j]
@@ -149,7 +149,8 @@ def dual_newton(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam:
             if s == 1.0 and exact:  # one quadratic piece along the step (numpy: same test)
                 same = True
                 for j in range(m):
-                    if (z_new[j] <= t_lo) != (z[j] <= t_lo) or (z_new[j] >= t_hi) != (z[j] >= t_hi):
+                    lo, hi = t_lo[j], t_hi[j]
+                    if (z_new[j] <= lo) != (z[j] <= lo) or (z_new[j] >= hi) != (z[j] >= hi):
                         same = False
                         break
                 if same:
@@ -164,16 +165,16 @@ def dual_newton(A: Array, f: Array, t_mid: float, t_lo: float, t_hi: float, lam:
 
 
 @numba.njit(cache=True)
-def box_qp(H: Array, q: Array, t_lo: float, t_hi: float, t0: Array):
-    """:func:`rcdpr_env.core.tension.box_qp` with scalar bounds: ``(t, iterations)``."""
+def box_qp(H: Array, q: Array, t_lo: Array, t_hi: Array, t0: Array):
+    """:func:`rcdpr_env.core.tension.box_qp` (bounds per cable): ``(t, iterations)``."""
     m = q.shape[0]
     t = np.empty(m)
     at_lo = np.zeros(m, dtype=np.bool_)
     at_hi = np.zeros(m, dtype=np.bool_)
     for j in range(m):
-        t[j] = min(max(t0[j], t_lo), t_hi)
-        at_lo[j] = t[j] <= t_lo
-        at_hi[j] = t[j] >= t_hi
+        t[j] = min(max(t0[j], t_lo[j]), t_hi[j])
+        at_lo[j] = t[j] <= t_lo[j]
+        at_hi[j] = t[j] >= t_hi[j]
     for it in range(BOX_MAX_ITER):
         free = ~(at_lo | at_hi)
         target = t.copy()
@@ -215,19 +216,19 @@ def box_qp(H: Array, q: Array, t_lo: float, t_hi: float, t0: Array):
         rk = np.inf
         for j in range(m):
             if below[j]:
-                r = (t_lo - t[j]) / step[j]
+                r = (t_lo[j] - t[j]) / step[j]
             elif above[j]:
-                r = (t_hi - t[j]) / step[j]
+                r = (t_hi[j] - t[j]) / step[j]
             else:
                 r = np.inf
             if r < rk:
                 rk, k = r, j
         t = t + rk * step
         if below[k]:
-            t[k] = t_lo
+            t[k] = t_lo[k]
             at_lo[k] = True
         else:
-            t[k] = t_hi
+            t[k] = t_hi[k]
             at_hi[k] = True
     raise RuntimeError("box QP active-set method did not terminate")
 
@@ -236,8 +237,8 @@ def box_qp(H: Array, q: Array, t_lo: float, t_hi: float, t0: Array):
 def solve_tensions(
     A: Array,
     f: Array,
-    t_min: float,
-    t_max: float,
+    t_min: Array,
+    t_max: Array,
     relax_weight: float,
     lam0: Array,
     t_relax0: Array,
@@ -246,7 +247,8 @@ def solve_tensions(
 
     Returns ``(t, feasible, rank_deficient, iterations, lam, t_relaxed, t_no_td)``; ``lam``
     and ``t_relaxed`` are the warm starts for the next call (unchanged where unused).
-    ``t`` is clipped to the bounds like ``BoundedProblem.result``.
+    ``t`` is clipped to the bounds like ``BoundedProblem.result``; ``t_min`` and ``t_max``
+    are each cable's bounds.
     """
     n, m = A.shape
     t_mid = 0.5 * (t_min + t_max)

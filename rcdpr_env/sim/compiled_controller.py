@@ -62,8 +62,6 @@ class CompiledController:
         scalars[kernels.S_ATT_KR] = cfg.gains.att_kR
         scalars[kernels.S_ATT_KOMEGA] = cfg.gains.att_kOmega
         scalars[kernels.S_MAX_THRUST] = cfg.drone.max_thrust
-        scalars[kernels.S_T_MIN] = cfg.tension.t_min
-        scalars[kernels.S_T_MAX] = cfg.tension.t_max
         scalars[kernels.S_RELAX_WEIGHT] = cfg.td_relax_weight
         m = cfg.num_drones
 
@@ -82,17 +80,35 @@ class CompiledController:
             f64(cfg.drone.inertia),
             f64(cfg.drone.max_torque),
             f64(yaw_d),
+            f64(np.full(m, cfg.tension.t_min)),
+            f64(np.full(m, cfg.tension.t_max)),
             scalars,
         )
-        """The design constants of :func:`tick_from_state`, in its order."""
+        """The design constants of :func:`tick_from_state`, in its order (each cable's
+        tension bounds among them: :meth:`set_upper_bounds` changes them)."""
         self.bounds = BoundedProblem(
             m, cfg.num_task_dofs, cfg.tension.t_min, cfg.tension.t_max, cfg.td_relax_weight
         )
         self.control_dt = cfg.timing.control_dt
+        self._nominal_upper = self.bounds.t_hi.copy()
         self.reset()
 
+    def same_design(self, other: CompiledController) -> bool:
+        """Whether both run on the same constants (so one batched call serves both)."""
+        return all(
+            np.array_equal(a, b) for a, b in zip(self.constants, other.constants, strict=True)
+        )
+
+    def set_upper_bounds(self, t_hi: Array) -> None:
+        """Each cable's upper tension bound from now on (checked by :attr:`bounds`)."""
+        self.bounds.set_upper_bounds(t_hi)
+        self.constants = (*self.constants[:-2], self.bounds.t_hi.copy(), self.constants[-1])
+
     def reset(self) -> None:
-        """Cold warm starts: the same reset gives the same trajectory, whatever ran before."""
+        """Nominal bounds, cold warm starts: the same reset gives the same trajectory,
+        whatever ran before."""
+        if not np.array_equal(self.bounds.t_hi, self._nominal_upper):
+            self.set_upper_bounds(self._nominal_upper)
         self.lam = np.zeros(self.bounds.n)
         """The tension solver's multipliers the next tick starts from."""
         self.t_relaxed = self.bounds.t_mid.copy()
@@ -139,8 +155,12 @@ class CompiledController:
         controllers: Sequence[CompiledController], inputs: Sequence[TickInputs]
     ) -> list[TickResult]:
         """:meth:`call` for K controllers of one design in one compiled call
-        (:func:`tick_batch`); each result is exactly what :meth:`call` gives alone."""
+        (:func:`tick_batch`); each result is exactly what :meth:`call` gives alone.
+        Controllers whose constants differ (cable lengths of a randomised episode, the
+        bounds after a drone fault) are called one by one."""
         first = controllers[0]
+        if not all(c.same_design(first) for c in controllers[1:]):
+            return [c.call(x) for c, x in zip(controllers, inputs, strict=True)]
         per_system: dict[str, Any] = {
             name: np.stack([getattr(x, name) for x in inputs]) for name in PER_SYSTEM_INPUTS
         }

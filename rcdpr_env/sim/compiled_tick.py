@@ -155,7 +155,7 @@ def tick_from_state(
     omega_n_dot: Array,
     n_ref: Array,
     dt: float,
-    design: tuple[Array, ...],  # attach_local … scalars, as control_tick takes them
+    design: tuple[Array, ...],  # attach_local … t_upper, scalars: control_tick's
     lam0: Array,
     t_relax0: Array,
 ):
@@ -204,7 +204,7 @@ def tick_batch(
     omega_n_dot: Array,
     n_ref: Array,
     dt: float,
-    design: tuple[Array, ...],  # attach_local … scalars, as control_tick takes them
+    design: tuple[Array, ...],  # attach_local … t_upper, scalars: control_tick's
     lam0: Array,
     t_relax0: Array,
 ):

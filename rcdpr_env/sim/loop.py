@@ -49,6 +49,7 @@ from rcdpr_env.core.kinematics import (
     wrench_matrix,
 )
 from rcdpr_env.core.tension import (
+    BoundedProblem,
     TensionResult,
     TensionSolver,
     make_tension_solver,
@@ -156,6 +157,22 @@ class ClosedLoop:
         return CompiledController(
             self.cfg, self.body, self.attach_local, self.lengths, self.selection, self.yaw_d
         )
+
+    @property
+    def tension_bounds(self) -> tuple[Array, Array]:
+        """Each cable's tension bounds ``(lower, upper)`` (N) the distribution keeps to now."""
+        solver = self.solver
+        assert isinstance(solver, BoundedProblem)
+        return solver.t_lo, solver.t_hi
+
+    def set_upper_bounds(self, t_hi: Array) -> None:
+        """Each cable's upper tension bound until the next reset (a health monitor telling
+        the tension distribution that a drone lost thrust), on both backends."""
+        solver = self.solver
+        assert isinstance(solver, BoundedProblem)
+        solver.set_upper_bounds(t_hi)
+        if self.controller is not None:
+            self.controller.set_upper_bounds(t_hi)
 
     def hover_tensions(self) -> TensionResult:
         """Tension distribution for the payload at rest at its keyframe pose."""

@@ -100,6 +100,11 @@ def _random_problem(
     return np.ascontiguousarray(A), A @ t
 
 
+def _bounds(m: int, t_min: float, t_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every cable's bounds, the same for all."""
+    return np.full(m, t_min), np.full(m, t_max)
+
+
 @pytest.mark.parametrize(("n", "m"), [(3, 4), (6, 8), (6, 16)])
 def test_compiled_td_matches_osqp(n: int, m: int) -> None:
     t_min, t_max, w = 0.1, 10.0, 1e4
@@ -110,7 +115,7 @@ def test_compiled_td_matches_osqp(n: int, m: int) -> None:
     for k in range(40):
         A, f = _random_problem(rng, n, m, t_min, t_max, active=(k % 4) * m // 4)
         ref = osqp.solve(A, f)
-        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, t_min, t_max, w, lam, t_rel)
+        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, *_bounds(m, t_min, t_max), w, lam, t_rel)
         assert ref.feasible and feasible and not rank_def
         np.testing.assert_allclose(t, ref.tensions, atol=1e-6 * t_max)
         np.testing.assert_allclose(A @ t, f, atol=1e-8 * (1 + np.abs(f).max()))
@@ -128,7 +133,7 @@ def test_compiled_td_reports_infeasible_like_osqp(n: int, m: int) -> None:
         A, _ = _random_problem(rng, n, m, t_min, t_max, active=0)
         f = A @ np.full(m, 5.0 * t_max)  # far more wrench than the bounds allow
         ref = osqp.solve(A, f)
-        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, t_min, t_max, w, lam, t_rel)
+        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, *_bounds(m, t_min, t_max), w, lam, t_rel)
         assert not ref.feasible and not feasible and not rank_def
         assert np.all((t >= t_min) & (t <= t_max))
         np.testing.assert_allclose(t, ref.tensions, atol=1e-4 * t_max)
@@ -139,7 +144,7 @@ def test_compiled_td_rank_deficient_goes_relaxed() -> None:
     A = np.ones((3, 4))  # every cable along the same wrench: rank 1 < 3
     f = np.array([8.0, 8.0, 8.0])
     t, feasible, rank_def, _, _, _, t_no_td = solve_tensions(
-        A, f, t_min, t_max, w, np.zeros(3), np.full(4, 5.05)
+        A, f, *_bounds(4, t_min, t_max), w, np.zeros(3), np.full(4, 5.05)
     )
     ref = OsqpTensionSolver(4, 3, t_min, t_max, w).solve(A, f)
     assert rank_def and not feasible and ref.rank_deficient
@@ -165,10 +170,34 @@ def test_compiled_td_agrees_with_osqp_on_hypothesis_problems(
     f = wrench_scale * f
     ref = OsqpTensionSolver(m, n, t_min, t_max, w).solve(A, f)
     t, feasible, rank_def, _, _, _, _ = solve_tensions(
-        A, f, t_min, t_max, w, np.zeros(n), np.full(m, 0.5 * (t_min + t_max))
+        A, f, *_bounds(m, t_min, t_max), w, np.zeros(n), np.full(m, 0.5 * (t_min + t_max))
     )
     assert (feasible, rank_def) == (ref.feasible, ref.rank_deficient)
     assert np.all((t >= t_min) & (t <= t_max))
     if feasible:
         np.testing.assert_allclose(t, ref.tensions, atol=1e-6 * t_max)
         np.testing.assert_allclose(A @ t, f, atol=1e-8 * (1 + np.abs(f).max()))
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 4), (6, 8)])
+def test_per_cable_upper_bounds_agree_with_osqp(n: int, m: int) -> None:
+    """A weakened cable (upper bound 2-4 N of 10): the compiled distribution and OSQP,
+    each told the same bounds, give the same verdict and tensions, within the bounds."""
+    t_min, t_max, w = 0.1, 10.0, 1e4
+    rng = np.random.default_rng(3 * m)
+    seen = {True: 0, False: 0}
+    for k in range(30):
+        upper = np.full(m, t_max)
+        upper[k % m] = rng.uniform(2.0, 4.0)
+        osqp = OsqpTensionSolver(m, n, t_min, t_max, w)
+        osqp.set_upper_bounds(upper)
+        A, f = _random_problem(rng, n, m, t_min, t_max, active=(k % 3) * m // 3)
+        ref = osqp.solve(A, f)
+        t, feasible, rank_def, _, _, _, _ = solve_tensions(
+            A, f, np.full(m, t_min), upper, w, np.zeros(n), 0.5 * (t_min + upper)
+        )
+        assert (feasible, rank_def) == (ref.feasible, ref.rank_deficient)
+        assert np.all(t <= upper) and np.all(ref.tensions <= upper)
+        np.testing.assert_allclose(t, ref.tensions, atol=1e-5 * t_max)
+        seen[feasible] += 1
+    assert seen[True] >= 5 and seen[False] >= 5  # both verdicts exercised

@@ -32,5 +32,5 @@ class UnknownLoadScene(BalanceScene):
         "payload; the agents observe only what a real team measures."
     )
     measured_randomize = MappingProxyType(
-        {"payload_mass": 0.3, "payload_com": 0.015, "payload_inertia": 0.3}
+        {"payload_mass": 0.2, "payload_com": 0.015, "payload_inertia": 0.3}
     )
