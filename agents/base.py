@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_env import MAX_EPISODE_STEPS
+from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.core import StepOutcome, TransportCore
 from rcdpr_env.envs.spaces import ACTION_DIM
 from rcdpr_env.envs.terminations import termination_reason
@@ -83,8 +84,11 @@ def observations_from_parallel(
 
 
 # ---------------------------------------------------------------------- statistics
-def tension_balance_cost(tensions: NDArray[np.floating], t_min: float, t_max: float) -> float:
-    """Unweighted tension-balance cost ``mean_i ((t_i − t_m)/h)²``, h half the range."""
+def tension_balance_cost(
+    tensions: NDArray[np.floating], t_min: float | Array, t_max: float | Array
+) -> float:
+    """Unweighted tension-balance cost ``mean_i ((t_i − t_m)/h)²``, h half the range (of
+    each cable's own bounds, where they are given per cable)."""
     h = 0.5 * (t_max - t_min)
     return float(np.mean(((np.asarray(tensions) - (t_min + h)) / h) ** 2))
 
@@ -125,7 +129,7 @@ def run_episode(
     """
     obs, _ = core.reset(np.random.default_rng(seed))
     policy.reset(core, seed)
-    t_min, t_max = core.system.tension.t_min, core.system.tension.t_max
+    t_min = core.system.tension.t_min
     total = 0.0
     reason: str | None = None
     costs: list[float] = []
@@ -143,6 +147,7 @@ def run_episode(
         steps += 1
         info = out.info
         t = np.asarray(info["tension_cmd"], dtype=np.float64)
+        t_max = np.asarray(info["tension_max"], dtype=np.float64)  # each cable's, now
         total += out.reward
         costs.append(tension_balance_cost(t, t_min, t_max))
         margins.append(float(min(np.min(t - t_min), np.min(t_max - t))))

@@ -145,11 +145,12 @@ class TransportCore:
         self._reset_episode_state()
         self.loop.reset()
         self.last = out = self.loop.readout()
+        bounds = self.loop.tension_bounds
         reading = self.readout.read(
-            out, self.previous_action, self.previous_action, self.rates.rate
+            out, self.previous_action, self.previous_action, self.rates.rate, bounds
         )
         self.last_obs = self.readout.add_noise(reading.observations, rng)
-        info = self.readout.info(out, dict.fromkeys(TERMS, 0.0), None, reading.measures)
+        info = self.readout.info(out, dict.fromkeys(TERMS, 0.0), None, reading.measures, bounds)
         return self.last_obs, info
 
     # ------------------------------------------------------------------ step
@@ -171,6 +172,7 @@ class TransportCore:
         that a batched env can tick many cores together."""
         a = self.actions.validate(actions)
         self.rates.set_target(self.actions.command(a, self.frame_directions()))
+        self.disturbances.weaken(self.loop)
         self.disturbances.blow(self._rng, self.loop.sim)
         return a
 
@@ -182,18 +184,19 @@ class TransportCore:
     def finish_step(self, run: TickRun, actions: Array) -> StepOutcome:
         """Observations, rewards and the termination reason after the step's ticks."""
         out, reason = run.last, run.reason
-        reading = self.readout.read(out, actions, self.previous_action, self.rates.rate)
+        bounds = self.loop.tension_bounds
+        reading = self.readout.read(out, actions, self.previous_action, self.rates.rate, bounds)
         if reason == "unstable":
             obs = self.last_obs.copy()
         else:
             obs = self.readout.add_noise(reading.observations, self._rng)
             reason = reason or self.readout.state_reason(out, reading.measures)
         terms, reward, per_agent = self.readout.rewards(
-            out, reading, actions, self.previous_action, reason is not None
+            out, reading, actions, self.previous_action, reason is not None, bounds
         )
         self.previous_action = actions
         self.last, self.last_obs = out, obs
-        info = self.readout.info(out, terms, reason, reading.measures)
+        info = self.readout.info(out, terms, reason, reading.measures, bounds)
         info["agent_rewards"] = per_agent
         return StepOutcome(obs, reward, reason is not None, info)
 

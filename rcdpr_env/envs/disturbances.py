@@ -1,4 +1,4 @@
-"""What a task does to the team beyond its reference: physics randomisation, wind, gusts.
+"""What a task does to the team beyond its reference: physics, wind, gusts, drone faults.
 
 At every reset :meth:`Disturbances.physics` draws the episode's physical system from the
 nominal one (``randomize``: payload mass, centre of mass, inertia, cable lengths); the
@@ -9,6 +9,9 @@ deviation ``wind_force_std`` N and correlation time ``wind_time_constant`` s, in
 exactly over each env step (``w ← a w + σ √(1 − a²) ξ``, ``a = exp(−Δt/τ)``), so any
 time constant is stable; to it are added the forces the task's scene schedules
 (:meth:`rcdpr_env.envs.scenes.Scene.external_forces`, e.g. ``gusts``), held over the step.
+A drone fault the scene schedules (:meth:`~rcdpr_env.envs.scenes.Scene.thrust_shares`,
+``drone_fault``) lowers the drone's largest thrust in the simulator and its cable's upper
+bound in the tension distribution, from the step it happens at (:meth:`Disturbances.weaken`).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 from rcdpr_env.config import SystemConfig
 from rcdpr_env.envs.scenes import Scene
 from rcdpr_env.envs.tasks import TaskConfig
+from rcdpr_env.sim.loop import ClosedLoop
 from rcdpr_env.sim.simulator import Simulator
 
 
@@ -39,10 +43,25 @@ class Disturbances:
         self.wind_decay = math.exp(-step_dt / task.wind_time_constant)
         self.wind = np.zeros((nominal.num_drones + 1, 3))
         """The current wind force (N) on the payload (row 0) and each drone."""
+        self.shares = np.ones(nominal.num_drones)
+        """Each drone's share of its thrust above hover (1: whole)."""
 
     def reset(self) -> None:
-        """Calm air."""
+        """Calm air, whole drones (the loop's reset restores the bounds and thrusts)."""
         self.wind = np.zeros_like(self.wind)
+        self.shares = np.ones_like(self.shares)
+
+    def weaken(self, loop: ClosedLoop) -> None:
+        """Apply the scene's drone fault when it comes: the drones' largest thrusts and
+        the cables' upper tension bounds follow their shares."""
+        shares = self.scene.thrust_shares(loop.sim.time, self.nominal.num_drones)
+        if shares is None or np.array_equal(shares, self.shares):
+            return
+        self.shares = np.asarray(shares, dtype=float).copy()
+        drone, tension = self.nominal.drone, self.nominal.tension
+        hover = drone.mass * self.nominal.gravity
+        loop.sim.set_max_thrust(hover + self.shares * (drone.max_thrust - hover))
+        loop.set_upper_bounds(np.maximum(self.shares * tension.t_max, 2.0 * tension.t_min))
 
     def physics(self, rng: np.random.Generator) -> SystemConfig:
         """This episode's physical system: the nominal one perturbed by ``randomize``."""

@@ -177,7 +177,9 @@ class CableTransportEnv(CoreFace, gymnasium.Env[NDArray[np.float32], NDArray[np.
     float array (what ``torch.as_tensor`` takes, so that tensor-based clients such as
     TorchRL can stack it):
     ``tension_cmd`` (m,), ``tension_meas`` (m,), ``tension_no_td`` (m,) (the λ = 0
-    solution), ``td_feasible`` (bool), ``cable_dirs`` (m, 3) (measured, world),
+    solution), ``tension_max`` (m,) (each cable's upper bound now: lower on
+    ``drone_fault`` after the fault), ``td_feasible`` (bool), ``cable_dirs`` (m, 3)
+    (measured, world),
     ``payload_pos_err`` (m), ``payload_rot_err`` (rad), ``formation_err`` (m),
     ``formation_radius`` (m), ``reward_<term>`` (one float per term above, 0.0 at
     reset), ``agent_rewards`` (m,), ``termination_code`` (int, 0 while

@@ -11,7 +11,9 @@ slice        size  content
 12:15        3     own cable direction in the payload frame
 15:18        3     own attachment point ``b_i^L`` / 0.2 m (which drone it is)
 18:22        4     own tension: commanded, measured (both ``(t − t_m)/h``), lower and
-                   upper margins ``/h``, with ``h = (t_max − t_min)/2``
+                   upper margins ``/h``, with ``h = (t_max − t_min)/2`` and ``t_m`` the
+                   middle of the drone's own bounds (those the distribution keeps to:
+                   a drone that lost thrust has a lower ``t_max``)
 22:25        3     task goal (see :mod:`rcdpr_env.envs.scenes`)
 25:28        3     own smoothed internal-motion rate (action frame) / max_rate
 28:30        2     own last action (the command the rate filter is following)
@@ -95,8 +97,8 @@ class ObservationInputs:
     attach_local: Array  # (m, 3)
     tension_cmd: Array  # (m,)
     tension_meas: Array  # (m,)
-    t_min: float
-    t_max: float
+    t_min: Array  # (m,) each cable's bounds now
+    t_max: Array  # (m,)
     goal: Array  # (3,)
     rates: Array  # (m, 3) action frame
     max_rate: float

@@ -26,6 +26,9 @@ from rcdpr_env.envs.tasks import TaskConfig
 from rcdpr_env.envs.terminations import termination_code
 from rcdpr_env.sim.ticks import TickOutput
 
+Bounds = tuple[Array, Array]
+"""Each cable's tension bounds ``(lower, upper)`` (m,) now (N)."""
+
 
 @dataclass(frozen=True)
 class StepMeasures:
@@ -81,21 +84,23 @@ class Readout:
         """Whether :meth:`read` runs compiled (False: the numpy reference)."""
 
     # ------------------------------------------------------------------ measures, obs
-    def read(self, out: TickOutput, actions: Array, previous: Array, rates: Array) -> Reading:
+    def read(
+        self, out: TickOutput, actions: Array, previous: Array, rates: Array, bounds: Bounds
+    ) -> Reading:
         """Measures, noise-free observations and reward values of the tick ``out``,
         after ``actions`` (observed as the last action), ``previous`` the step before's,
-        ``rates`` the filtered cable rates."""
+        ``rates`` the filtered cable rates, ``bounds`` each cable's tension bounds now."""
         if self.compiled:
-            return self._read_compiled(out, actions, previous, rates)
+            return self._read_compiled(out, actions, previous, rates, bounds)
         measures = self._measures(out)
-        return Reading(measures, self._observe(out, actions, measures, rates), {}, {})
+        return Reading(measures, self._observe(out, actions, measures, rates, bounds), {}, {})
 
     def _read_compiled(
-        self, out: TickOutput, actions: Array, previous: Array, rates: Array
+        self, out: TickOutput, actions: Array, previous: Array, rates: Array, bounds: Bounds
     ) -> Reading:
         from rcdpr_env.envs.step_kernels import OWN_VALUES, READ_VALUES, step_readout
 
-        payload, drones, tension = out.payload, out.drones, self.system.tension
+        payload, drones = out.payload, out.drones
         cables = self._cable_distances(out)
         obs, pos_err, rot_err, rot_norm, distances, values, *own_values = step_readout(
             out.reference.position,
@@ -107,8 +112,7 @@ class Readout:
             self.attach_local,
             out.tension.tensions,
             out.tension_meas,
-            tension.t_min,
-            tension.t_max,
+            *bounds,
             self.scene.goal_vector(out.time, payload.position, drones.position),
             rates,
             self.task.max_rate,
@@ -154,7 +158,12 @@ class Readout:
         return segment_distances(attach, out.drones.position)
 
     def _observe(
-        self, out: TickOutput, last_action: Array, measures: StepMeasures, rates: Array
+        self,
+        out: TickOutput,
+        last_action: Array,
+        measures: StepMeasures,
+        rates: Array,
+        bounds: Bounds,
     ) -> NDArray[np.float32]:
         x = ObservationInputs(
             payload_pos_err=out.reference.position - out.payload.position,
@@ -165,8 +174,8 @@ class Readout:
             attach_local=self.attach_local,
             tension_cmd=out.tension.tensions,
             tension_meas=out.tension_meas,
-            t_min=self.system.tension.t_min,
-            t_max=self.system.tension.t_max,
+            t_min=bounds[0],
+            t_max=bounds[1],
             goal=self.scene.goal_vector(out.time, out.payload.position, out.drones.position),
             rates=rates,
             max_rate=self.task.max_rate,
@@ -207,13 +216,14 @@ class Readout:
         actions: Array,
         previous: Array,
         terminated: bool,
+        bounds: Bounds,
     ) -> tuple[dict[str, float], float, Array]:
         """The weighted reward terms, their sum and each agent's reward."""
         m = reading.measures
         inputs = RewardInputs(
             tension_cmd=out.tension.tensions,
-            t_min=self.system.tension.t_min,
-            t_max=self.system.tension.t_max,
+            t_min=bounds[0],
+            t_max=bounds[1],
             formation_error=m.formation_error,
             drone_distances=m.drone_distances,
             safe_distance=self.safe_distance,
@@ -234,7 +244,12 @@ class Readout:
 
     # ------------------------------------------------------------------ info
     def info(
-        self, out: TickOutput, terms: dict[str, float], reason: str | None, measures: StepMeasures
+        self,
+        out: TickOutput,
+        terms: dict[str, float],
+        reason: str | None,
+        measures: StepMeasures,
+        bounds: Bounds,
     ) -> dict[str, Any]:
         """The step's info: the same keys at reset and at every step, all finite."""
         pos_err = measures.position_error
@@ -244,6 +259,7 @@ class Readout:
             "tension_cmd": _finite(out.tension.tensions),
             "tension_meas": _finite(out.tension_meas),
             "tension_no_td": _finite(out.tension_no_td),
+            "tension_max": bounds[1].copy(),
             "td_feasible": bool(out.tension.feasible),
             "cable_dirs": _finite(out.cable_dirs),
             "payload_pos_err": pos_err,

@@ -48,8 +48,8 @@ class RewardInputs:
     """Quantities the reward terms read at the end of an env step."""
 
     tension_cmd: Array
-    t_min: float
-    t_max: float
+    t_min: Array  # (m,) each cable's bounds now
+    t_max: Array  # (m,)
     formation_error: float
     drone_distances: Array  # (m, m), inf on the diagonal
     safe_distance: float
@@ -62,16 +62,16 @@ class RewardInputs:
 
 
 def tension_balance(x: RewardInputs) -> float:
-    """Spread of the commanded tensions around the middle of their range."""
+    """Spread of the commanded tensions around the middle of each cable's range."""
     h = 0.5 * (x.t_max - x.t_min)
     t_mid = x.t_min + h
     return -float(np.mean(((x.tension_cmd - t_mid) / h) ** 2))
 
 
 def tension_margin(x: RewardInputs) -> float:
-    """Penalty once the closest tension comes within 10 % of the range to a bound."""
-    margin = min(float(np.min(x.tension_cmd - x.t_min)), float(np.min(x.t_max - x.tension_cmd)))
-    return -max(0.0, 1.0 - margin / (0.1 * (x.t_max - x.t_min)))
+    """Penalty once a tension comes within 10 % of its cable's range to either bound."""
+    margin = np.minimum(x.tension_cmd - x.t_min, x.t_max - x.tension_cmd)
+    return -max(0.0, 1.0 - float(np.min(margin / (0.1 * (x.t_max - x.t_min)))))
 
 
 def _pair_penalty(distances: Array, scale: float) -> float:

@@ -151,8 +151,8 @@ def step_readout(
     attach_local: Array,
     tension_cmd: Array,
     tension_meas: Array,
-    t_min: float,
-    t_max: float,
+    t_min: Array,
+    t_max: Array,
     goal: Array,
     rates: Array,
     max_rate: float,
@@ -179,7 +179,7 @@ def step_readout(
                 distances[i, j] = np.sqrt(np.sum(d * d))
 
     obs = np.empty((m, BASE_SIZE + 3 * neighbours))
-    t_mid_obs = 0.5 * (t_min + t_max)
+    t_mid_obs = 0.5 * (t_min + t_max)  # per cable: its own bounds
     h = 0.5 * (t_max - t_min)
     order = _nearest(distances, neighbours)
     for i in range(m):
@@ -189,10 +189,10 @@ def step_readout(
         row[6:12] = pay_twist
         row[12:15] = cable_dirs[i] @ pay_rot
         row[15:18] = attach_local[i] / 0.2
-        row[18] = (tension_cmd[i] - t_mid_obs) / h
-        row[19] = (tension_meas[i] - t_mid_obs) / h
-        row[20] = (tension_cmd[i] - t_min) / h
-        row[21] = (t_max - tension_cmd[i]) / h
+        row[18] = (tension_cmd[i] - t_mid_obs[i]) / h[i]
+        row[19] = (tension_meas[i] - t_mid_obs[i]) / h[i]
+        row[20] = (tension_cmd[i] - t_min[i]) / h[i]
+        row[21] = (t_max[i] - tension_cmd[i]) / h[i]
         row[22:25] = goal
         row[25:28] = rates[i] / max_rate
         row[28:30] = action[i]
@@ -205,8 +205,8 @@ def step_readout(
     t_mid = t_min + h
     own_balance = -(((tension_cmd - 0.5 * (t_min + t_max)) / (0.5 * (t_max - t_min))) ** 2)
     balance = -np.mean(((tension_cmd - t_mid) / h) ** 2)
-    margin = min(np.min(tension_cmd - t_min), np.min(t_max - tension_cmd))
-    tension_margin = -max(0.0, 1.0 - margin / (0.1 * (t_max - t_min)))
+    margin = np.minimum(tension_cmd - t_min, t_max - tension_cmd)
+    tension_margin = -max(0.0, 1.0 - np.min(margin / (0.1 * (t_max - t_min))))
     separation, own_separation = _pair_penalties(distances, 1.5 * safe_distance)
     clearance, own_clearance = _pair_penalties(cable_distances, 0.1)
     step = action - previous_action

@@ -54,6 +54,7 @@ class Simulator:
         self._attach_local = np.asarray(cfg.attach_points)
         self._eq_to_cable = {int(e): i for i, e in enumerate(self.index.cable_equalities)}
         self._native: NativeHandles | None = None
+        self._thrust_range = self.model.actuator_ctrlrange[idx.thrust_actuators].copy()
         self.reset()
 
     def __getstate__(self) -> dict[str, object]:
@@ -91,7 +92,9 @@ class Simulator:
         return float(self.data.time)
 
     def reset(self, drone_quats: Array | None = None) -> None:
-        """Return to the ``hover`` keyframe, optionally with given drone attitudes (m, 4)."""
+        """Return to the ``hover`` keyframe, optionally with given drone attitudes (m, 4),
+        every drone's full thrust restored."""
+        self.model.actuator_ctrlrange[self.index.thrust_actuators] = self._thrust_range
         mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
         if drone_quats is not None:
             self.data.qpos[self._drone_q[:, 3:]] = drone_quats
@@ -139,6 +142,11 @@ class Simulator:
                 # Equality force acts to shorten a stretched tendon: tension = -efc_force.
                 tensions[i] = -d.efc_force[r]
         return tensions
+
+    def set_max_thrust(self, max_thrust: Array) -> None:
+        """Each drone's largest thrust (N) until the next reset: MuJoCo clamps the
+        commanded thrust to it (a drone that lost part of its thrust)."""
+        self.model.actuator_ctrlrange[self.index.thrust_actuators, 1] = max_thrust
 
     def apply_forces(self, payload_force: Array, drone_forces: Array) -> None:
         """External world-frame forces (N) at the centres of mass, e.g. wind; kept until reset."""

@@ -115,7 +115,9 @@ def test_compiled_td_matches_osqp(n: int, m: int) -> None:
     for k in range(40):
         A, f = _random_problem(rng, n, m, t_min, t_max, active=(k % 4) * m // 4)
         ref = osqp.solve(A, f)
-        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, *_bounds(m, t_min, t_max), w, lam, t_rel)
+        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(
+            A, f, *_bounds(m, t_min, t_max), w, lam, t_rel
+        )
         assert ref.feasible and feasible and not rank_def
         np.testing.assert_allclose(t, ref.tensions, atol=1e-6 * t_max)
         np.testing.assert_allclose(A @ t, f, atol=1e-8 * (1 + np.abs(f).max()))
@@ -133,7 +135,9 @@ def test_compiled_td_reports_infeasible_like_osqp(n: int, m: int) -> None:
         A, _ = _random_problem(rng, n, m, t_min, t_max, active=0)
         f = A @ np.full(m, 5.0 * t_max)  # far more wrench than the bounds allow
         ref = osqp.solve(A, f)
-        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(A, f, *_bounds(m, t_min, t_max), w, lam, t_rel)
+        t, feasible, rank_def, _, lam, t_rel, _ = solve_tensions(
+            A, f, *_bounds(m, t_min, t_max), w, lam, t_rel
+        )
         assert not ref.feasible and not feasible and not rank_def
         assert np.all((t >= t_min) & (t <= t_max))
         np.testing.assert_allclose(t, ref.tensions, atol=1e-4 * t_max)

@@ -21,6 +21,7 @@ INFO_KEYS = {
     "tension_cmd",
     "tension_meas",
     "tension_no_td",
+    "tension_max",
     "td_feasible",
     "cable_dirs",
     *SCALAR_INFO,
@@ -39,7 +40,7 @@ def check_info(info: dict[str, Any], m: int, reward: float | None = None) -> Non
     """
     assert set(info) - {"agent_index"} == INFO_KEYS, set(info) ^ INFO_KEYS
     assert info["tension_no_td"].shape == (m,) and info["agent_rewards"].shape == (m,)
-    assert info["tension_cmd"].shape == (m,)
+    assert info["tension_cmd"].shape == (m,) and info["tension_max"].shape == (m,)
     assert info["tension_meas"].shape == (m,)
     assert info["cable_dirs"].shape == (m, 3)
     for key in ("tension_cmd", "tension_meas", "cable_dirs"):

@@ -8,6 +8,8 @@
   the resting formation, drawn per episode.
 * :mod:`~rcdpr_env.envs.scenes.unknown_load` — ``balance`` with a payload the controller
   does not know, drawn per episode.
+* :mod:`~rcdpr_env.envs.scenes.drone_fault` — ``balance``, and a drone loses part of its
+  thrust at a random time.
 * :mod:`~rcdpr_env.envs.scenes.gusts` — ``balance`` under strong discrete gusts and
   turbulence.
 
@@ -25,6 +27,7 @@ from pathlib import Path
 from rcdpr_env.config import config_dir
 from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import Scene, formation_radius
+from rcdpr_env.envs.scenes.drone_fault import DroneFaultScene
 from rcdpr_env.envs.scenes.formation import FormationScene
 from rcdpr_env.envs.scenes.gap import GAP_LOOKAHEAD, WALL_NAMES, GapPath, GapScene
 from rcdpr_env.envs.scenes.gusts import GustsScene
@@ -78,7 +81,14 @@ def task_spec(name: object) -> TaskSpec:
     return spec
 
 
-for _scene in (BalanceScene, FormationScene, GapScene, UnknownLoadScene, GustsScene):
+for _scene in (
+    BalanceScene,
+    FormationScene,
+    GapScene,
+    UnknownLoadScene,
+    DroneFaultScene,
+    GustsScene,
+):
     register_task(_scene)
 
 __all__ = [
@@ -86,6 +96,7 @@ __all__ = [
     "GAP_LOOKAHEAD",
     "WALL_NAMES",
     "BalanceScene",
+    "DroneFaultScene",
     "FormationScene",
     "GapPath",
     "GapScene",

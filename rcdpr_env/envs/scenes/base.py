@@ -112,6 +112,11 @@ class Scene:
         fault); a task without one takes no settings there."""
         check_keys(spec, (), "task.disturbance")
 
+    def thrust_shares(self, t: float, num_drones: int) -> Array | None:
+        """Each drone's share of its thrust at time t, in (0, 1] (None: all whole). The
+        tension distribution is told each cable's upper bound times its drone's share."""
+        return None
+
     def external_forces(self, t: float, num_drones: int) -> tuple[Array, Array] | None:
         """World forces (N) on the payload ``(3,)`` and the drones ``(m, 3)`` at time t,
         held over the env step that starts then (None: none)."""
