@@ -7,9 +7,11 @@ as the original does), once per candidate shape, and keeps the shape whose episo
 whole with the highest reward (the longest-lived when none runs whole). It therefore
 knows everything the env will do: the true payload, the fault, the gusts to come.
 
-A shape holds every cable at a target direction offset from its rest direction in the
-action frame: polar angle ``θ_i + shrink + lean · cos(φ_i − heading)`` (rad; ``φ_i`` the rest
-azimuth), azimuth unchanged. ``shrink < 0`` turns every cable towards the frame's z axis
+A shape holds every cable, from the moment the task's disturbance starts
+(:meth:`rcdpr_env.envs.scenes.Scene.onset`: a drone fault's time, else the start), at a
+target direction offset from its rest direction in the action frame: polar angle
+``θ_i + shrink + lean · cos(φ_i − heading)`` (rad; ``φ_i`` the rest azimuth), azimuth
+unchanged. ``shrink < 0`` turns every cable towards the frame's z axis
 (the team shrinks), ``shrink > 0`` away from it; ``lean`` tilts the formation towards
 ``heading``. The cables are steered there by the offset mode's proportional law
 (:meth:`rcdpr_env.envs.actions.ActionInterface.offset_rates`), commanded through the rate
@@ -55,10 +57,12 @@ headings: 21 candidates, so 21 episodes played ahead per episode."""
 
 
 class _HoldShape:
-    """Steer every cable to one shape (the oracle's candidate policy)."""
+    """Hold the rest shape until ``start`` (s), then steer every cable to ``shape`` (the
+    oracle's candidate policy)."""
 
-    def __init__(self, shape: Shape) -> None:
+    def __init__(self, shape: Shape, start: float = 0.0) -> None:
         self.shape = shape
+        self.start = start
 
     def reset(self, core: TransportCore, seed: int | None) -> None:
         """Stateless."""
@@ -67,7 +71,8 @@ class _HoldShape:
         """The action that steers the cables to the shape (module docstring)."""
         interface, task = core.actions, core.task
         offset = np.zeros((core.num_agents, 2))
-        offset[:, 1] = self.shape.offsets(interface.rest_azimuth) / task.max_offset
+        if core.loop.sim.time >= self.start:
+            offset[:, 1] = self.shape.offsets(interface.rest_azimuth) / task.max_offset
         offset = np.clip(offset, -1.0, 1.0)
         if task.action_mode == "offset":
             return offset
@@ -103,8 +108,9 @@ class ShapeOracle:
     def reset(self, core: TransportCore, seed: int | None) -> None:
         """Play the episode ahead once per shape on copies of ``core``; keep the best."""
         best: tuple[bool, int, float] | None = None
+        onset = core.scene.onset()  # privileged: when the disturbance starts
         for shape in self.shapes:
-            candidate = _HoldShape(shape)
+            candidate = _HoldShape(shape, onset)
             score = play_ahead(core, candidate)
             if best is None or score > best:
                 best, self._policy = score, candidate

@@ -112,6 +112,10 @@ class Scene:
         fault); a task without one takes no settings there."""
         check_keys(spec, (), "task.disturbance")
 
+    def onset(self) -> float:
+        """When this episode's disturbance starts (s): a privileged fact, for oracles."""
+        return 0.0
+
     def thrust_shares(self, t: float, num_drones: int) -> Array | None:
         """Each drone's share of its thrust at time t, in (0, 1] (None: all whole). The
         tension distribution is told each cable's upper bound times its drone's share."""

@@ -68,6 +68,10 @@ class DroneFaultScene(BalanceScene):
         self.share = float(rng.uniform(*self.fault.share))
         return reference
 
+    def onset(self) -> float:
+        """The fault time."""
+        return self.fault_time
+
     def thrust_shares(self, t: float, num_drones: int) -> Array | None:
         """All whole before the fault time, then the faulty drone at its share."""
         if t < self.fault_time:
