@@ -8,9 +8,14 @@ task:
     termination: 50.0                # losing the load costs 50: never worth more than trying
   wind_force_std: 0.3                # N, turbulence (Ornstein-Uhlenbeck) on every body
   wind_time_constant: 1.0            # s
+  reference:                         # formation's gentle trajectory: the wind is the task
+    amplitude_pos: [0.2, 0.2, 0.1]
+    amplitude_rpy_deg: [4, 4, 6]
+    period_range: [8.0, 14.0]
   disturbance:                       # [low, high]: drawn per episode (per gust); a number: fixed
+    steady: [2.0, 4.0]               # N on the payload, horizontal, random heading
     count: [2, 4]                    # gusts per episode
-    peak_force: [4.0, 8.0]           # N on the payload
+    peak_force: [2.0, 4.0]           # N on the payload
     duration: [1.0, 3.0]             # s
     vertical: [-0.3, 0.3]            # vertical share of the direction
     drone_fraction: [0.3, 0.5]       # force on each drone, as a share of the payload's

@@ -1,8 +1,9 @@
 """``gusts``: ``balance``'s trajectories under strong, bounded gusts on the payload and drones.
 
-Every episode draws ``count`` discrete gusts (``configs/tasks/gusts.yaml``,
-``task.disturbance``), each a "1-cosine" pulse, the discrete-gust shape of aircraft
-certification: over its duration ``T`` from its onset ``t0`` the force is
+Every episode draws a steady wind (``steady``: its force on the payload, N, horizontal,
+of a heading drawn per episode, faded in over the reference's ramp) and ``count`` discrete
+gusts (``configs/tasks/gusts.yaml``, ``task.disturbance``), each a "1-cosine" pulse, the
+discrete-gust shape of aircraft certification: over its duration ``T`` from its onset ``t0`` the force is
 ``F(t) = (F_peak / 2) (1 − cos(2π (t − t0) / T))`` along a direction drawn per gust
 (horizontal azimuth uniform, a vertical share in ``vertical``), on the payload and, times
 ``drone_fraction``, on every drone. Gusts may overlap. On top blows the task's
@@ -21,10 +22,10 @@ import numpy as np
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import read_range
-from rcdpr_env.sim.references import ReferenceSource
+from rcdpr_env.sim.references import ReferenceSource, quintic_smoothstep
 from rcdpr_env.validation import ConfigError, check_keys
 
-KEYS = ("count", "peak_force", "duration", "vertical", "drone_fraction", "window")
+KEYS = ("steady", "count", "peak_force", "duration", "vertical", "drone_fraction", "window")
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ class GustParams:
     """``task.disturbance`` of ``gusts``: each a ``[low, high]`` range drawn from (a
     number: fixed)."""
 
+    steady: tuple[float, float]  # N on the payload, horizontal, for the whole episode
     count: tuple[float, float]  # gusts per episode (integers)
     peak_force: tuple[float, float]  # N on the payload
     duration: tuple[float, float]  # s
@@ -46,7 +48,7 @@ class GustParams:
         low, high = ranges["count"]
         if low < 0 or low != int(low) or high != int(high):
             raise ConfigError(f"{path}.count", f"must be integers >= 0, got {spec['count']!r}")
-        for key in ("peak_force", "drone_fraction", "window"):
+        for key in ("steady", "peak_force", "drone_fraction", "window"):
             if ranges[key][0] < 0:
                 raise ConfigError(f"{path}.{key}", f"must be >= 0, got {spec[key]!r}")
         if ranges["duration"][0] <= 0:
@@ -70,11 +72,16 @@ class GustsScene(BalanceScene):
         self.gusts = GustParams.parse(spec)
         self.onsets = self.durations = np.zeros(0)
         self.forces = self.drone_shares = np.zeros((0, 3))
+        self.steady = self.steady_drone = np.zeros(3)
 
     def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
-        """``balance``'s draws, then the gusts: count, onsets, durations, peaks, directions."""
+        """``balance``'s draws, then the steady wind (force, heading, drone share) and the
+        gusts (count, onsets, durations, peaks, directions, drone shares)."""
         reference = super().new_episode(rng)
         g = self.gusts
+        heading = rng.uniform(0.0, 2 * np.pi)
+        self.steady = rng.uniform(*g.steady) * np.array([np.cos(heading), np.sin(heading), 0.0])
+        self.steady_drone = rng.uniform(*g.drone_fraction) * self.steady
         count = int(rng.integers(int(g.count[0]), int(g.count[1]) + 1))
         self.onsets = rng.uniform(*g.window, count)
         self.durations = rng.uniform(*g.duration, count)
@@ -93,9 +100,9 @@ class GustsScene(BalanceScene):
         return np.where(inside, 0.5 * (1.0 - np.cos(2 * np.pi * phase)), 0.0)
 
     def external_forces(self, t: float, num_drones: int) -> tuple[Array, Array] | None:
-        """The gusts' force on the payload and on each drone at time t."""
+        """The steady wind and the gusts' force on the payload and on each drone at t."""
         pulses = self._pulses(t)
-        if not pulses.any():
-            return None
-        drone = pulses @ self.drone_shares
-        return pulses @ self.forces, np.tile(drone, (num_drones, 1))
+        fade = quintic_smoothstep(min(t / self.reference.ramp_time, 1.0))[0]
+        payload = fade * self.steady + pulses @ self.forces
+        drone = fade * self.steady_drone + pulses @ self.drone_shares
+        return payload, np.tile(drone, (num_drones, 1))
