@@ -4,6 +4,7 @@ the CLIs, with import names of its own (``rcdpr_agents``, ``rcdpr_train``)."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import site
@@ -14,6 +15,8 @@ import zipfile
 from pathlib import Path
 
 import pytest
+
+from rcdpr_agents.learned import LearnedPolicy
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -56,23 +59,31 @@ def test_wheel_holds_namespaced_packages_and_the_configs(wheel: Path) -> None:
     assert "rcdpr_env/configs/scenarios/paper_sim1.yaml" in names
 
 
-@pytest.mark.slow
-@pytest.mark.cli
-def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
-    wheel: Path, tmp_path: Path
-) -> None:
-    env_dir = tmp_path / "venv"
+@pytest.fixture(scope="module")
+def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh venv outside the repository with the wheel installed (not editable); its
+    ``bin/``. The dependencies come from this interpreter's site-packages (no download);
+    its .pth files, among them the editable install of this checkout, are not processed."""
+    env_dir = tmp_path_factory.mktemp("installed") / "venv"
     venv.create(env_dir, with_pip=True)
     python = env_dir / "bin" / "python"
-    # The dependencies come from this interpreter's site-packages (no download); its
-    # .pth files, among them the editable install of this checkout, are not processed.
     purelib = Path(
         _run(
-            [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"], tmp_path
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+            env_dir,
         ).stdout.strip()
     )
     (purelib / "deps.pth").write_text("\n".join(site.getsitepackages()) + "\n")
-    _run([str(python), "-m", "pip", "install", "--no-deps", "-q", str(wheel)], tmp_path)
+    _run([str(python), "-m", "pip", "install", "--no-deps", "-q", str(wheel)], env_dir)
+    return env_dir / "bin"
+
+
+@pytest.mark.slow
+@pytest.mark.cli
+def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
+    installed: Path, tmp_path: Path
+) -> None:
+    python = installed / "python"
     work = tmp_path / "elsewhere"
     work.mkdir()
     code = (
@@ -97,12 +108,44 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
     )
     result = _run([str(python), "-c", code], work, MUJOCO_GL="egl")
     assert result.stdout.split("\n")[:2] == ["no top-level agents", "(288,) True"]
-    bin_dir = env_dir / "bin"
     for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-curves", "rcdpr-teleop"):
-        assert f"usage: {script}" in _run([str(bin_dir / script), "--help"], work).stdout
+        assert f"usage: {script}" in _run([str(installed / script), "--help"], work).stdout
     _run(
-        [str(bin_dir / "rcdpr-reproduce"), "paper_sim1", "--duration", "2", "--out", "out"],
+        [str(installed / "rcdpr-reproduce"), "paper_sim1", "--duration", "2", "--out", "out"],
         work,
         MUJOCO_GL="egl",
     )
     assert any((work / "out").rglob("*.json")), sorted(p.name for p in (work / "out").rglob("*"))
+
+
+@pytest.mark.slow
+@pytest.mark.cli
+def test_every_shipped_model_zip_loads_with_sb3s_own_loader_from_the_wheel(
+    installed: Path, tmp_path: Path
+) -> None:
+    """``PPO.load(path)`` of stable-baselines3 itself, as the README has a user do, on
+    every shipped ``policies/*/model.zip``, from outside the repository: each names a
+    policy class the installed package has (the MAPPO ones ``rcdpr_agents.mappo``, which
+    the load imports), with the weights the project's own safe loader reads."""
+    zips = sorted((REPO / "policies").glob("*/model.zip"))
+    assert len(zips) >= 5
+    code = (
+        "import hashlib, sys\n"
+        "from stable_baselines3 import PPO\n"
+        "for path in sys.argv[1:]:\n"
+        "    policy = PPO.load(path, device='cpu').policy\n"
+        "    digest = hashlib.sha256()\n"
+        "    for tensor in policy.state_dict().values():\n"
+        "        digest.update(tensor.numpy().tobytes())\n"
+        "    print(type(policy).__module__, type(policy).__name__, digest.hexdigest())\n"
+    )
+    result = _run([str(installed / "python"), "-c", code, *map(str, zips)], tmp_path)
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == len(zips), result.stdout
+    for path, line in zip(zips, lines, strict=True):
+        policy = LearnedPolicy.load(path.parent).model.policy
+        digest = hashlib.sha256()
+        for tensor in policy.state_dict().values():
+            digest.update(tensor.numpy().tobytes())
+        expected = f"{type(policy).__module__} {type(policy).__name__} {digest.hexdigest()}"
+        assert line == expected, path

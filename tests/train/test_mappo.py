@@ -18,6 +18,7 @@ from rcdpr_env.config import ConfigError
 from rcdpr_train.config import load_train_config
 from rcdpr_train.engines.ppo import resume, train
 from rcdpr_train.engines.vec import make_vec_env
+from tests.train.train_cli_testlib import stored_policy_class
 
 M, OBS_DIM = 8, 36  # the balance task's drones and per-drone observation size
 WIDE = OBS_DIM + M * OBS_DIM  # [own | state]
@@ -76,6 +77,13 @@ def test_the_run_trains_saves_resumes_and_acts(mappo_run: Path) -> None:
     actions = policy.act(_observations(), core=None)
     assert actions.shape == (M, 2)
     assert np.all(np.abs(actions) <= 1.0)
+
+
+def test_a_new_run_stores_the_policy_class_by_its_installed_path(mappo_run: Path) -> None:
+    """``model.zip`` names ``rcdpr_agents.mappo.CentralisedCriticPolicy``, the module the
+    installed package has, so stable-baselines3's own ``PPO.load`` finds it anywhere."""
+    for path in (mappo_run / "model.zip", *sorted((mappo_run / "checkpoints").glob("*.zip"))):
+        assert stored_policy_class(path) == ("rcdpr_agents.mappo", "CentralisedCriticPolicy")
 
 
 def test_the_actor_ignores_the_state_and_the_critic_reads_it(mappo_run: Path) -> None:

@@ -11,9 +11,10 @@ import yaml
 
 from rcdpr_agents import FixedFrame, run_episode
 from rcdpr_agents.baselines import make_baseline
-from rcdpr_agents.learned import LearnedPolicy
+from rcdpr_agents.learned import LearnedPolicy, policy_class
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_train.config import TrainConfig, load_train_config
+from tests.train.train_cli_testlib import stored_policy_class
 
 POLICIES = Path(__file__).resolve().parents[2] / "policies"
 
@@ -47,6 +48,17 @@ def test_shipped_policy_loads_and_acts_on_its_task(name: str) -> None:
     assert np.all(np.abs(actions) <= 1.0)
     np.testing.assert_array_equal(actions, policy.act(obs, core))
     core.close()
+
+
+@pytest.mark.parametrize("name", sorted(p.parent.name for p in POLICIES.glob("*/model.zip")))
+def test_a_shipped_model_zip_names_the_installed_policy_class(name: str) -> None:
+    """The policy class a shipped ``model.zip`` stores is the one this package builds it
+    with, by the module path installed (``rcdpr_agents.mappo`` for MAPPO, not the
+    ``train.mappo`` of the layout it was trained in), so ``PPO.load(path)`` of
+    stable-baselines3 itself loads it (tests/test_wheel.py does, from the installed wheel)."""
+    algo = yaml.safe_load((POLICIES / name / "config.yaml").read_text())["train"]["algo"]
+    cls = policy_class(algo)
+    assert stored_policy_class(POLICIES / name / "model.zip") == (cls.__module__, cls.__name__)
 
 
 TRAINED = sorted(p.name for p in POLICIES.iterdir() if (p / "progress.csv").is_file())

@@ -7,14 +7,17 @@ from the repository root with ``MUJOCO_GL=egl``.
 
 from __future__ import annotations
 
+import base64
 import csv
 import hashlib
 import json
 import os
+import pickletools
 import signal
 import subprocess
 import sys
 import time
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -245,3 +248,16 @@ def interrupt_run(
             proc.kill()
             proc.wait()
     return Run(run_dir, subprocess.CompletedProcess(command, proc.returncode, out, err))
+
+
+def stored_policy_class(model_zip: Path) -> tuple[str, str]:
+    """``(module, name)`` of the policy class a stable-baselines3 zip names, read from its
+    pickle's opcodes without unpickling; it fails unless the class is stored by reference
+    (a module path ``PPO.load`` imports), the only way SB3 stores an importable class."""
+    data = json.loads(zipfile.ZipFile(model_zip).read("data"))
+    blob = base64.b64decode(data["policy_class"][":serialized:"])
+    ops = [(op.name, arg) for op, arg, _ in pickletools.genops(blob)]
+    names = [name for name, _ in ops if name not in ("PROTO", "FRAME", "MEMOIZE")]
+    assert names == ["SHORT_BINUNICODE", "SHORT_BINUNICODE", "STACK_GLOBAL", "STOP"], ops
+    module, name = (arg for op, arg in ops if op == "SHORT_BINUNICODE")
+    return str(module), str(name)
