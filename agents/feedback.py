@@ -45,7 +45,7 @@ DEFAULT_RADIUS_GAIN = 2.0
 early; never the evaluation seeds)."""
 
 
-class _EntryFeedback:
+class EntryFeedback:
     """``a_i = (0, −gain · scale · o_i[entry])``, clipped to [−1, 1]: an elevation (polar)
     rate against one entry of each drone's own observation, no azimuth rate. A base for
     the laws below, which set ``entry`` and ``default_gain``; not a baseline itself."""
@@ -74,14 +74,14 @@ class _EntryFeedback:
         return np.clip(actions, -1.0, 1.0)
 
 
-class TensionFeedback(_EntryFeedback):
+class TensionFeedback(EntryFeedback):
     """``a_i = (0, −gain · τ_i)`` on each drone's own tension offset (clipped to [−1, 1])."""
 
     entry = TENSION_ENTRY
     default_gain = DEFAULT_GAIN
 
 
-class RadiusFeedback(_EntryFeedback):
+class RadiusFeedback(EntryFeedback):
     """``a_i = (0, −gain · (r − r*) / max_rate)``, the same polar rate for every drone
     (clipped to [−1, 1])."""
 

@@ -281,6 +281,12 @@ class LearnedPolicy:
         return tuple(self.model.action_space.shape) == (2,)
 
     @property
+    def law(self) -> Policy | None:
+        """What the model's action corrects (``train.residual``: a feedback law, or a
+        trained run folder's policy), None when the model acts alone."""
+        return self._law
+
+    @property
     def centralised(self) -> bool:
         """True for a mappo policy (centralised critic): it observes ``[obs_i | state]``."""
         return getattr(getattr(self.model, "policy", None), "own_obs_dim", None) is not None

@@ -43,7 +43,7 @@ from rcdpr_env.envs.observations import OBS_LIMIT, OBSERVATION_FIELDS
 from rcdpr_env.envs.spaces import ACTION_DIM
 
 _NAMES = [name for name, _ in OBSERVATION_FIELDS]
-_ATTACH = sum(size for _, size in OBSERVATION_FIELDS[: _NAMES.index("attach_point")])
+ATTACH = sum(size for _, size in OBSERVATION_FIELDS[: _NAMES.index("attach_point")])
 """Index of the attachment point ``b_i^L / 0.2 m`` (x, y, z) in an observation."""
 
 
@@ -56,7 +56,7 @@ def features(observations: NDArray[np.float64], harmonics: int) -> NDArray[np.fl
     """``φ(o)`` for each row of ``observations`` ``(n, obs_dim)`` (module docstring)."""
     if not harmonics:
         return observations
-    azimuth = np.arctan2(observations[:, _ATTACH + 1], observations[:, _ATTACH])
+    azimuth = np.arctan2(observations[:, ATTACH + 1], observations[:, ATTACH])
     orders = np.arange(1, harmonics + 1)
     angles = azimuth[:, None] * orders[None, :]
     constant = np.ones((observations.shape[0], 1))

@@ -1,4 +1,4 @@
-"""Console scripts: ``rcdpr-reproduce``, ``rcdpr-train`` and ``rcdpr-eval``.
+"""Console scripts: ``rcdpr-reproduce``, ``rcdpr-train``, ``rcdpr-eval`` and ``rcdpr-export``.
 
 Bad input (unknown config key, wrong type, missing file, a checkpoint from another task or
 a corrupt one, a policy whose spaces do not fit) ends with a one-line message on stderr
@@ -269,8 +269,46 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def export_main(argv: Sequence[str] | None = None) -> int:
+    """Export a run folder's policy as one self-contained ONNX actor and its JSON sidecar
+    (:mod:`rcdpr_train.apps.export`)."""
+    parser = argparse.ArgumentParser(
+        prog="rcdpr-export",
+        description="Export a trained run (a run folder of rcdpr-train) as an ONNX actor: "
+        "observations in, the run's deterministic actions out, the observation "
+        "normalisation and any residual law folded in; OUT.json beside it describes the "
+        "input, the action interface and the env settings it was trained in.",
+    )
+    parser.add_argument(
+        "run", type=Path, metavar="RUN", help="a run folder, e.g. policies/gap_mappo"
+    )
+    parser.add_argument(
+        "--onnx", type=Path, required=True, metavar="OUT", help="the ONNX file to write (*.onnx)"
+    )
+    args = parser.parse_args(argv)
+    errors: tuple[type[BaseException], ...] = (*USER_ERRORS, OSError)  # OSError: the files
+    try:
+        check_writable(args.onnx.parent, "--onnx")
+        from rcdpr_train.apps.export import export, sidecar_path
+
+        described = export(args.run, args.onnx)
+    except errors as err:
+        return _fail("rcdpr-export", err)
+    checked = described["check"]
+    print(
+        f"rcdpr-export: wrote {args.onnx} and {sidecar_path(args.onnx)} (within "
+        f"{checked['max_abs_diff']:.2g} of the run's actions on {checked['steps']} steps)"
+    )
+    return 0
+
+
 if __name__ == "__main__":
-    commands = {"reproduce": reproduce_main, "train": train_main, "eval": eval_main}
+    commands = {
+        "reproduce": reproduce_main,
+        "train": train_main,
+        "eval": eval_main,
+        "export": export_main,
+    }
     if len(sys.argv) > 1 and sys.argv[1] in commands:
         sys.exit(commands[sys.argv[1]](sys.argv[2:]))
     sys.exit(reproduce_main())
