@@ -6,9 +6,12 @@ one-line error and writes nothing."""
 from __future__ import annotations
 
 import importlib.metadata
+import importlib.util
 import json
 import shutil
+import sys
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -345,3 +348,61 @@ def test_an_rllib_run_is_refused_in_one_line(
     out.mkdir()
     _refused([rllib, "--onnx", out / "p.onnx"], capsys, "engine: rllib", "not exported")
     assert not any(out.iterdir())
+
+
+EXAMPLE = REPO / "examples" / "act_with_onnx.py"
+
+
+def _example() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("act_with_onnx", EXAMPLE)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("name", ["formation_ars_mappo", "ppo-single"])
+def test_the_example_acts_as_the_run(name: str, tiny_runs: dict[str, Path], tmp_path: Path) -> None:
+    """``examples/act_with_onnx.py`` on the export of a residual on MAPPO (each drone runs
+    its own row) and of a team policy (4 drones, one flat row): on every observation of
+    its episode, the run's own actions within 1e-5."""
+    run_dir = tiny_runs.get(name, POLICIES / name)
+    out = tmp_path / "policy.onnx"
+    export(run_dir, out)
+    episode = _example().play_episode(out, seed=5)
+    policy = LearnedPolicy.load(run_dir)
+    core = TransportCore(policy.task, **policy.env_overrides)
+    try:
+        assert episode.actions and len(episode.actions) == len(episode.observations)
+        assert episode.observations[0].shape == (core.num_agents, core.obs_dim)
+        for obs, actions in zip(episode.observations, episode.actions, strict=True):
+            assert np.abs(actions - policy.act(obs, core)).max() <= TOLERANCE
+    finally:
+        core.close()
+
+
+@pytest.mark.slow
+@pytest.mark.cli
+def test_the_example_script_needs_neither_torch_nor_the_repository(tmp_path: Path) -> None:
+    """Run as a script it prints the episode reward, importing onnxruntime, numpy and
+    ``rcdpr_env``, and neither PyTorch, stable-baselines3 nor this repository's agents/
+    and train/."""
+    out = tmp_path / "gap.onnx"
+    export(POLICIES / "gap_mappo", out)
+    code = (
+        "import runpy, sys\n"
+        f"sys.argv = ['act_with_onnx.py', {str(out)!r}, '--seed', '5']\n"
+        "try:\n"
+        f"    runpy.run_path({str(EXAMPLE)!r}, run_name='__main__')\n"
+        "except SystemExit as exit:\n"
+        "    assert not exit.code, exit.code\n"
+        "tops = {m.split('.')[0] for m in sys.modules}\n"
+        "banned = {'torch', 'stable_baselines3', 'agents', 'train', 'rcdpr_agents', "
+        "'rcdpr_train'}\n"
+        "print(sorted(tops & banned), 'onnxruntime' in tops)\n"
+    )
+    result = run_in_repo([sys.executable, "-c", code])
+    assert result.returncode == 0, result.stderr[-3000:]
+    lines = result.stdout.strip().splitlines()
+    assert "episode reward" in lines[-2] and "(seed 5)" in lines[-2]
+    assert lines[-1] == "[] True"
