@@ -108,7 +108,7 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
     )
     result = _run([str(python), "-c", code], work, MUJOCO_GL="egl")
     assert result.stdout.split("\n")[:2] == ["no top-level agents", "(288,) True"]
-    for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-curves", "rcdpr-teleop"):
+    for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-curves", "rcdpr-teleop", "rcdpr-export"):
         assert f"usage: {script}" in _run([str(installed / script), "--help"], work).stdout
     _run(
         [str(installed / "rcdpr-reproduce"), "paper_sim1", "--duration", "2", "--out", "out"],
