@@ -406,3 +406,16 @@ def test_the_example_script_needs_neither_torch_nor_the_repository(tmp_path: Pat
     lines = result.stdout.strip().splitlines()
     assert "episode reward" in lines[-2] and "(seed 5)" in lines[-2]
     assert lines[-1] == "[] True"
+
+
+@pytest.mark.parametrize("missing", ["onnx", "onnxruntime"])
+def test_without_the_export_extra_it_says_what_to_install(
+    missing: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.setitem(sys.modules, missing, None)  # as if not installed
+    argv = [POLICIES / "formation_ars", "--onnx", tmp_path / "p.onnx"]
+    _refused(argv, capsys, "export extra", missing, "pip install")
+    assert not any(tmp_path.iterdir())

@@ -391,10 +391,12 @@ def export(run_dir: Path, out: Path) -> dict[str, Any]:
     """Export the run folder ``run_dir`` to ``out`` (``.onnx``) and its sidecar; the
     sidecar's content. Nothing is written unless the export passed :func:`check`."""
     try:
+        import onnx  # noqa: F401  (torch.onnx's exporter imports it)
         import onnxruntime  # noqa: F401
     except ImportError as err:
         raise ExportError(
-            f"rcdpr-export needs onnxruntime ({err}): pip install 'rcdpr-env[export]'"
+            f"rcdpr-export needs the export extra, onnx and onnxruntime ({err}): "
+            "pip install '.[export]' from the checkout (make install has it)"
         ) from None
     if out.suffix != ".onnx":
         raise ExportError(f"--onnx {out}: the file name must end in .onnx")
