@@ -48,7 +48,8 @@ early; never the evaluation seeds)."""
 class EntryFeedback:
     """``a_i = (0, −gain · scale · o_i[entry])``, clipped to [−1, 1]: an elevation (polar)
     rate against one entry of each drone's own observation, no azimuth rate. A base for
-    the laws below, which set ``entry`` and ``default_gain``; not a baseline itself."""
+    the laws below, which set ``entry`` and ``default_gain``; not a baseline itself.
+    ``rcdpr-export`` writes a law of this form into an ONNX graph from these fields."""
 
     entry: int
     default_gain: float
