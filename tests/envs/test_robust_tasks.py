@@ -83,30 +83,36 @@ def test_drone_fault_lowers_one_bound_and_thrust_at_the_fault_time() -> None:
     assert np.all(thrust == max_thrust)
 
 
-def test_gusts_are_one_minus_cosine_pulses_on_payload_and_drones() -> None:
+def test_gusts_are_a_steady_wind_and_one_minus_cosine_pulses() -> None:
     core = TransportCore("gusts", wind_force_std=0.0)
     core.reset(np.random.default_rng(2))
     scene = core.scene
     assert 2 <= len(scene.onsets) <= 4
+    steady = scene.steady
+    assert 2.0 <= np.linalg.norm(steady) <= 4.0 and steady[2] == 0.0
+    ramp = core.task.reference["ramp_time"]
+    forces = scene.external_forces(0.0, 8)
+    assert forces is not None and np.all(forces[0] == 0.0)  # faded in from rest
     k = 0
     t0, duration, peak = scene.onsets[k], scene.durations[k], scene.forces[k]
+    others = [j for j in range(len(scene.onsets)) if j != k]
     alone = [
         t
         for t in np.linspace(t0, t0 + duration, 9)
-        if all(
-            not (scene.onsets[j] <= t <= scene.onsets[j] + scene.durations[j])
-            for j in range(len(scene.onsets))
-            if j != k
-        )
+        if t > ramp
+        and all(not (scene.onsets[j] <= t <= scene.onsets[j] + scene.durations[j]) for j in others)
     ]
+    assert alone
     for t in alone:
-        payload, drones = scene.external_forces(t, 8) or (np.zeros(3), np.zeros((8, 3)))
+        forces = scene.external_forces(t, 8)
+        assert forces is not None
         shape = 0.5 * (1.0 - math.cos(2 * math.pi * (t - t0) / duration))
-        np.testing.assert_allclose(payload, shape * peak, atol=1e-12)
-        np.testing.assert_allclose(drones, np.tile(shape * scene.drone_shares[k], (8, 1)))
-    assert 4.0 <= np.linalg.norm(peak) <= 8.0 and abs(peak[2]) <= 0.3 * np.linalg.norm(peak)
-    quiet = min(scene.onsets) - 0.01
-    assert quiet < 2.0 or scene.external_forces(quiet, 8) is None
+        np.testing.assert_allclose(forces[0], steady + shape * peak, atol=1e-12)
+        drone = scene.steady_drone + shape * scene.drone_shares[k]
+        np.testing.assert_allclose(forces[1], np.tile(drone, (8, 1)), atol=1e-12)
+    assert 2.0 <= np.linalg.norm(peak) <= 4.0 and abs(peak[2]) <= 0.3 * np.linalg.norm(peak)
+    share = np.linalg.norm(scene.steady_drone) / np.linalg.norm(steady)
+    assert 0.3 <= share <= 0.5
 
 
 @pytest.mark.parametrize(
