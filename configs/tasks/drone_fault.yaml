@@ -8,4 +8,4 @@ task:
     termination: 50.0                # losing the load costs 50: never worth more than trying
   disturbance:                       # [low, high]: drawn per episode
     fault_time: [4.0, 12.0]          # s
-    share: [0.2, 0.4]                # of its thrust above hover (and of t_max) the drone keeps
+    share: [0.02, 0.1]               # of its thrust above hover (and of t_max) the drone keeps

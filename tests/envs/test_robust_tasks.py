@@ -58,7 +58,7 @@ def test_drone_fault_lowers_one_bound_and_thrust_at_the_fault_time() -> None:
     core.reset(np.random.default_rng(3))
     scene, t_max, max_thrust = core.scene, core.system.tension.t_max, core.system.drone.max_thrust
     drone, share, when = scene.faulty % 8, scene.share, scene.fault_time
-    assert 4.0 <= when <= 12.0 and 0.2 <= share <= 0.4
+    assert 4.0 <= when <= 12.0 and 0.02 <= share <= 0.1
     thrust = core.model.actuator_ctrlrange[core.loop.sim.index.thrust_actuators, 1]
     before, after = None, None
     while core.loop.sim.time < when + 0.2:
@@ -70,7 +70,7 @@ def test_drone_fault_lowers_one_bound_and_thrust_at_the_fault_time() -> None:
     assert before is not None and after is not None
     np.testing.assert_array_equal(before, np.full(8, t_max))
     expected = np.full(8, t_max)
-    expected[drone] = share * t_max
+    expected[drone] = max(share * t_max, 2 * core.system.tension.t_min)  # kept above t_min
     np.testing.assert_allclose(after, expected)
     hover = core.system.drone.mass * core.system.gravity
     thrust = core.model.actuator_ctrlrange[core.loop.sim.index.thrust_actuators, 1]
