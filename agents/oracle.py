@@ -31,7 +31,10 @@ from rcdpr_env import MAX_EPISODE_STEPS
 from rcdpr_env.core.geometry import cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
 
-__all__ = ["DEFAULT_SHAPES", "Shape", "ShapeOracle"]
+__all__ = ["DEFAULT_SHAPES", "ORACLE", "Shape", "ShapeOracle"]
+
+ORACLE = "shape-oracle"
+"""The oracle's name where policies are named (``rcdpr-eval --policy shape-oracle``)."""
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from rcdpr_agents.learned import (
     model_file,
     norm_from_vecnormalize,
 )
+from rcdpr_agents.oracle import ORACLE, ShapeOracle
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_train.checkpoints import atomic_write, atomic_write_text, save_obs_norm
@@ -48,9 +49,12 @@ def resolve_policy(name: str, task: str) -> Policy:
     """A baseline by name, or a trained policy from a run folder or ``.zip``."""
     if name in BASELINES:
         return make_baseline(name, task)
+    if name == ORACLE:
+        return ShapeOracle()
     if not Path(name).exists():
         raise PolicyLoadError(
-            f"{name}: neither a baseline ({', '.join(BASELINES)}) nor a run folder or .zip"
+            f"{name}: neither a baseline ({', '.join(BASELINES)}), the privileged {ORACLE} "
+            "nor a run folder or .zip"
         )
     return LearnedPolicy.load(name)
 
@@ -205,14 +209,16 @@ def summarize(stats: Sequence[EpisodeStats]) -> dict[str, Any]:
 
 
 def markdown_table(results: Mapping[str, Mapping[str, Any]]) -> str:
-    """One row per policy: mean ± std of every metric, then termination counts."""
+    """One row per policy: mean ± std of every metric, then termination counts; the
+    privileged oracle is marked (an upper reference, not a competitor)."""
     header = "| policy | " + " | ".join(c for c, _ in METRICS) + " | terminations |"
     rule = "|---" * (len(METRICS) + 2) + "|"
     rows = []
     for name, s in results.items():
         cells = [f"{s[f'{c}_mean']:.4g} ± {s[f'{c}_std']:.2g}" for c, _ in METRICS]
         ends = ", ".join(f"{k}: {v}" for k, v in sorted(s["terminations"].items()))
-        rows.append(f"| {name} | " + " | ".join(cells) + f" | {ends} |")
+        label = f"{name} (privileged)" if name == ORACLE else name
+        rows.append(f"| {label} | " + " | ".join(cells) + f" | {ends} |")
     return "\n".join([header, rule, *rows]) + "\n"
 
 
@@ -388,7 +394,7 @@ def _unique_labels(names: Sequence[str]) -> list[str]:
     labels: list[str] = []
     taken: set[str] = set()
     for name in names:
-        base = name if name in BASELINES else Path(name).name
+        base = name if name in (*BASELINES, ORACLE) else Path(name).name
         label, k = base, 2
         while label.casefold() in taken:
             label, k = f"{base}-{k}", k + 1

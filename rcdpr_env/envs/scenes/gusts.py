@@ -3,10 +3,10 @@
 Every episode draws a steady wind (``steady``: its force on the payload, N, horizontal,
 of a heading drawn per episode, faded in over the reference's ramp) and ``count`` discrete
 gusts (``configs/tasks/gusts.yaml``, ``task.disturbance``), each a "1-cosine" pulse, the
-discrete-gust shape of aircraft certification: over its duration ``T`` from its onset ``t0`` the force is
-``F(t) = (F_peak / 2) (1 − cos(2π (t − t0) / T))`` along a direction drawn per gust
-(horizontal azimuth uniform, a vertical share in ``vertical``), on the payload and, times
-``drone_fraction``, on every drone. Gusts may overlap. On top blows the task's
+discrete-gust shape of aircraft certification: over its duration ``T`` from its onset
+``t0`` the force is ``F(t) = (F_peak / 2) (1 − cos(2π (t − t0) / T))`` along a direction
+drawn per gust (horizontal azimuth uniform, a vertical share in ``vertical``), on the
+payload and, times ``drone_fraction``, on every drone. Gusts may overlap. On top blows the task's
 Ornstein-Uhlenbeck turbulence (``wind_force_std``, ``wind_time_constant``). The agents
 observe neither: they feel the gusts through the payload's error and their tensions.
 """
