@@ -75,7 +75,8 @@ def _compare_tick(loop: ClosedLoop) -> None:
 
 
 def test_compiled_tick_matches_numpy_on_recorded_ticks() -> None:
-    scenario = load_scenario("paper_sim1", ["tension.solver=dual_newton"], duration=3.0)
+    overrides = ["tension.solver=dual_newton", "backend=numba"]  # also under RCDPR_BACKEND=numpy
+    scenario = load_scenario("paper_sim1", overrides, duration=3.0)
     loop = scenario.build_loop()
     for k in range(300):
         if k % 20 == 0 or k == 299:
