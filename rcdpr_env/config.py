@@ -39,7 +39,6 @@ from rcdpr_env.validation import positive as _positive
 
 __all__ = [
     "DOF_NAMES",
-    "ConfigError",
     "DroneConfig",
     "GainsConfig",
     "PayloadConfig",

@@ -19,7 +19,6 @@ from hypothesis import strategies as st
 
 from rcdpr_env.config import (
     DOF_NAMES,
-    ConfigError,
     GainsConfig,
     PayloadConfig,
     SystemConfig,
@@ -31,6 +30,7 @@ from rcdpr_env.config import (
     system_config_from_dict,
     system_config_to_dict,
 )
+from rcdpr_env.validation import ConfigError
 
 SHIPPED = ("paper_sim", "paper_experiment")
 

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from rcdpr_env.config import ConfigError
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.engines.interrupt import stop_on_signals
 
 if TYPE_CHECKING:

@@ -3,7 +3,7 @@
 rl-baselines3-zoo style: hyper-parameters live in YAML, dotted command-line overrides
 (``-o ppo.learning_rate=1e-4 -o env.num_drones=4``) are applied on top, and the
 resolved config is saved into every run folder (``config.yaml``). Unknown keys and
-wrong types raise :class:`rcdpr_env.config.ConfigError` naming the field.
+wrong types raise :class:`rcdpr_env.validation.ConfigError` naming the field.
 """
 
 from __future__ import annotations

@@ -197,7 +197,7 @@ class CableTransportEnv(CoreFace, gymnasium.Env[NDArray[np.float32], NDArray[np.
       ``"human"`` (MuJoCo's passive viewer, synced at every step).
     * ``overrides``: any field of :class:`rcdpr_env.envs.tasks.TaskConfig`, merged into
       the task's YAML defaults (nested mappings merge key by key). Unknown keys or bad
-      values raise :class:`rcdpr_env.config.ConfigError` naming the field.
+      values raise :class:`rcdpr_env.validation.ConfigError` naming the field.
 
     | override              | default  | meaning                                                  |
     |-----------------------|----------|----------------------------------------------------------|

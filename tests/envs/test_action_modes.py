@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.terminations import termination_reason
+from rcdpr_env.validation import ConfigError
 
 
 def _local_dirs(core: TransportCore) -> np.ndarray:

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import rcdpr_env
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.rewards import RewardInputs, agent_rewards, reward_terms, terms_from_info
+from rcdpr_env.validation import ConfigError
 
 M = 8
 WEIGHTS = {

@@ -15,10 +15,10 @@ import pytest
 
 from rcdpr_agents import FixedFrame, ZeroWorld, make_baseline, run_episode
 from rcdpr_agents.base import Policy
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import GAP_LOOKAHEAD, WALL_NAMES, GapPath
 from rcdpr_env.envs.tasks import default_task_dict
+from rcdpr_env.validation import ConfigError
 
 M = 8
 DRAWN = ("window_x", "window_y", "half_width", "speed", "height", "end_y")

@@ -24,7 +24,6 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
 import rcdpr_env
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv
 from rcdpr_env.envs.card import fill_card
 from rcdpr_env.envs.core import TransportCore
@@ -35,6 +34,7 @@ from rcdpr_env.envs.terminations import TERMINATION_REASONS as CORE_REASONS
 from rcdpr_env.sim.loop import ClosedLoop
 from rcdpr_env.sim.simulator import Simulator
 from rcdpr_env.sim.strategies import FixedInPayloadFrame
+from rcdpr_env.validation import ConfigError
 from tests.envs.env_testlib import (
     TASKS,
     TERMINATION_REASONS,

@@ -19,8 +19,9 @@ from pettingzoo.test import api_test
 
 import rcdpr_env
 from rcdpr_env import ENV_ID
-from rcdpr_env.config import ConfigError, UnknownKeyError, default_backend
+from rcdpr_env.config import default_backend
 from rcdpr_env.envs import CableTransportEnv
+from rcdpr_env.validation import ConfigError, UnknownKeyError
 from tests.envs.env_testlib import assert_same, check_info
 
 M = 8

@@ -18,10 +18,10 @@ import pytest
 from pettingzoo.test import parallel_api_test
 
 import rcdpr_env
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv, CableTransportParallelEnv
 from rcdpr_env.envs.observations import OBS_LIMIT
 from rcdpr_env.envs.terminations import termination_reason
+from rcdpr_env.validation import ConfigError
 from tests.envs.env_testlib import (
     TASKS,
     TERMINATION_REASONS,

@@ -13,9 +13,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rcdpr_env
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs import CableTransportEnv
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.validation import ConfigError
 
 M = 8
 INF = math.inf

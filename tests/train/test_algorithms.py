@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from stable_baselines3 import SAC
 
-from rcdpr_env.config import ConfigError
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import load_train_config
 from rcdpr_train.engines.ppo import resume, train
 from rcdpr_train.engines.vec import make_vec_env

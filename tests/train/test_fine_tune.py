@@ -10,7 +10,7 @@ import torch
 from stable_baselines3 import PPO
 
 from rcdpr_agents.learned import LearnedPolicy
-from rcdpr_env.config import ConfigError
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import load_train_config
 from rcdpr_train.engines.ppo import train
 from tests.train.train_cli_testlib import TINY_SHARED_CONFIG

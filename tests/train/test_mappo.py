@@ -14,7 +14,7 @@ from stable_baselines3 import PPO
 import rcdpr_env
 from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError
 from rcdpr_agents.mappo import CentralisedCriticPolicy, own_and_state
-from rcdpr_env.config import ConfigError
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import load_train_config
 from rcdpr_train.engines.ppo import resume, train
 from rcdpr_train.engines.vec import make_vec_env

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.terminations import termination_reason
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.engines.pretrain import collect, offset_coordinates, offset_lead_steps
 
 

@@ -11,8 +11,8 @@ import pytest
 
 from rcdpr_agents.base import run_episode
 from rcdpr_agents.baselines import make_baseline
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.engines.pretrain import collect, polar_rate_actions
 
 

@@ -8,7 +8,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from rcdpr_env.config import ConfigError
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.engines.pretrain import check_pretrain, collect, warm_start
 from rcdpr_train.engines.vec import AgentsAsEnvs, StackedAgentsEnv
 

@@ -15,8 +15,8 @@ import yaml
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from rcdpr_agents.learned import LearnedPolicy, PolicyLoadError, read_obs_norm
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.rewards import terms_from_info
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.checkpoints import (
     KEEP_CHECKPOINTS,
     CheckpointError,

@@ -37,7 +37,7 @@ from stable_baselines3.common.logger import (
 from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from rcdpr_env.config import ConfigError
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.checkpoints import (
     CheckpointError,
     atomic_write,

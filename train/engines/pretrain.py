@@ -43,8 +43,8 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from rcdpr_agents.base import Policy, run_episode
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.validation import ConfigError
 
 PRETRAIN_KEYS = {
     "baseline",

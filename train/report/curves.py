@@ -74,9 +74,9 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 
-from rcdpr_env.config import ConfigError
 from rcdpr_env.envs.scenes import DEFAULT_TASK, task_names, task_spec
 from rcdpr_env.envs.tasks import make_task_config, task_system
+from rcdpr_env.validation import ConfigError
 from rcdpr_train.report.plots import DPI, _colors
 
 __all__ = [
