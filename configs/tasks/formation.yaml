@@ -11,6 +11,7 @@ task:
     change_every: 5.0               # s
     changes: 8
     fine_error_scale: null          # m; set (e.g. 0.01): goal[2] = radius error / it
+    feasible_targets: true          # raise a target the team cannot hold along the reference
   reward_weights:
     alive: 3.0                      # eq. 29 (radius error ~0.2 m) still earns > 0 per step
     formation: 1.0                  # the task: −(radius error / 0.1 m)

@@ -24,7 +24,7 @@ from rcdpr_env.envs.disturbances import Disturbances
 from rcdpr_env.envs.observations import observation_size
 from rcdpr_env.envs.readout import Readout
 from rcdpr_env.envs.rewards import TERMS
-from rcdpr_env.envs.scenes import formation_radius, task_spec
+from rcdpr_env.envs.scenes import task_spec
 from rcdpr_env.envs.spaces import ACTION_DIM
 from rcdpr_env.envs.tasks import make_task_config, task_system
 from rcdpr_env.sim.loop import ClosedLoop
@@ -57,18 +57,11 @@ class TransportCore:
         self.control_dt = sys_cfg.timing.control_dt
         self.step_dt = self.control_dt * self.task.control_ticks_per_step
         self.obs_dim = observation_size(self.task.neighbours)
-        attach = np.asarray(sys_cfg.attach_points)
-        start = np.asarray(sys_cfg.initial_position)
-        rest_dirs = np.asarray(sys_cfg.cable_dirs, dtype=float)
-        rest_anchor = attach + np.asarray(sys_cfg.cable_lengths)[:, None] * rest_dirs
         self.scene = task_spec(self.task.name).scene(
-            self.task.reference,
-            self.task.goal,
-            start,
-            formation_radius(np.zeros(3), rest_anchor),
-            sys_cfg.drone.radius,
-            self.task.disturbance,
+            self.task.reference, self.task.goal, sys_cfg, self.task.disturbance
         )
+        start = self.scene.start
+        rest_dirs = np.asarray(sys_cfg.cable_dirs, dtype=float)
         self.rates = FilteredRates(
             self.num_agents, self.task.action_frame, self.task.action_time_constant, self.control_dt
         )

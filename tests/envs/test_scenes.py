@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from rcdpr_env.config import config_dir
+from rcdpr_env.config import config_dir, load_system_config
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import task_names, task_spec
 from rcdpr_env.envs.scenes.gap import GOAL_KEYS, REFERENCE_KEYS
@@ -38,7 +38,7 @@ def _task_yaml(task: str) -> dict:
 
 
 def _scene(task: str, reference: dict, goal: dict):
-    return task_spec(task).scene(reference, goal, np.zeros(3), 1.0, 0.1)
+    return task_spec(task).scene(reference, goal, load_system_config("paper_sim"))
 
 
 def test_the_registry_is_the_task_list() -> None:

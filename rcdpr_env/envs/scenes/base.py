@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from rcdpr_env.config import SystemConfig
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.sim.references import ReferenceSource
 from rcdpr_env.validation import ConfigError, check_keys, number
@@ -91,15 +92,20 @@ class Scene:
         self,
         reference: Mapping[str, Any],
         goal: Mapping[str, Any],
-        start: Array,
-        rest_radius: float,
-        drone_radius: float,
+        system: SystemConfig,
         disturbance: Mapping[str, Any] = MappingProxyType({}),
     ) -> None:
-        self.start = np.asarray(start, dtype=float)
-        self.rest_radius = rest_radius
-        self.drone_radius = drone_radius
-        self.targets = np.array([rest_radius])
+        self.system = system
+        """The team the task is flown with (its geometry, payload and bounds)."""
+        self.start = np.asarray(system.initial_position, dtype=float)
+        rest_dirs = np.asarray(system.cable_dirs, dtype=float)
+        anchors = (
+            np.asarray(system.attach_points) + np.asarray(system.cable_lengths)[:, None] * rest_dirs
+        )
+        self.rest_radius = formation_radius(np.zeros(3), anchors)
+        """The resting team's formation radius (m)."""
+        self.drone_radius = system.drone.radius
+        self.targets = np.array([self.rest_radius])
         self.parse(reference, goal)
         self.parse_disturbance(disturbance)
 

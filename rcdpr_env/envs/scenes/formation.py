@@ -7,6 +7,13 @@ radius − target, 0)``; with ``fine_error_scale`` set its third entry is the ra
 again, ``(radius − target) / fine_error_scale`` (clipped, as every entry, to ±10): a
 millimetre-scale view of the error, an observation option for policies that must hold a
 radius precisely (``docs/learning.md`` reports what it did to the MAPPO recipe: no gain).
+
+With ``feasible_targets`` (on in the shipped YAML) a drawn target the team cannot hold
+along its interval of the episode's reference, by the static check of
+:mod:`rcdpr_env.envs.scenes.feasibility`, is raised in 1 cm steps to the smallest radius
+it can (at most the resting one); the draws themselves are unchanged, so an episode whose
+targets all pass is the same as without the check. Those targets were what ended
+episodes early (``docs/learning.md``, robust transport).
 """
 
 from __future__ import annotations
@@ -21,7 +28,15 @@ import numpy as np
 from rcdpr_env.core.geometry import Array
 from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import read_vector, required
-from rcdpr_env.validation import check_keys, integer, positive
+from rcdpr_env.envs.scenes.feasibility import RadiusFeasibility
+from rcdpr_env.sim.references import ReferenceSource
+from rcdpr_env.validation import boolean, check_keys, integer, positive
+
+TARGET_STEP = 0.01
+"""m: how far at a time an infeasible target is raised."""
+
+SAMPLES_PER_INTERVAL = 21
+"""Instants of an interval at which the static check runs (every 0.25 s of 5 s)."""
 
 
 @dataclass(frozen=True)
@@ -32,17 +47,22 @@ class FormationGoalParams:
     radius_range: Array  # m, [low, high]
     changes: int
     change_every: float  # s
-    fine_error_scale: float | None = None  # m per unit of the goal's third entry; None: 0
+    fine_error_scale: float | None  # m per unit of the goal's third entry; None: 0
+    feasible_targets: bool  # raise targets the team cannot hold along the reference
 
     @classmethod
     def parse(cls, spec: Mapping[str, Any], path: str = "task.goal") -> FormationGoalParams:
-        check_keys(spec, ("radius_range", "changes", "change_every", "fine_error_scale"), path)
+        keys = ("radius_range", "changes", "change_every", "fine_error_scale", "feasible_targets")
+        check_keys(spec, keys, path)
         scale = spec.get("fine_error_scale")
         return cls(
             radius_range=read_vector(spec, "radius_range", 2, path, low=1e-3, ordered=True),
             changes=integer(required(spec, "changes", path), f"{path}.changes", 1),
             change_every=positive(required(spec, "change_every", path), f"{path}.change_every"),
             fine_error_scale=None if scale is None else positive(scale, f"{path}.fine_error_scale"),
+            feasible_targets=boolean(
+                required(spec, "feasible_targets", path), f"{path}.feasible_targets"
+            ),
         )
 
 
@@ -68,10 +88,27 @@ class FormationScene(BalanceScene):
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         super().parse(reference, {})
         self.goal = FormationGoalParams.parse(goal)
+        self.feasibility = RadiusFeasibility(self.system) if self.goal.feasible_targets else None
 
     def draw_goal(self, rng: np.random.Generator) -> None:
         low, high = self.goal.radius_range
         self.targets = rng.uniform(low, high, self.goal.changes)
+
+    def new_episode(self, rng: np.random.Generator) -> ReferenceSource:
+        """``balance``'s draws (the targets among them), then the targets the team cannot
+        hold along the reference raised (module docstring; no further draws)."""
+        reference = super().new_episode(rng)
+        if self.feasibility is not None:
+            every = self.goal.change_every
+            for k, target in enumerate(self.targets):
+                times = np.linspace(k * every, (k + 1) * every, SAMPLES_PER_INTERVAL)
+                radius = float(target)
+                while radius < self.rest_radius and not self.feasibility.holds(
+                    reference, radius, times
+                ):
+                    radius = min(radius + TARGET_STEP, self.rest_radius)
+                self.targets[k] = radius
+        return reference
 
     def target_radius(self, t: float) -> float:
         """The target of the current ``change_every`` interval."""
