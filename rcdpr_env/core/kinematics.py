@@ -65,7 +65,7 @@ def anchor_kinematics(
 
 
 def cable_directions(anchors: Array, attach_points: Array) -> tuple[Array, Array]:
-    """Unit directions from B_i to A_i and the distances |A_i − B_i| (measured cables)."""
+    """Unit directions from B_i to A_i and the distances ‖A_i − B_i‖ (measured cables)."""
     d = anchors - attach_points
     dist = np.linalg.norm(d, axis=-1)
     return d / dist[:, None], dist

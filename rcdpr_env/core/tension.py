@@ -180,7 +180,7 @@ class OsqpTensionSolver(BoundedProblem):
     deterministic.
 
     OSQP decides feasibility only when it says SOLVED or PRIMAL_INFEASIBLE; a SOLVED
-    answer whose wrench residual (within the bounds) exceeds 1e-9·(1 + |f|) is refined
+    answer whose wrench residual (within the bounds) exceeds 1e-9·(1 + ‖f‖) is refined
     by dual Newton from OSQP's multipliers (polishing fails at degenerate optima). Any
     other status (iteration limit, inaccurate) is not a verdict: the exact problem is then
     settled by :func:`dual_newton`, and the relaxed one by :func:`box_qp`.

@@ -13,8 +13,8 @@ tension_margin   −max(0, 1 − min_i margin_i / (0.1·2h))   (margin to either
 formation        −formation error / 0.1 m
 separation       −Σ_pairs max(0, 1 − d_ij / (1.5 · safe distance))
 cable_clearance  −Σ_pairs max(0, 1 − c_ij / 0.1 m)   (cable-cable segment distance)
-tracking         −(|p_d − p| / 0.05 m + |log(R_d Rᵀ)| / 0.05 rad)
-smoothness       −mean_i |a_i − a_i,prev|²   (actions in [−1, 1]²)
+tracking         −(‖p_d − p‖ / 0.05 m + ‖log(R_d Rᵀ)‖ / 0.05 rad)
+smoothness       −mean_i ‖a_i − a_i,prev‖²   (actions in [−1, 1]²)
 termination      −1 on the step that ends the episode early (any reason), else 0
 ===============  ================================================================
 

@@ -34,7 +34,7 @@ def stop_requested() -> bool:
 
 def is_interrupt(err: BaseException) -> bool:
     """A ``KeyboardInterrupt``, or the ``SystemError`` a compiled call turns one raised
-    by a signal handler into (``... returned a result with an exception set``, caused by
+    by a signal handler into (``…returned a result with an exception set``, caused by
     it)."""
     if isinstance(err, KeyboardInterrupt):
         return True

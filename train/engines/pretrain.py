@@ -16,6 +16,7 @@ start copies a baseline first:
    baseline's state distribution within seconds here (drones collide); DAgger teaches
    the recovery.
 3. The action log-std is set to ``log_std``; PPO then improves on the copy.
+
 With ``action_mode: offset`` the baseline (which commands rates) flies the same task
 through the rate interface, and each step is labelled with the offset action of the
 cable direction the baseline reaches ``lead`` later (the offset law's and the filter's
