@@ -8,6 +8,9 @@ BM_VENV   ?= .venv-benchmarl
 BM_STAMP   = $(BM_VENV)/.installed
 RL_VENV   ?= .venv-rllib
 RL_STAMP   = $(RL_VENV)/.installed
+DOCS_VENV ?= .venv-docs
+DOCS_STAMP = $(DOCS_VENV)/.installed
+DOCS_OUT  ?= build/docs
 MUJOCO_GL ?= egl
 RESULTS   ?= results
 # pytest-xdist workers for the long passes of `make test` (tests write only under their
@@ -16,7 +19,7 @@ RESULTS   ?= results
 PYTEST_WORKERS ?= 2
 XDIST      = $(if $(filter 1,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadgroup)
 
-.PHONY: install install-benchmarl install-rllib lock test test-benchmarl test-rllib test-equivalence test-fast test-explore lint format demo bench clean distclean
+.PHONY: install install-benchmarl install-rllib install-docs lock test test-benchmarl test-rllib test-equivalence test-docs test-fast test-explore lint format demo bench docs docs-blocks docs-media docs-results clean distclean
 
 install: $(STAMP)
 
@@ -27,6 +30,11 @@ install-benchmarl: $(BM_STAMP)
 # Ray RLlib (engine: rllib) pins gymnasium==1.2.2: a venv of its own, with the main
 # venv's extras too, so that the suite also runs on gymnasium 1.2.x there.
 install-rllib: $(RL_STAMP)
+
+# The documentation site's builder (Sphinx, furo, MyST) and its browser test (selenium),
+# with the train extra so that autodoc imports every public module: a venv of its own,
+# so that the main lock stays what it is.
+install-docs: $(DOCS_STAMP)
 
 # Each venv installs from its lock, requirements/NAME.txt: every package it holds, pip
 # included, at one version. Only `make lock` writes the locks: for each venv a fresh
@@ -69,6 +77,7 @@ endef
 $(eval $(call venv,main,$(VENV),train interop dev,constraints.txt))
 $(eval $(call venv,benchmarl,$(BM_VENV),benchmarl dev,constraints-benchmarl.txt))
 $(eval $(call venv,rllib,$(RL_VENV),train interop rllib dev,constraints-rllib.txt))
+$(eval $(call venv,docs,$(DOCS_VENV),train docs,constraints.txt))
 
 # Every lock afresh (then `make install` and the others re-make their venvs).
 lock: $(LOCKS)
@@ -85,7 +94,7 @@ BACKEND_TESTS = tests/core tests/sim tests/envs tests/agents tests/test_config.p
 GYM_API_TESTS = tests/envs tests/train tests/clients tests/agents/test_safe_load.py tests/test_config.py
 
 # Full suite, slow physics runs included: CI runs exactly this.
-test: install test-benchmarl test-rllib test-equivalence  # then the suite on the compiled backend (default), and the backend's tests on the numpy reference (OSQP; slow runs included, CLI runs not: see the cli marker)
+test: install test-benchmarl test-rllib test-equivalence test-docs  # then the suite on the compiled backend (default), and the backend's tests on the numpy reference (OSQP; slow runs included, CLI runs not: see the cli marker)
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest $(XDIST)
 	MUJOCO_GL=$(MUJOCO_GL) RCDPR_BACKEND=numpy $(PY) -m pytest $(XDIST) -m "not cli" $(BACKEND_TESTS)
 
@@ -112,6 +121,11 @@ test-benchmarl: install-benchmarl
 test-rllib: install-rllib
 	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest -m "not slow" tests/rllib
 	MUJOCO_GL=$(MUJOCO_GL) $(RL_VENV)/bin/python -m pytest $(XDIST) -m "not slow" $(GYM_API_TESTS)
+
+# The site, built (make docs), in a real headless browser (Debian's chromium and
+# chromium-driver; without them the test skips, unless RCDPR_REQUIRE_BROWSER=1, as in CI).
+test-docs: docs
+	$(DOCS_VENV)/bin/python -m pytest tests/docs/test_site.py --site $(DOCS_OUT)/html
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"
@@ -143,6 +157,30 @@ bench: install
 		MUJOCO_GL=$(MUJOCO_GL) $(PY) "$$f"; \
 	done
 
+# The documentation site into $(DOCS_OUT)/html, warnings as errors. The task pages and
+# the env card are generated from the code at build time (docs/_ext/rcdpr_docs.py).
+docs: install-docs
+	MUJOCO_GL=$(MUJOCO_GL) $(DOCS_VENV)/bin/python -m sphinx -W --keep-going -b html -d $(DOCS_OUT)/doctrees docs $(DOCS_OUT)/html
+
+# The generated blocks of README.md and docs/*.md (between <!-- NAME:start --> and
+# <!-- NAME:end --> markers: the task table, the benchmark results); a test fails while
+# they are stale.
+docs-blocks: install
+	$(PY) docs/_ext/rcdpr_docs.py blocks
+
+# The clips of the task pages (docs/media/TASK.gif) and the teleoperation screenshot
+# (docs/figures/teleop.png: rcdpr-teleop under Xvfb, keys from xdotool); minutes.
+docs-media: install
+	MUJOCO_GL=$(MUJOCO_GL) $(PY) docs/_ext/media.py clips
+	$(PY) docs/_ext/media.py teleop
+
+# The evaluation behind the benchmark page: rcdpr-eval of the shipped policies against
+# every baseline on the held-out seeds 1000-1004 (docs/results/TASK.json), then the
+# blocks; an hour or so on 2 cores.
+docs-results: install
+	MUJOCO_GL=$(MUJOCO_GL) $(PY) docs/_ext/rcdpr_docs.py results
+	$(PY) docs/_ext/rcdpr_docs.py blocks
+
 clean:
 	rm -rf results runs build dist .pytest_cache .mypy_cache .ruff_cache .hypothesis
 	rm -rf *.egg-info
@@ -150,4 +188,4 @@ clean:
 		-type d -name __pycache__ -exec rm -rf {} +
 
 distclean: clean
-	rm -rf $(VENV) $(BM_VENV) $(RL_VENV)
+	rm -rf $(VENV) $(BM_VENV) $(RL_VENV) $(DOCS_VENV)
