@@ -1,0 +1,1 @@
+"""Tests of the documentation: its tutorials, generated parts and built site."""

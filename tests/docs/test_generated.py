@@ -1,0 +1,93 @@
+"""The documentation's generated parts: the task pages and the env card come from the
+code, the README's and the benchmark page's blocks are fresh, the clips are small."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from rcdpr_agents.baselines import baselines_for
+from rcdpr_env.envs.rewards import TERMS
+from rcdpr_env.envs.scenes import task_names
+from rcdpr_env.envs.terminations import TERMINATION_REASONS
+from tests.docs.docs_testlib import DOCS, ROOT, docs_tool
+from tests.toy import hover
+
+tool = docs_tool()
+
+
+@pytest.fixture
+def toy_task() -> Iterator[str]:
+    hover.register()
+    yield hover.NAME
+    hover.unregister()
+
+
+@pytest.mark.parametrize("task", task_names())
+def test_a_task_page_holds_its_tables_settings_and_baselines(task: str) -> None:
+    page = tool.task_page(task)
+    assert page.startswith(f"# `{task}`")
+    for term in TERMS:
+        assert f"| `{term}` |" in page
+    for reason in TERMINATION_REASONS:
+        assert f"| {reason} " in page
+    for name in baselines_for(task):
+        assert f"| `{name}` |" in page
+    assert "`termination.slack_time`" in page and "`control_ticks_per_step`" in page
+
+
+def test_a_task_registered_outside_the_package_gets_its_page(toy_task: str) -> None:
+    page = tool.task_page(toy_task)
+    assert "`reference.bob` | `0.1`" in page  # its own YAML, merged over the defaults
+    assert "`num_drones` | `4`" in page and "Box(-1.0, 1.0, (8,), float32)" in page
+    assert f"[`{toy_task}`]({toy_task}.md)" in tool.tasks_index()
+
+
+def test_the_pages_are_written_for_the_registry_and_stale_ones_removed(tmp_path: Path) -> None:
+    (tmp_path / "tasks").mkdir()
+    (tmp_path / "tasks" / "gone.md").write_text("# a task no longer registered\n")
+    written = tool.write_pages(tmp_path)
+    assert {p.name for p in (tmp_path / "tasks").iterdir()} == {
+        "index.md",
+        *(f"{task}.md" for task in task_names()),
+    }
+    assert tmp_path / "env-card.md" in written
+    card = (tmp_path / "env-card.md").read_text()
+    assert "{observation_table}" not in card and "| alive " in card
+
+
+def test_the_blocks_of_the_readme_and_the_benchmark_page_are_fresh() -> None:
+    assert tool.stale_blocks() == [], "run make docs-blocks"
+
+
+def test_a_block_is_refilled_between_its_markers() -> None:
+    text = "a\n<!-- tasks:start -->\nold\n<!-- tasks:end -->\nb\n"
+    filled = tool.fill_blocks(text, {"tasks": lambda: "new"}, "x.md")
+    assert filled == "a\n<!-- tasks:start -->\nnew\n<!-- tasks:end -->\nb\n"
+    with pytest.raises(ValueError, match="one <!-- other:start -->"):
+        tool.fill_blocks(text, {"other": lambda: "new"}, "x.md")
+
+
+def test_every_task_with_shipped_results_has_them_for_every_baseline() -> None:
+    for task, shipped in tool.SHIPPED.items():
+        results = json.loads((DOCS / "results" / f"{task}.json").read_text())
+        labels = set(results["policies"])
+        assert set(baselines_for(task)) <= labels
+        assert {Path(p).name for p in shipped} <= labels
+        assert results["meta"]["command"].startswith("rcdpr-eval ")
+
+
+@pytest.mark.parametrize("task", task_names())
+def test_every_task_has_a_small_clip(task: str) -> None:
+    clip = tool.clip_for(task)
+    assert clip is not None, f"no docs/media/{task}.gif: run make docs-media"
+    assert (DOCS / "media" / clip[0]).stat().st_size < 1_000_000
+
+
+def test_the_readme_is_a_front_door() -> None:
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 200
+    assert "make demo" in readme and "make test" in readme
