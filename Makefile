@@ -32,8 +32,8 @@ install-benchmarl: $(BM_STAMP)
 install-rllib: $(RL_STAMP)
 
 # The documentation site's builder (Sphinx, furo, MyST) and its browser test (selenium),
-# with the train extra so that autodoc imports every public module: a venv of its own,
-# so that the main lock stays what it is.
+# with the train extra so that autodoc imports every public module and dev for the test:
+# a venv of its own, so that the main lock stays what it is.
 install-docs: $(DOCS_STAMP)
 
 # Each venv installs from its lock, requirements/NAME.txt: every package it holds, pip
@@ -77,7 +77,7 @@ endef
 $(eval $(call venv,main,$(VENV),train interop dev,constraints.txt))
 $(eval $(call venv,benchmarl,$(BM_VENV),benchmarl dev,constraints-benchmarl.txt))
 $(eval $(call venv,rllib,$(RL_VENV),train interop rllib dev,constraints-rllib.txt))
-$(eval $(call venv,docs,$(DOCS_VENV),train docs,constraints.txt))
+$(eval $(call venv,docs,$(DOCS_VENV),train docs dev,constraints.txt))
 
 # Every lock afresh (then `make install` and the others re-make their venvs).
 lock: $(LOCKS)
@@ -125,7 +125,7 @@ test-rllib: install-rllib
 # The site, built (make docs), in a real headless browser (Debian's chromium and
 # chromium-driver; without them the test skips, unless RCDPR_REQUIRE_BROWSER=1, as in CI).
 test-docs: docs
-	$(DOCS_VENV)/bin/python -m pytest tests/docs/test_site.py --site $(DOCS_OUT)/html
+	RCDPR_DOCS_SITE=$(DOCS_OUT)/html $(DOCS_VENV)/bin/python -m pytest tests/docs/test_site.py
 
 test-fast: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) -m pytest -m "not slow"

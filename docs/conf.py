@@ -14,7 +14,7 @@ import rcdpr_env  # noqa: E402
 project = "rcdpr-env"
 author = "rcdpr-env developers"
 release = version = rcdpr_env.__version__
-copyright = "the rcdpr-env developers"  # noqa: A001
+copyright = "the rcdpr-env developers"
 
 extensions = [
     "myst_parser",

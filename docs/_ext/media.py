@@ -27,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from rcdpr_docs import MEDIA_DIR, ROOT, SHIPPED  # noqa: E402
+from rcdpr_docs import MEDIA_DIR, ROOT, SHIPPED
 
 CLIP_SECONDS = 10.0  # of simulated time
 CLIP_EVERY = 3  # env steps per frame: 20 Hz / 3, played at the same speed

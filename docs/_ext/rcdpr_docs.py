@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import re
 import shutil
@@ -102,6 +103,13 @@ def doc_summary(obj: object) -> str:
 
 
 # ---------------------------------------------------------------------------- task pages
+def scene_summary(scene: type) -> str:
+    """A scene's ``summary`` as a sentence (its docstring's first paragraph if it has
+    none)."""
+    text = str(getattr(scene, "summary", "") or doc_summary(scene)).strip()
+    return text[:1].upper() + text[1:]
+
+
 def shipped_for(task: str) -> tuple[str, ...]:
     """The shipped policies trained on ``task`` (``policies/*/config.yaml``)."""
     import yaml
@@ -154,7 +162,7 @@ def task_page(task: str) -> str:
     parts = [
         f"# `{task}`",
         "",
-        f"{scene.summary[0].upper()}{scene.summary[1:]}",
+        scene_summary(scene),
         "",
     ]
     clip = clip_for(task)
@@ -221,7 +229,7 @@ def task_page(task: str) -> str:
         "",
         "## Reward",
         "",
-        "A weighted sum of the terms below; `info[\"reward_<term>\"]` is each weighted "
+        'A weighted sum of the terms below; `info["reward_<term>"]` is each weighted '
         "term. This task's weights:",
         "",
         markdown_table(
@@ -232,7 +240,7 @@ def task_page(task: str) -> str:
         "## Terminations",
         "",
         "An episode ends early (`terminated`) for the first of these; "
-        "`info[\"termination_code\"]` is its row (1–7), and it is truncated after "
+        '`info["termination_code"]` is its row (1–7), and it is truncated after '
         f"{rcdpr_env.MAX_EPISODE_STEPS} steps otherwise.",
         "",
         textwrap.dedent(termination_table()),
@@ -349,11 +357,10 @@ def task_table(link: Callable[[str], str]) -> str:
 
     rows = []
     for name in task_names():
-        summary = task_spec(name).scene.summary
         rows.append(
             (
                 f"[`{name}`]({link(name)})",
-                f"{summary[0].upper()}{summary[1:]}",
+                scene_summary(task_spec(name).scene),
                 ", ".join(f"`{b}`" for b in baselines_for(name)),
             )
         )
@@ -372,7 +379,7 @@ def env_card_page() -> str:
             f"# Env card: `{ENV_ID}`",
             "",
             "The docstring of {class}`rcdpr_env.envs.gym_env.CableTransportEnv` "
-            '(`help(env.unwrapped)`), its tables built from the code ({mod}`rcdpr_env.envs.card`).',
+            "(`help(env.unwrapped)`), its tables built from the code ({mod}`rcdpr_env.envs.card`).",
             "",
             roles_to_myst(card),
             "",
@@ -431,7 +438,7 @@ def _cell(stats: Mapping[str, Any], metric: str, scale: float, fmt: str, std: bo
     text = fmt.format(scale * stats[f"{metric}_mean"])
     spread = scale * stats[f"{metric}_std"]
     if std and spread > 0:
-        text += f" ± {spread:.2g}"
+        text += f" ± {spread:.0f}" if spread >= 10 else f" ± {spread:.2g}"
     return text
 
 
@@ -482,7 +489,8 @@ def benchmark_block(headline: bool) -> str:
         return "\n".join(
             [
                 f"Mean episode reward on the held-out seeds {seeds} (`rcdpr-eval`, "
-                f"{EVAL_EPISODES} episodes; every policy and metric: the benchmark page):",
+                f"{EVAL_EPISODES} episodes; every policy and metric: [Benchmark "
+                "results](docs/benchmark.md)):",
                 "",
                 markdown_table(
                     ("task", "best policy", "its episode reward", "best baseline"),
@@ -520,7 +528,7 @@ def _scene_file(task: str) -> str:
     """The module of a task's scene, as a path from the repository's root."""
     from rcdpr_env.envs.scenes import task_spec
 
-    return sys.modules[task_spec(task).scene.__module__].__file__.removeprefix(f"{ROOT}/")
+    return Path(inspect.getfile(task_spec(task).scene)).relative_to(ROOT).as_posix()
 
 
 def fill_blocks(text: str, blocks: Mapping[str, Callable[[], str]], name: str) -> str:

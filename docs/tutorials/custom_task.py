@@ -89,12 +89,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Both env APIs take its name, and pass their own checkers.
     env = gymnasium.make(rcdpr_env.ENV_ID, task="sway")
     check_env(env.unwrapped, skip_render_check=True)
-    obs, info = env.reset(seed=0)
-    print("Gymnasium:", env.action_space, env.observation_space)
+    obs, _ = env.reset(seed=0)
+    print("Gymnasium:", env.action_space, "observation", obs.shape)
     env.close()
     par = rcdpr_env.parallel_env(task="sway")
-    observations, infos = par.reset(seed=0)
-    print("PettingZoo:", len(par.agents), "agents, state", par.state().shape)
+    observations, _ = par.reset(seed=0)
+    print("PettingZoo:", len(observations), "agents, state", par.state().shape)
     par.close()
 
     # Every baseline that runs on it (those whose settings its scene gives).

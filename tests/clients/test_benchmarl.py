@@ -62,3 +62,13 @@ def test_tasks_are_the_envs_tasks() -> None:
     assert tuple(t.name.lower() for t in CableTransportTask) == task_names()
     with pytest.raises(ValueError, match="continuous actions only"):
         CableTransportTask.GAP.get_task().get_env_fun(1, False, 0, "cpu")
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")
+def test_the_benchmarl_tutorial_runs(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """``docs/tutorials/benchmarl_mappo.py``, one iteration of a tiny budget."""
+    from tests.docs.docs_testlib import tutorial
+
+    args = ["--frames", "200", "--frames-per-batch", "200", "--episode-steps", "50"]
+    assert tutorial("benchmarl_mappo")([*args, "--out", str(tmp_path)]) == 0
+    assert "1 iterations, 200 frames" in capsys.readouterr().out
