@@ -2,7 +2,7 @@
 
 * ``clips``: ``docs/media/TASK.gif`` for every registered task, the first seconds of an
   episode of its shipped policy (the last of ``SHIPPED`` in ``rcdpr_docs.py``) or, where
-  none is shipped, of eq. (29) (``fixed-frame``), rendered by the env's ``rgb_array`` mode
+  none is shipped, of a baseline (:data:`CLIP_BASELINES`), rendered by the env's ``rgb_array`` mode
   (the tracking camera, cables coloured by tension), with ``TASK.json`` beside it (what
   the clip shows, for its page's caption).
 * ``teleop``: ``docs/figures/teleop.png``, ``rcdpr-teleop`` in MuJoCo's viewer under Xvfb:
@@ -38,16 +38,32 @@ CLIP_SEED = 1000  # the first held-out evaluation seed
 MAX_CLIP_BYTES = 1_000_000
 
 
-def clip_policy(task: str) -> tuple[str, Any, dict[str, Any]]:
-    """``(label, policy, env overrides)`` the clip of ``task`` shows."""
-    from rcdpr_agents.baselines import make_baseline
+CLIP_BASELINES = ("fixed-frame", "tension-feedback", "radius-feedback", "shrink-bloom")
+"""Where a task has no shipped policy: the first of these that runs on it and keeps the
+whole clip on its seed (the paper's eq. (29) first)."""
+
+
+def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any]]:
+    """``(label, policy, env overrides)`` the clip of ``task`` shows: its shipped policy,
+    else the first of :data:`CLIP_BASELINES` that lasts ``steps`` env steps."""
+    from rcdpr_agents.base import run_episode
+    from rcdpr_agents.baselines import baselines_for, make_baseline
     from rcdpr_agents.learned import LearnedPolicy
+    from rcdpr_env.envs.core import TransportCore
 
     if task in SHIPPED:
         folder = ROOT / SHIPPED[task][-1]
         policy = LearnedPolicy.load(folder)
         return f"the shipped policy `{folder.name}`", policy, dict(policy.env_overrides)
-    return "eq. (29), the controller alone (`fixed-frame`)", make_baseline("fixed-frame", task), {}
+    names = [name for name in CLIP_BASELINES if name in baselines_for(task)]
+    for name in names:
+        core = TransportCore(task)
+        stats = run_episode(core, make_baseline(name, task), seed=CLIP_SEED, max_steps=steps)
+        core.close()
+        if stats.termination_reason is None:
+            break
+    label = "eq. (29), the controller alone" if name == "fixed-frame" else "the baseline"
+    return f"{label} (`{name}`)", make_baseline(name, task), {}
 
 
 def render_clip(task: str) -> Path:
@@ -57,7 +73,10 @@ def render_clip(task: str) -> Path:
     from rcdpr_agents.base import run_episode
     from rcdpr_env.envs.core import TransportCore
 
-    label, policy, overrides = clip_policy(task)
+    probe = TransportCore(task)
+    steps = round(CLIP_SECONDS / probe.step_dt)
+    probe.close()
+    label, policy, overrides = clip_policy(task, steps)
     core = TransportCore(task, render_mode="rgb_array", **overrides)
     frames: list[Image.Image] = []
     stepped = [0]
@@ -68,7 +87,6 @@ def render_clip(task: str) -> Path:
             frame = Image.fromarray(np.asarray(core.render()))
             frames.append(frame.crop(CLIP_CROP).resize(CLIP_SIZE, Image.Resampling.LANCZOS))
 
-    steps = round(CLIP_SECONDS / core.step_dt)
     stats = run_episode(core, policy, seed=CLIP_SEED, max_steps=steps, on_step=film)
     core.close()
     palette = frames[len(frames) // 2].quantize(CLIP_COLOURS, method=Image.Quantize.MEDIANCUT)
@@ -113,7 +131,8 @@ def teleop_screenshot(out: Path) -> None:
     number = next(n for n in range(90, 140) if not Path(f"/tmp/.X11-unix/X{n}").exists())
     display = f":{number}"
     server = subprocess.Popen(
-        ["Xvfb", display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        # The viewer opens at 2/3 of the screen: 1024 x 768, wide enough for its key table.
+        ["Xvfb", display, "-screen", "0", "1536x1152x24", "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -133,7 +152,7 @@ def teleop_screenshot(out: Path) -> None:
                 for key in ("Right", "3", "equal", "equal", "equal"):
                     _xdotool(display, "key", key)
                     time.sleep(0.5)
-                time.sleep(6.0)  # the team shrinks while the payload moves
+                time.sleep(15.0)  # the team shrinks while the payload moves
                 geometry = _xdotool(display, "getwindowgeometry", "--shell", window).stdout
                 box = dict(line.split("=") for line in geometry.split())
                 x, y = int(box["X"]), int(box["Y"])
