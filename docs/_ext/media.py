@@ -40,12 +40,15 @@ MAX_CLIP_BYTES = 1_000_000
 
 CLIP_BASELINES = ("fixed-frame", "tension-feedback", "radius-feedback", "shrink-bloom")
 """Where a task has no shipped policy: the first of these that runs on it and keeps the
-whole clip on its seed (the paper's eq. (29) first)."""
+whole clip on one of the held-out seeds (the paper's eq. (29) first)."""
+
+CLIP_SEEDS = range(CLIP_SEED, CLIP_SEED + 5)
 
 
-def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any]]:
-    """``(label, policy, env overrides)`` the clip of ``task`` shows: its shipped policy,
-    else the first of :data:`CLIP_BASELINES` that lasts ``steps`` env steps."""
+def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any], int]:
+    """``(label, policy, env overrides, seed)`` of the clip of ``task``: its shipped policy
+    on the first held-out seed, else the first baseline of :data:`CLIP_BASELINES` and seed
+    of :data:`CLIP_SEEDS` that keep ``steps`` env steps (the last tried if none does)."""
     from rcdpr_agents.base import run_episode
     from rcdpr_agents.baselines import baselines_for, make_baseline
     from rcdpr_agents.learned import LearnedPolicy
@@ -54,16 +57,19 @@ def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any]]:
     if task in SHIPPED:
         folder = ROOT / SHIPPED[task][-1]
         policy = LearnedPolicy.load(folder)
-        return f"the shipped policy `{folder.name}`", policy, dict(policy.env_overrides)
-    names = [name for name in CLIP_BASELINES if name in baselines_for(task)]
-    for name in names:
+        label = f"the shipped policy `{folder.name}`"
+        return label, policy, dict(policy.env_overrides), CLIP_SEED
+    tries = [(s, n) for s in CLIP_SEEDS for n in CLIP_BASELINES if n in baselines_for(task)]
+    for seed, name in tries:
         core = TransportCore(task)
-        stats = run_episode(core, make_baseline(name, task), seed=CLIP_SEED, max_steps=steps)
+        stats = run_episode(core, make_baseline(name, task), seed=seed, max_steps=steps)
         core.close()
         if stats.termination_reason is None:
             break
     label = "eq. (29), the controller alone" if name == "fixed-frame" else "the baseline"
-    return f"{label} (`{name}`)", make_baseline(name, task), {}
+    label += f" (`{name}`; the first of {', '.join(CLIP_BASELINES)} on the first of seeds "
+    label += f"{CLIP_SEEDS[0]}–{CLIP_SEEDS[-1]} to keep the whole clip)"
+    return label, make_baseline(name, task), {}, seed
 
 
 def render_clip(task: str) -> Path:
@@ -76,7 +82,7 @@ def render_clip(task: str) -> Path:
     probe = TransportCore(task)
     steps = round(CLIP_SECONDS / probe.step_dt)
     probe.close()
-    label, policy, overrides = clip_policy(task, steps)
+    label, policy, overrides, seed = clip_policy(task, steps)
     core = TransportCore(task, render_mode="rgb_array", **overrides)
     frames: list[Image.Image] = []
     stepped = [0]
@@ -87,7 +93,7 @@ def render_clip(task: str) -> Path:
             frame = Image.fromarray(np.asarray(core.render()))
             frames.append(frame.crop(CLIP_CROP).resize(CLIP_SIZE, Image.Resampling.LANCZOS))
 
-    stats = run_episode(core, policy, seed=CLIP_SEED, max_steps=steps, on_step=film)
+    stats = run_episode(core, policy, seed=seed, max_steps=steps, on_step=film)
     core.close()
     palette = frames[len(frames) // 2].quantize(CLIP_COLOURS, method=Image.Quantize.MEDIANCUT)
     indexed = [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
@@ -104,13 +110,13 @@ def render_clip(task: str) -> Path:
     size = gif.stat().st_size
     if size > MAX_CLIP_BYTES:
         raise SystemExit(f"{gif} is {size} bytes, over {MAX_CLIP_BYTES}: shorten the clip")
-    ended = stats.termination_reason or f"{stats.steps * core.step_dt:g} s, still running"
+    ended = f"ended: {stats.termination_reason}" if stats.termination_reason else "no early end"
     caption = (
-        f"`{task}`, seed {CLIP_SEED}: {label}; the first {stats.steps * core.step_dt:g} s "
-        f"({ended if stats.termination_reason else 'no early end'}), cables coloured by "
-        "tension (blue low, red high). `make docs-media` renders it."
+        f"`{task}`, seed {seed}: {label}; the first {stats.steps * core.step_dt:g} s "
+        f"({ended}), cables coloured by tension (blue low, red high). `make docs-media` "
+        "renders it."
     )
-    about = {"caption": caption, "policy": label, "seed": CLIP_SEED, "steps": stats.steps}
+    about = {"caption": caption, "policy": label, "seed": seed, "steps": stats.steps}
     (MEDIA_DIR / f"{task}.json").write_text(json.dumps(about, indent=2) + "\n")
     print(f"{gif.relative_to(ROOT)}: {len(frames)} frames, {size} bytes")
     return gif

@@ -59,8 +59,9 @@ RESULT_COLUMNS = (
     ("payload pos err (mm)", "payload_pos_err", 1e3, "{:.2f}", False),
     ("steps", "steps", 1.0, "{:.0f}", True),
 )
-"""Columns of a results table: header, ``results.json`` metric, its scale, format, whether
-the standard deviation is shown."""
+"""Columns of a results table: header, ``results.json`` metric, its scale, format (of the
+mean and of the standard deviation), whether the standard deviation is shown (where it
+does not round to 0)."""
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -201,9 +202,12 @@ def task_page(task: str) -> str:
         "",
         "## Settings",
         "",
-        f"Its own file, `{config_name}` (over `configs/tasks/defaults.yaml`"
-        + (f", or the task it extends, `{own_extends(own)}`" if own_extends(own) else "")
-        + "):",
+        f"Its own file, `{config_name}`, over "
+        + (
+            f"the settings of the task it extends, `{own_extends(own)}`:"
+            if own_extends(own)
+            else "`configs/tasks/defaults.yaml`, the defaults every task shares:"
+        ),
         "",
         "```yaml",
         own,
@@ -436,10 +440,8 @@ def result_tasks() -> list[str]:
 
 def _cell(stats: Mapping[str, Any], metric: str, scale: float, fmt: str, std: bool) -> str:
     text = fmt.format(scale * stats[f"{metric}_mean"])
-    spread = scale * stats[f"{metric}_std"]
-    if std and spread > 0:
-        text += f" ± {spread:.0f}" if spread >= 10 else f" ± {spread:.2g}"
-    return text
+    spread = fmt.format(scale * stats[f"{metric}_std"])
+    return f"{text} ± {spread}" if std and float(spread) > 0 else text
 
 
 def results_table(task: str, best: bool = True) -> str:
