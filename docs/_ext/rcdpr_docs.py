@@ -99,7 +99,7 @@ def flatten(settings: Mapping[str, Any], prefix: str = "") -> list[tuple[str, An
 
 def doc_summary(obj: object) -> str:
     """The first paragraph of an object's docstring, on one line."""
-    doc = textwrap.dedent(getattr(obj, "__doc__", None) or "").strip()
+    doc = inspect.cleandoc(getattr(obj, "__doc__", None) or "")
     return " ".join(doc.split("\n\n")[0].split())
 
 
@@ -197,7 +197,7 @@ def task_page(task: str) -> str:
         f"`{scene.__module__}` ({{class}}`{scene.__module__}.{scene.__name__}`):",
         "",
         "```{eval-rst}",
-        textwrap.dedent(module.__doc__ or "").strip(),
+        inspect.cleandoc(module.__doc__ or ""),
         "```",
         "",
         "## Settings",
@@ -376,7 +376,7 @@ def env_card_page() -> str:
     from rcdpr_env import ENV_ID
     from rcdpr_env.envs.gym_env import CableTransportEnv
 
-    card = textwrap.dedent(CableTransportEnv.__doc__ or "").strip()
+    card = inspect.cleandoc(CableTransportEnv.__doc__ or "")
     card = card.replace("## Version History", "## Version history ([in full](versions.md))")
     return "\n".join(
         [
@@ -504,7 +504,7 @@ def benchmark_block(headline: bool) -> str:
     for task in result_tasks():
         data = json.loads((RESULTS_DIR / f"{task}.json").read_text())
         parts += [
-            f"### `{task}`",
+            f"## `{task}`",
             "",
             results_table(task),
             "",

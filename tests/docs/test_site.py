@@ -33,7 +33,7 @@ from rcdpr_env.envs.scenes import task_names
 from tests.docs.docs_testlib import ROOT
 
 CHROMIUM, CHROMEDRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
-SITE = Path(os.environ.get("RCDPR_DOCS_SITE", ROOT / "build" / "docs" / "html"))
+SITE = Path(os.environ.get("RCDPR_DOCS_SITE", ROOT / "build" / "docs" / "html")).resolve()
 REQUIRED = os.environ.get("RCDPR_REQUIRE_BROWSER") == "1"
 
 
