@@ -4,7 +4,7 @@
 # iteration scores 8 directions both ways on 4 whole deterministic episodes and steps along
 # the best 4: 64 episodes, 204,800 drone steps. The search that lifted the law's reward at
 # its formation error in docs/learning.md; 2 worker processes.
-# policies/formation_ars is this run (seed 0, 54 minutes on 2 cores; README, docs/learning.md).
+# policies/formation_ars is this run (seed 0, 54 minutes on 2 cores; docs/policies.md, docs/learning.md).
 # Run: rcdpr-train --config formation_ars --run-dir runs/formation_ars
 train:
   task: formation
@@ -22,7 +22,7 @@ train:
   checkpoint_every: 1024000           # every 5 iterations
   eval_every: 1024000
   eval_episodes: 5
-  eval_seed: 10000                    # tuning seeds; the README's table uses 1000..1004
+  eval_seed: 10000                    # tuning seeds; docs/benchmark.md uses 1000..1004
   eval_baselines: [fixed-frame, shrink-bloom, radius-feedback]
   ars:
     directions: 8

@@ -1,7 +1,7 @@
 # policies/formation_mappo (the base of policies/formation_ars_mappo): MAPPO-style PPO
 # (centralised critic), offset action interface, team reward, from scratch. A higher
 # episode reward than every baseline on the evaluation seeds, a formation error above the
-# radius-feedback law's, and 1.8x shrink/bloom's payload error (README).
+# radius-feedback law's, and 1.8x shrink/bloom's payload error (docs/policies.md).
 # Reproduce: rcdpr-train --config formation_mappo --run-dir runs/formation_mappo
 # (the shipped run went to 1.6 M drone steps, then on to 2.4 M with --resume).
 train:

@@ -1,7 +1,7 @@
 # policies/formation_shared: PPO shared by the 8 drones, team reward, offset action
 # interface, warm-started by cloning the closed-loop shrink/bloom baseline (its rates
 # relabelled as offsets and replayed in the offset interface), then improved by PPO on the
-# task reward. It does not beat shrink/bloom's formation error (README). The shipped run
+# task reward. It does not beat shrink/bloom's formation error (docs/policies.md). The shipped run
 # cloned the law as it was before 2026-12-22, when its closed loop read the radius target
 # 0.325 s ahead; a new run clones the present-target law, so it will differ.
 # Reproduce: rcdpr-train --config formation_shared --run-dir runs/formation_shared

@@ -1,6 +1,6 @@
 # The shipped gap policy (policies/gap_mappo): MAPPO-style PPO, the shared actor reading each
 # drone's own observation, a centralised critic the global state; offset action interface,
-# team reward. Passes the randomised window on every evaluation seed (README).
+# team reward. Passes the randomised window on every evaluation seed (docs/policies.md).
 # Reproduce: rcdpr-train --config gap_mappo --run-dir runs/gap_mappo
 train:
   task: gap

@@ -1,6 +1,6 @@
 """The paper's claims checked in the physics (MuJoCo, slack-capable cables), not on the model.
 
-Thresholds, and why (also in the README):
+Thresholds, and why (also in docs/reproducing.md):
 * tracking "small": RMS below 2 cm and 2° (the issue's aim; the paper shows mm-level errors);
 * cables fixed in the payload frame within 1°: the drones track N_d to within their position
   error (mm) over 1 m cables, i.e. well below 1°;

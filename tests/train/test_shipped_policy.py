@@ -1,4 +1,4 @@
-"""The trained policies shipped in ``policies/`` load, fit their task and do what the README
+"""The trained policies shipped in ``policies/`` load, fit their task and do what docs/policies.md
 says on a seed never used in training (the claims are checked, not only the loading)."""
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ def test_a_shipped_run_is_its_committed_config(name: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["balance_shared", "balance_mappo"])
 def test_shipped_balance_policy_beats_eq29_on_a_held_out_seed(name: str) -> None:
-    """Seed 1004 (an evaluation seed of the README's table): the whole episode, a lower
+    """Seed 1004 (an evaluation seed of the tables of docs/policies.md): the whole episode, a lower
     tension-balance cost and a higher reward than eq. (29), payload error within 1.5×."""
     policy = LearnedPolicy.load(POLICIES / name)
     learned = run_episode(TransportCore("balance", **policy.env_overrides), policy, 1004)
@@ -138,7 +138,7 @@ def test_shipped_ars_policy_beats_its_law_on_a_held_out_seed() -> None:
 def test_shipped_formation_policy_beats_the_laws_on_a_held_out_seed() -> None:
     """``policies/formation_ars_gentle`` on seed 1004 (an evaluation seed): the whole
     episode, a higher reward and a lower formation error than the radius-feedback law and
-    shrink/bloom, and a payload error within 1.5x shrink/bloom's (README)."""
+    shrink/bloom, and a payload error within 1.5x shrink/bloom's (docs/policies.md)."""
     policy = LearnedPolicy.load(POLICIES / "formation_ars_gentle")
     learned = run_episode(TransportCore("formation", **policy.env_overrides), policy, 1004)
     laws = [
