@@ -61,7 +61,8 @@ def _card_docstring(
     """The env card docstrings are Markdown (Gymnasium's style), not reST: in the API
     reference they point to their page instead."""
     if lines and lines[0].startswith("## Description"):
-        lines[:] = ["The env card: :doc:`/env-card` (its Markdown, rendered there)."]
+        page = "env-card-pettingzoo" if "Parallel" in name else "env-card"
+        lines[:] = [f"The env card: :doc:`/{page}` (its Markdown, rendered there)."]
 
 
 def setup(app: Any) -> None:

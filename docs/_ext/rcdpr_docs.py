@@ -371,19 +371,33 @@ def task_table(link: Callable[[str], str]) -> str:
     return markdown_table(("task", "what the team does", "baselines"), rows)
 
 
-def env_card_page() -> str:
-    """``docs/env-card.md``: the docstring of ``CableTransportEnv``, its tables filled."""
-    from rcdpr_env import ENV_ID
-    from rcdpr_env.envs.gym_env import CableTransportEnv
+ENV_CARDS = {
+    "env-card": ("rcdpr_env.envs.gym_env", "CableTransportEnv", "Gymnasium"),
+    "env-card-pettingzoo": (
+        "rcdpr_env.envs.parallel_env",
+        "CableTransportParallelEnv",
+        "PettingZoo",
+    ),
+}
+"""Page name -> (module, class, face) of each env card: the docstrings of the two faces."""
 
-    card = inspect.cleandoc(CableTransportEnv.__doc__ or "")
+
+def env_card_page(page: str) -> str:
+    """``docs/PAGE.md``: an env card, the docstring of its face's class, tables filled."""
+    import importlib
+
+    from rcdpr_env import ENV_ID
+
+    module, name, face = ENV_CARDS[page]
+    card = inspect.cleandoc(getattr(importlib.import_module(module), name).__doc__ or "")
     card = card.replace("## Version History", "## Version history ([in full](versions.md))")
+    other = [f"[{f}]({p}.md)" for p, (_, _, f) in ENV_CARDS.items() if p != page]
     return "\n".join(
         [
-            f"# Env card: `{ENV_ID}`",
+            f"# Env card: `{ENV_ID}`, {face}",
             "",
-            "The docstring of {class}`rcdpr_env.envs.gym_env.CableTransportEnv` "
-            "(`help(env.unwrapped)`), its tables built from the code ({mod}`rcdpr_env.envs.card`).",
+            f"The docstring of {{class}}`{module}.{name}`, its tables built from the code "
+            f"({{mod}}`rcdpr_env.envs.card`). The other face: {', '.join(other)}.",
             "",
             roles_to_myst(card),
             "",
@@ -396,7 +410,8 @@ def write_pages(docs: Path = DOCS) -> list[Path]:
     files whose text changed are written, so that Sphinx rebuilds only those."""
     from rcdpr_env.envs.scenes import task_names
 
-    pages = {docs / "env-card.md": env_card_page(), docs / "tasks" / "index.md": tasks_index()}
+    pages = {docs / f"{page}.md": env_card_page(page) for page in ENV_CARDS}
+    pages[docs / "tasks" / "index.md"] = tasks_index()
     for name in task_names():
         pages[docs / "tasks" / f"{name}.md"] = task_page(name)
     folder = docs / "tasks"

@@ -54,7 +54,7 @@ def test_the_pages_are_written_for_the_registry_and_stale_ones_removed(tmp_path:
         "index.md",
         *(f"{task}.md" for task in task_names()),
     }
-    assert tmp_path / "env-card.md" in written
+    assert {tmp_path / "env-card.md", tmp_path / "env-card-pettingzoo.md"} <= set(written)
     card = (tmp_path / "env-card.md").read_text()
     assert "{observation_table}" not in card and "| alive " in card
 
