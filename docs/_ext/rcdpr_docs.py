@@ -461,16 +461,17 @@ def _cell(stats: Mapping[str, Any], metric: str, scale: float, fmt: str, std: bo
 
 def results_table(task: str, best: bool = True) -> str:
     """The results of ``task`` (``docs/results/TASK.json``): one row per policy, the best
-    episode reward in bold."""
+    episode reward in bold, the shipped policy marked."""
     data = json.loads((RESULTS_DIR / f"{task}.json").read_text())
     policies: Mapping[str, Mapping[str, Any]] = data["policies"]
     top = max(policies, key=lambda p: policies[p]["episode_reward_mean"])
+    shipped = Path(SHIPPED[task][-1]).name if task in SHIPPED else None
     columns = [c for c in RESULT_COLUMNS if f"{c[1]}_mean" in policies[top]]
     rows = []
     for name, stats in policies.items():
         cells = [_cell(stats, *column[1:]) for column in columns]
         ends = ", ".join(f"{k}: {v}" for k, v in sorted(stats["terminations"].items()))
-        label = f"`{name}`"
+        label = f"`{name}`" + (" (shipped)" if name == shipped else "")
         if best and name == top:
             label, cells[0] = f"**{label}**", f"**{cells[0]}**"
         rows.append((label, *cells, ends))
@@ -478,20 +479,21 @@ def results_table(task: str, best: bool = True) -> str:
 
 
 def headline_rows() -> list[tuple[str, str, str, str]]:
-    """Per task with results: the best policy, its episode reward and the best baseline's."""
+    """Per task with results: its shipped policy (the last of :data:`SHIPPED`), its episode
+    reward and the best baseline's."""
     from rcdpr_agents.baselines import BASELINES
 
     rows = []
     for task in result_tasks():
         policies = json.loads((RESULTS_DIR / f"{task}.json").read_text())["policies"]
         reward = {name: stats["episode_reward_mean"] for name, stats in policies.items()}
-        top = max(reward, key=reward.__getitem__)
+        shipped = Path(SHIPPED[task][-1]).name if task in SHIPPED else None
         baseline = max((n for n in reward if n in BASELINES), key=reward.__getitem__)
         rows.append(
             (
                 f"`{task}`",
-                f"`{top}`",
-                f"{reward[top]:.1f}",
+                f"`{shipped}`" if shipped else "none",
+                f"{reward[shipped]:.1f}" if shipped else "",
                 f"{reward[baseline]:.1f} (`{baseline}`)",
             )
         )
@@ -510,7 +512,7 @@ def benchmark_block(headline: bool) -> str:
                 "results](docs/benchmark.md)):",
                 "",
                 markdown_table(
-                    ("task", "best policy", "its episode reward", "best baseline"),
+                    ("task", "shipped policy", "its episode reward", "best baseline's"),
                     headline_rows(),
                 ),
             ]
