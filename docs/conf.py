@@ -33,6 +33,7 @@ html_theme = "furo"
 html_title = f"rcdpr-env {release}"
 html_static_path: list[str] = []
 html_show_sourcelink = False
+html_copy_source = False
 
 myst_enable_extensions = ["colon_fence", "deflist"]
 myst_heading_anchors = 3
