@@ -75,7 +75,10 @@ def _compare_tick(loop: ClosedLoop) -> None:
 
 
 def test_compiled_tick_matches_numpy_on_recorded_ticks() -> None:
-    scenario = load_scenario("paper_sim1", ["tension.solver=dual_newton"], duration=3.0)
+    # The compiled path on either pass of make test (RCDPR_BACKEND=numpy would leave the
+    # loop without a compiled controller to compare).
+    overrides = ["tension.solver=dual_newton", "backend=numba"]
+    scenario = load_scenario("paper_sim1", overrides, duration=3.0)
     loop = scenario.build_loop()
     for k in range(300):
         if k % 20 == 0 or k == 299:
