@@ -75,7 +75,9 @@ def _compare_tick(loop: ClosedLoop) -> None:
 
 
 def test_compiled_tick_matches_numpy_on_recorded_ticks() -> None:
-    overrides = ["tension.solver=dual_newton", "backend=numba"]  # also under RCDPR_BACKEND=numpy
+    # The compiled path on either pass of make test (RCDPR_BACKEND=numpy would leave the
+    # loop without a compiled controller to compare).
+    overrides = ["tension.solver=dual_newton", "backend=numba"]
     scenario = load_scenario("paper_sim1", overrides, duration=3.0)
     loop = scenario.build_loop()
     for k in range(300):
