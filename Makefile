@@ -66,7 +66,7 @@ lock-$(1):
 	rm -rf build/lock/$(1)
 endef
 
-$(eval $(call venv,main,$(VENV),train interop dev,constraints.txt))
+$(eval $(call venv,main,$(VENV),train interop bench dev,constraints.txt))
 $(eval $(call venv,benchmarl,$(BM_VENV),benchmarl dev,constraints-benchmarl.txt))
 $(eval $(call venv,rllib,$(RL_VENV),train interop rllib dev,constraints-rllib.txt))
 

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from rcdpr_agents.base import Policy
 from rcdpr_agents.feedback import RadiusFeedback, TensionFeedback
 from rcdpr_agents.greedy import GreedyTension
+from rcdpr_agents.open_loop import OpenLoop, Schedule, schedule_path
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import formation_radius, task_names, task_spec
@@ -325,11 +326,21 @@ class ShrinkBloom(_LeadMixin):
         return rates_to_actions(core, self.omega(core, t + self._lead), self._lead)
 
 
-BASELINES = ("zero", "fixed-frame", "shrink-bloom", "greedy", "tension-feedback", "radius-feedback")
+BASELINES = (
+    "zero",
+    "fixed-frame",
+    "shrink-bloom",
+    "greedy",
+    "tension-feedback",
+    "radius-feedback",
+    "open-loop",
+)
 
 TASK_SPECIFIC = ("shrink-bloom", "radius-feedback")
 """Baselines that run only on the tasks whose scene gives their settings
-(:attr:`rcdpr_env.envs.scenes.Scene.baseline_options`); the others run on every task."""
+(:attr:`rcdpr_env.envs.scenes.Scene.baseline_options`); ``open-loop`` runs on the tasks
+with a searched schedule (:func:`rcdpr_agents.open_loop.schedule_path`); the others run on
+every task."""
 
 _CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback")
 """Baselines whose class takes keyword options (:func:`make_baseline`)."""
@@ -338,7 +349,12 @@ _CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback")
 def baselines_for(task: str) -> tuple[str, ...]:
     """The :data:`BASELINES` that ``task`` can run, in that order."""
     options = task_spec(task).scene.baseline_options
-    return tuple(name for name in BASELINES if name not in TASK_SPECIFIC or name in options)
+    searched = schedule_path(task).is_file()
+    return tuple(
+        name
+        for name in BASELINES
+        if (name not in TASK_SPECIFIC or name in options) and (name != "open-loop" or searched)
+    )
 
 
 def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
@@ -357,9 +373,16 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
         "greedy": GreedyTension,
         "tension-feedback": TensionFeedback,
         "radius-feedback": RadiusFeedback,
+        "open-loop": lambda: OpenLoop(Schedule.load(task_name)),
     }
     if name not in factories:
         raise ValueError(f"unknown baseline {name!r}; choose one of {BASELINES}")
+    if name == "open-loop" and name not in baselines_for(task_name):
+        raise ValueError(
+            f"baseline 'open-loop' has no schedule for task {task_name!r} "
+            f"({schedule_path(task_name)}: python -m rcdpr_train.engines.open_loop --task "
+            f"{task_name} searches one); it runs on {tasks_running(name)}"
+        )
     if name not in baselines_for(task_name):
         raise ValueError(
             f"baseline {name!r} needs settings that task {task_name!r} does not give (its "

@@ -189,6 +189,17 @@ def _flat(data: Mapping[str, Any], prefix: str = "train.") -> dict[str, str]:
     return out
 
 
+def setting_differences(then: Mapping[str, Any], now: Mapping[str, Any]) -> list[str]:
+    """``"train.KEY is NOW, was THEN"`` for every dotted setting that differs between two
+    nested mappings of settings (JSON data, e.g. :meth:`TrainConfig.training_settings`)."""
+    a, b = _flat(then), _flat(now)
+    return [
+        f"{key} is {b.get(key, 'unset')}, was {a.get(key, 'unset')}"
+        for key in sorted(a.keys() | b.keys())
+        if a.get(key) != b.get(key)
+    ]
+
+
 def check_trained_with(run_dir: Path, cfg: TrainConfig) -> None:
     """Refuse to resume ``run_dir`` with ``cfg`` where a setting that shapes training
     differs from what its latest checkpoint was trained with (``latest.json``'s
@@ -204,12 +215,8 @@ def check_trained_with(run_dir: Path, cfg: TrainConfig) -> None:
         return
     if not isinstance(entry["trained_with"], Mapping):
         raise CheckpointError(f"{pointer}: corrupt checkpoint index (trained_with is no mapping)")
-    then, now = _flat(entry["trained_with"]), _flat(cfg.training_settings())
-    changed = [key for key in sorted(then.keys() | now.keys()) if then.get(key) != now.get(key)]
-    if changed:
-        differences = "; ".join(
-            f"{key} is {now.get(key, 'unset')}, was {then.get(key, 'unset')}" for key in changed
-        )
+    differences = "; ".join(setting_differences(entry["trained_with"], cfg.training_settings()))
+    if differences:
         raise CheckpointError(
             f"{run_dir / 'config.yaml'} differs from what checkpoint {entry.get('model')} was "
             f"trained with: {differences}; restore it, or start a new run (on --resume only "

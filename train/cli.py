@@ -1,4 +1,4 @@
-"""Console scripts: ``rcdpr-reproduce``, ``rcdpr-train`` and ``rcdpr-eval``.
+"""Console scripts: ``rcdpr-reproduce``, ``rcdpr-train``, ``rcdpr-eval`` and ``rcdpr-bench``.
 
 Bad input (unknown config key, wrong type, missing file, a checkpoint from another task or
 a corrupt one, a policy whose spaces do not fit) ends with a one-line message on stderr
@@ -14,9 +14,10 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rcdpr_env.config import ConfigError
+from rcdpr_train.checkpoints import CheckpointError
 from rcdpr_train.engines.interrupt import stop_on_signals
 
 if TYPE_CHECKING:
@@ -179,7 +180,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
         help="engine: rllib: the Ray cluster to join (default: RAY_ADDRESS, else a local Ray)",
     )
     args = parser.parse_args(argv)
-    from rcdpr_train.checkpoints import CheckpointError, load_run_config
+    from rcdpr_train.checkpoints import load_run_config
 
     try:
         if args.resume is not None:
@@ -237,6 +238,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
     parser.add_argument("--out", type=Path, default=Path("results/eval"))
     parser.add_argument("--video", action="store_true", help="MP4 of each policy's episode 1")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(
         "-e",
         "--env-override",
@@ -260,7 +262,14 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
         check_writable(args.out, "--out")
         env = nested_overrides(args.env_override, "task")
         table = run_evaluation(
-            args.policy, args.task, env, args.episodes, args.seed, args.out, video=args.video
+            args.policy,
+            args.task,
+            env,
+            args.episodes,
+            args.seed,
+            args.out,
+            video=args.video,
+            progress=not args.no_progress,
         )
     except USER_ERRORS as err:
         return _fail("rcdpr-eval", err)
@@ -269,8 +278,115 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def bench_main(argv: Sequence[str] | None = None) -> int:
+    """Train recipes over training seeds, evaluate them beside the baselines and aggregate
+    (:mod:`rcdpr_train.report.bench`); or (``--tables``) write a benchmark's tables."""
+    from rcdpr_train.report import bench
+
+    parser = argparse.ArgumentParser(
+        prog="rcdpr-bench",
+        description="Benchmark training recipes (configs/train/NAME.yaml) over training seeds "
+        "against every baseline of their task, with rliable's aggregates (IQM, 95%% "
+        "stratified-bootstrap intervals, probability of improvement, performance profiles). "
+        "Ctrl-C keeps what finished; the same command continues. With --tables only, write "
+        "the tables of a benchmark.json into README.md and docs/benchmark.md.",
+    )
+    parser.add_argument("recipes", nargs="*", help="configs/train names, e.g. balance_mappo")
+    parser.add_argument(
+        "--train-seeds",
+        default="100000-100016:4",
+        help="training seeds: a list and/or ranges A-B[:STEP] (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--eval-seeds", default="1000-1019", help="evaluation seeds A-B (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--runs", type=Path, default=Path("runs/bench"), help="run folders RUNS/RECIPE-seedK"
+    )
+    parser.add_argument("--out", type=Path, default=Path("results/bench"), help="output folder")
+    parser.add_argument(
+        "-o",
+        "--override",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config override for every recipe, e.g. -o total_timesteps=8000",
+    )
+    parser.add_argument(
+        "--bootstrap-reps", type=int, default=10_000, help="bootstrap samples per interval"
+    )
+    parser.add_argument(
+        "--tables",
+        action="store_true",
+        help=f"write the tables of OUT/benchmark.json (without --out: {bench.DEFAULT_BENCHMARK})"
+        " into README.md and docs/benchmark.md (after the run, when recipes are given)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    out_given = any(a == "--out" or a.startswith("--out=") for a in (argv or sys.argv[1:]))
+    try:
+        if not args.recipes:
+            if not args.tables:
+                raise ValueError("name at least one recipe, or give --tables")
+            source = args.out / "benchmark.json" if out_given else bench.DEFAULT_BENCHMARK
+            for path in bench.write_tables(source, Path.cwd()):
+                print(f"rcdpr-bench: wrote the tables of {source} into {path}")
+            return 0
+        plan = _bench_plan(args, bench)
+    except (*USER_ERRORS, CheckpointError) as err:
+        return _fail("rcdpr-bench", err)
+    try:
+        with stop_on_signals():
+            data = bench.run_benchmark(plan)
+    except (bench.BenchInterruptError, KeyboardInterrupt):
+        print(
+            f"rcdpr-bench: interrupted: what finished is kept in {plan.out / 'cache'} and the "
+            "run folders; run the same command to continue",
+            file=sys.stderr,
+        )
+        return 130
+    except USER_ERRORS as err:
+        return _fail("rcdpr-bench", err)
+    for name in (r.name for r in plan.recipes):
+        print(bench.recipe_table(name, data["recipes"][name]))
+    print(f"rcdpr-bench: wrote {plan.out}/benchmark.{{json,md}} and profile_*.png")
+    if args.tables:
+        for path in bench.write_tables(plan.out / "benchmark.json", Path.cwd()):
+            print(f"rcdpr-bench: wrote the tables into {path}")
+    return 0
+
+
+def _bench_plan(args: argparse.Namespace, bench: Any) -> Any:
+    """The checked plan of an ``rcdpr-bench`` call (``ValueError`` before any work)."""
+    if args.bootstrap_reps < 100:
+        raise ValueError(f"--bootstrap-reps must be >= 100, got {args.bootstrap_reps}")
+    train_seeds = bench.parse_seeds(args.train_seeds, "--train-seeds")
+    eval_seeds = bench.parse_seeds(args.eval_seeds, "--eval-seeds")
+    if eval_seeds != list(range(eval_seeds[0], eval_seeds[-1] + 1)):
+        raise ValueError(f"--eval-seeds {args.eval_seeds!r}: must be one range A-B")
+    if len(set(args.recipes)) != len(args.recipes):
+        raise ValueError("a recipe is named twice")
+    check_writable(args.out, "--out")
+    check_writable(args.runs, "--runs")
+    benchmark = args.out / "benchmark.json"
+    if benchmark.is_file():
+        bench.read_benchmark(benchmark)  # refuse to add to a file that is no benchmark
+    recipes = [bench.load_recipe(name, args.override, train_seeds) for name in args.recipes]
+    plan = bench.Plan(
+        recipes, eval_seeds, args.runs, args.out, args.bootstrap_reps, not args.no_progress
+    )
+    bench.check_plan(plan)
+    bench.require_rliable()
+    return plan
+
+
 if __name__ == "__main__":
-    commands = {"reproduce": reproduce_main, "train": train_main, "eval": eval_main}
+    commands = {
+        "reproduce": reproduce_main,
+        "train": train_main,
+        "eval": eval_main,
+        "bench": bench_main,
+    }
     if len(sys.argv) > 1 and sys.argv[1] in commands:
         sys.exit(commands[sys.argv[1]](sys.argv[2:]))
     sys.exit(reproduce_main())

@@ -101,6 +101,16 @@ DEVICE_PATTERN = re.compile(r"(cpu|auto|mps|cuda(:\d+)?)")
 MAX_SEED = 2**31 - 1
 """Largest first seed: leaves room below numpy's 2**32 - 1 for the seeds counted up from it."""
 
+TUNING_SEEDS = range(10_000, 20_000)
+"""Episode seeds for tuning (``eval_seed``, the searches): never reported as results."""
+
+DIAGNOSIS_SEEDS = range(20_000, 100_000)
+"""Episode seeds for looking into a result after the fact, used for nothing else."""
+
+TRAINING_SEED_BASE = 100_000
+"""Training seeds (and ARS's training episodes) are at or above this; evaluation seeds
+(1000-1004 in the tables, 1000-1019 in the benchmark) are below :data:`TUNING_SEEDS`."""
+
 ENGINES = ("sb3", "rllib")
 """Who trains: stable-baselines3 in this process, or RLlib on a Ray cluster (local or not)."""
 

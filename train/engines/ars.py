@@ -58,7 +58,7 @@ from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.rewards import TERMS as REWARD_TERMS
 from rcdpr_env.envs.rewards import info_key
 from rcdpr_env.validation import ConfigError
-from rcdpr_train.config import TrainConfig
+from rcdpr_train.config import TRAINING_SEED_BASE, TrainConfig
 from rcdpr_train.engines.interrupt import ignore_signals, is_interrupt, stop_requested
 
 DEFAULT_ARS: dict[str, Any] = {
@@ -72,10 +72,8 @@ DEFAULT_ARS: dict[str, Any] = {
 }
 """Settings of ``ars:`` when unset (those of the formation search in docs/learning.md)."""
 
-TRAINING_SEED_BASE = 100_000
-"""Training episodes draw their seeds from ``[TRAINING_SEED_BASE, 2**31)``."""
-
 _SEED_HIGH = 2**31
+"""Training episodes draw their seeds from ``[TRAINING_SEED_BASE, _SEED_HIGH)``."""
 
 
 @dataclass(frozen=True)

@@ -133,20 +133,19 @@ class AppendingCSVOutputFormat(CSVOutputFormat):
         self.quotechar = '"'
 
 
-def training_logger(run_dir: Path) -> Logger:
+def training_logger(run_dir: Path, echo: bool = True) -> Logger:
     """stdout table (keys up to 64 characters: ``eval/<policy>/<metric>`` would collide
-    when truncated to SB3's default 36), ``tb/progress.csv`` (continued on resume) and
-    TensorBoard."""
+    when truncated to SB3's default 36; none without ``echo``: rcdpr-bench shows a
+    progress bar instead), ``tb/progress.csv`` (continued on resume) and TensorBoard."""
     folder = run_dir / "tb"
     folder.mkdir(parents=True, exist_ok=True)
-    return Logger(
-        folder=str(folder),
-        output_formats=[
-            HumanOutputFormat(sys.stdout, max_length=64),
-            AppendingCSVOutputFormat(str(folder / "progress.csv")),
-            TensorBoardOutputFormat(str(folder)),
-        ],
-    )
+    formats = [
+        AppendingCSVOutputFormat(str(folder / "progress.csv")),
+        TensorBoardOutputFormat(str(folder)),
+    ]
+    if echo:
+        formats.insert(0, HumanOutputFormat(sys.stdout, max_length=64))
+    return Logger(folder=str(folder), output_formats=formats)
 
 
 def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bool) -> CallbackList:
@@ -176,9 +175,10 @@ def _learn(
     venv: VecEnv,
     remaining: int,
     progress_bar: bool,
+    echo: bool,
 ) -> bool:
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
-    model.set_logger(training_logger(run_dir))
+    model.set_logger(training_logger(run_dir, echo))
     target = model.num_timesteps + remaining
     try:
         model.learn(
@@ -244,14 +244,15 @@ def _zero_correction(model: BaseAlgorithm) -> None:
         layer.bias.zero_()
 
 
-def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True) -> bool:
+def train(cfg: TrainConfig, run_dir: Path, progress_bar: bool = True, echo: bool = True) -> bool:
     """Start a new run in ``run_dir``: a new or empty folder (a run's own is refused, so is
-    one holding anything else, which the run's files could overwrite)."""
+    one holding anything else, which the run's files could overwrite). ``echo``: print
+    the training log's table to stdout (SB3 engines)."""
     check_new_run_dir(run_dir)
-    return _start(cfg, run_dir, progress_bar)
+    return _start(cfg, run_dir, progress_bar, echo)
 
 
-def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
+def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool, echo: bool) -> bool:
     """Train ``cfg`` from scratch in ``run_dir`` (writing or rewriting its config)."""
     if cfg.algo == "ars":
         from rcdpr_train.engines import ars
@@ -289,7 +290,7 @@ def _start(cfg: TrainConfig, run_dir: Path, progress_bar: bool) -> bool:
                 model, _vecnorm(venv), cfg.pretrain, cfg.task, cfg.env, shared=cfg.mode == "shared"
             )
             atomic_write_text(run_dir / "pretrain.json", json.dumps(fit, indent=2) + "\n")
-        return _learn(model, cfg, run_dir, venv, cfg.total_timesteps, progress_bar)
+        return _learn(model, cfg, run_dir, venv, cfg.total_timesteps, progress_bar, echo)
     finally:
         venv.close()
 
@@ -312,14 +313,14 @@ def _final_save_matches(run_dir: Path, step: int) -> bool:
     return data.get("num_timesteps") == step
 
 
-def resume(run_dir: Path, progress_bar: bool = True) -> bool:
+def resume(run_dir: Path, progress_bar: bool = True, echo: bool = True) -> bool:
     """Continue a run from its latest checkpoint up to its ``total_timesteps``; a run that
     failed before its first checkpoint starts again from its saved config
     (:func:`~rcdpr_train.checkpoints.resume_from_checkpoint` says which, or refuses)."""
     cfg = load_run_config(run_dir)
     if not resume_from_checkpoint(run_dir, cfg):
         print(json.dumps({"run_dir": str(run_dir), "status": "no checkpoint: starting over"}))
-        return _start(cfg, run_dir, progress_bar)
+        return _start(cfg, run_dir, progress_bar, echo)
     if cfg.algo == "ars":
         from rcdpr_train.engines import ars
 
@@ -360,6 +361,6 @@ def resume(run_dir: Path, progress_bar: bool = True) -> bool:
                 )
             )
             return True
-        return _learn(model, cfg, run_dir, venv, remaining, progress_bar)
+        return _learn(model, cfg, run_dir, venv, remaining, progress_bar, echo)
     finally:
         venv.close()

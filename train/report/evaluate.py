@@ -171,24 +171,31 @@ def evaluate(
     seed: int,
     record: bool = False,
     on_step: Callable[..., None] | None = None,
+    on_episode: Callable[[EpisodeStats], None] | None = None,
 ) -> list[EpisodeStats]:
     """Run ``episodes`` seeded episodes of ``policy`` on a fresh core of ``task``.
 
     A trained policy runs with its recorded ``env_overrides`` and ``env_overrides`` on top
     (:func:`evaluation_overrides`), so that it sees the env it was trained on.
+    ``on_episode(stats)`` is called after each episode (progress bars, stop requests).
     """
     core = TransportCore(task, **evaluation_overrides(policy, env_overrides))
+    stats: list[EpisodeStats] = []
     try:
-        return [
-            run_episode(
-                core,
-                policy,
-                seed + k,
-                record=record and k == 0,
-                on_step=on_step if k == 0 else None,
+        for k in range(episodes):
+            first = k == 0
+            stats.append(
+                run_episode(
+                    core,
+                    policy,
+                    seed + k,
+                    record=record and first,
+                    on_step=on_step if first else None,
+                )
             )
-            for k in range(episodes)
-        ]
+            if on_episode is not None:
+                on_episode(stats[-1])
+        return stats
     finally:
         core.close()
 
@@ -370,6 +377,13 @@ def evaluation_during_training(
     return run
 
 
+def episode_bar(total: int, desc: str, enabled: bool) -> Any:
+    """A tqdm bar over ``total`` episodes on stderr (a silent one when not ``enabled``)."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="episode", disable=not enabled, dynamic_ncols=True)
+
+
 def _frame_recorder(frames: list[np.ndarray]) -> Callable[..., None]:
     """An ``on_step`` callback appending one rendered frame per env step (20 Hz)."""
 
@@ -448,9 +462,11 @@ def run_evaluation(
     seed: int,
     out_dir: Path,
     video: bool | Sequence[str] = False,
+    progress: bool = False,
 ) -> str:
     """``rcdpr-eval``: evaluate every policy, write tables (``results.*``, the summaries;
-    ``episodes.csv``, every episode) and per-policy episode plots.
+    ``episodes.csv``, every episode) and per-policy episode plots; with ``progress``, a
+    bar over the episodes on stderr.
 
     ``video``: True renders the first episode of every policy to MP4, a sequence of
     policy labels only those (rendering costs about 0.1 s a frame).
@@ -497,7 +513,9 @@ def run_evaluation(
         bounds[label] = (t_min, t_max)
     results: dict[str, dict[str, Any]] = {}
     per_episode: dict[str, list[EpisodeStats]] = {}
+    bar = episode_bar(len(resolved) * episodes, f"rcdpr-eval {task}", progress)
     for label, policy in resolved:
+        bar.set_postfix_str(label)
         frames: list[np.ndarray] = []
         filmed = video is True or (not isinstance(video, bool) and label in video)
         # evaluate() puts a trained policy's own overrides under these: give it the
@@ -512,6 +530,7 @@ def run_evaluation(
             seed,
             record=True,
             on_step=_frame_recorder(frames) if filmed else None,
+            on_episode=lambda _: bar.update(),
         )
         results[label] = summarize(stats)
         per_episode[label] = stats
@@ -524,6 +543,7 @@ def run_evaluation(
             from rcdpr_env.sim.render import write_video
 
             write_video(frames, out_dir / f"episode_{label}.mp4", fps=20.0)
+    bar.close()
     note = overrides_note(plan, differences, unknown)
     meta = {
         "task": task,

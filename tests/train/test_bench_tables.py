@@ -1,0 +1,142 @@
+"""The benchmark's tables: rliable's aggregates on known scores, and the tables in README.md
+and docs/benchmark.md, which must say what the committed benchmark.json says."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rcdpr_train.report import bench
+from tests.train.train_cli_testlib import REPO
+
+
+def _rows(rewards: list[float], costs: list[float]) -> list[dict]:
+    return [
+        {
+            "seed": 1000 + k,
+            "episode_reward": r,
+            "tension_balance_cost": c,
+            "termination": "time_limit",
+        }
+        for k, (r, c) in enumerate(zip(rewards, costs, strict=True))
+    ]
+
+
+COST = bench.Cost("tension_balance_cost", "tension-balance cost")
+
+
+def test_aggregates_of_known_scores() -> None:
+    """A recipe better on every seed: probability of improvement 1 (a tie 0.5); the IQM is
+    the mean of the middle half; intervals hold their point and stay in the data's range."""
+    pytest.importorskip("rliable")  # the bench extra: not in the RLlib venv
+    recipe = [_rows([10, 12, 14, 16], [0.1, 0.1, 0.1, 0.1]), _rows([11, 13, 15, 17], [0.2] * 4)]
+    worse = [_rows([1, 2, 3, 4], [0.5] * 4)]
+    tied = [_rows([11, 13, 15, 17], [0.1, 0.2, 0.1, 0.2])]
+    aggregates, improvement = bench.aggregate(
+        {"mine": recipe, "worse": worse, "tied": tied}, "mine", COST, reps=300
+    )
+    iqm = aggregates["mine"]["episode_reward"]
+    assert iqm["value"] == pytest.approx(np.mean([12, 13, 14, 15]))
+    assert 10 <= iqm["ci"][0] <= iqm["value"] <= iqm["ci"][1] <= 17
+    assert aggregates["worse"]["cost"]["value"] == pytest.approx(0.5)
+    assert aggregates["worse"]["cost"]["ci"] == pytest.approx([0.5, 0.5])
+    assert aggregates["worse"]["runs"] == 1 and aggregates["mine"]["runs"] == 2
+    assert improvement["worse"]["episode_reward"]["value"] == pytest.approx(1.0)
+    assert improvement["worse"]["cost"]["value"] == pytest.approx(1.0)  # lower cost is better
+    # on each seed: one of the two runs ties the baseline's reward, the other is below it
+    assert improvement["tied"]["episode_reward"]["value"] == pytest.approx(0.25)
+    assert set(improvement) == {"worse", "tied"}
+
+
+def _entry() -> dict:
+    return {
+        "task": "balance",
+        "algo": "mappo",
+        "total_timesteps": 1600000,
+        "cost": {"column": "tension_balance_cost", "label": "tension-balance cost"},
+        "training_seeds": [100000, 100004],
+        "eval_seeds": [1000, 1001],
+        "seeds": {
+            "100000": {
+                "run_dir": "r0",
+                "train_wall_s": 201.0,
+                "episodes": _rows([3, 4], [0.1, 0.2]),
+            },
+            "100004": {
+                "run_dir": "r4",
+                "train_wall_s": None,
+                "episodes": _rows([5, 6], [0.1, 0.1]),
+            },
+        },
+        "aggregates": {
+            "balance_mappo": {
+                "runs": 2,
+                "episodes": 2,
+                "episode_reward": {"value": 4.5, "ci": [3.5, 5.5]},
+                "cost": {"value": 0.125, "ci": [0.1, 0.15]},
+            },
+            "zero": {
+                "runs": 1,
+                "episodes": 2,
+                "episode_reward": {"value": -8.25, "ci": [-9.0, -7.5]},
+                "cost": {"value": 0.377, "ci": [0.37, 0.38]},
+            },
+        },
+        "probability_of_improvement": {
+            "zero": {
+                "episode_reward": {"value": 1.0, "ci": [1.0, 1.0]},
+                "cost": {"value": 0.75, "ci": [0.5, 1.0]},
+            }
+        },
+        "figure": "profile_balance_mappo.png",
+    }
+
+
+def test_tables_render_every_number_from_the_file() -> None:
+    data = {"format": bench.FORMAT, "recipes": {"balance_mappo": _entry()}}
+    readme = bench.readme_tables(data)
+    assert "| **balance_mappo** (2 seeds) | 4.5 [3.5, 5.5] | 0.125 [0.1, 0.15] | – | – |" in readme
+    assert "| zero | −8.25 [−9, −7.5] | 0.377 [0.37, 0.38] | 1 [1, 1] | 0.75 [0.5, 1] |" in readme
+    assert "training seeds 100000, 100004; evaluation seeds 1000–1001" in readme
+    docs = bench.docs_tables(data)
+    assert readme.split("\n", 2)[2] in docs  # the same aggregate table
+    assert (
+        "| 100000 | 3.5 | 0.15 | 0/2 | 201 |" in docs and "| 100004 | 5.5 | 0.1 | 0/2 | – |" in docs
+    )
+    assert "](benchmark/profile_balance_mappo.png)" in docs
+
+
+def test_with_tables_replaces_the_block_only() -> None:
+    text = f"before\n{bench.START}\nold\n{bench.END}\nafter\n"
+    new = bench.with_tables(text, "new table\n", "f")
+    assert new == f"before\n{bench.START}\nnew table\n{bench.END}\nafter\n"
+    assert bench.with_tables(new, "new table\n", "f") == new
+    with pytest.raises(bench.BenchError, match="exactly one"):
+        bench.with_tables(text + bench.START, "x", "f")
+
+
+def test_write_tables_writes_both_files(tmp_path: Path) -> None:
+    for name in bench.TABLE_FILES:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(f"# {name}\n{bench.START}\n{bench.END}\n")
+    source = tmp_path / "benchmark.json"
+    source.write_text(json.dumps({"format": bench.FORMAT, "recipes": {"balance_mappo": _entry()}}))
+    written = bench.write_tables(source, tmp_path)
+    assert sorted(written) == sorted(tmp_path / n for n in bench.TABLE_FILES)
+    assert "| zero |" in (tmp_path / "README.md").read_text()
+    assert "| 100000 |" in (tmp_path / "docs" / "benchmark.md").read_text()
+
+
+@pytest.mark.parametrize("name", list(bench.TABLE_FILES))
+def test_committed_tables_are_what_benchmark_json_says(name: str) -> None:
+    """README.md and docs/benchmark.md hold the tables of docs/benchmark/benchmark.json
+    (or the placeholder while there is none): `rcdpr-bench --tables` rewrites them."""
+    source = REPO / bench.DEFAULT_BENCHMARK
+    data = bench.read_benchmark(source) if source.is_file() else {"recipes": {}}
+    text = (REPO / name).read_text()
+    assert bench.with_tables(text, bench.TABLE_FILES[name](data), name) == text, (
+        f"{name} is out of date with {bench.DEFAULT_BENCHMARK}: run `rcdpr-bench --tables`"
+    )
