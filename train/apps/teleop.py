@@ -58,8 +58,10 @@ MOVES: dict[int, tuple[str, tuple[float, float, float]]] = {
 }
 """Direction keys: the camera looks along +y, so right is +x and up is away (+y)."""
 
-POLICIES = (*BASELINES, "learned")
-"""Selected by the keys 1, 2, … in this order (``learned`` with ``--policy RUN``)."""
+POLICIES = (*(name for name in BASELINES if name != "open-loop"), "learned")
+"""Selected by the keys 1, 2, … in this order (``learned`` with ``--policy RUN``). Not
+``open-loop``: it plays a schedule against the clock and would not follow the goal the
+keys move."""
 
 KEYS_HELP = (
     ("arrows, PgUp/PgDn", "move the payload (x, y, z)"),
@@ -177,7 +179,7 @@ class TeleopSession:
         self._policies: dict[str, Policy] = {
             name: make_baseline(name, settings.task)
             for name in baselines_for(settings.task)
-            if name != "shrink-bloom"
+            if name != "shrink-bloom" and name in POLICIES
         }
         self.alpha = 0.0
         self._policies["shrink-bloom"] = ShrinkBloom(schedule=[(0.0, math.inf, 0.0)])
