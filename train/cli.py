@@ -321,6 +321,13 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
         help=f"write the tables of OUT/benchmark.json (without --out: {bench.DEFAULT_BENCHMARK})"
         " into README.md and docs/benchmark.md (after the run, when recipes are given)",
     )
+    parser.add_argument(
+        "--ship",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="copy each seed's policy folder to DIR/RECIPE-seedK (e.g. policies/bench)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     out_given = any(a == "--out" or a.startswith("--out=") for a in (argv or sys.argv[1:]))
@@ -368,12 +375,20 @@ def _bench_plan(args: argparse.Namespace, bench: Any) -> Any:
         raise ValueError("a recipe is named twice")
     check_writable(args.out, "--out")
     check_writable(args.runs, "--runs")
+    if args.ship is not None:
+        check_writable(args.ship, "--ship")
     benchmark = args.out / "benchmark.json"
     if benchmark.is_file():
         bench.read_benchmark(benchmark)  # refuse to add to a file that is no benchmark
     recipes = [bench.load_recipe(name, args.override, train_seeds) for name in args.recipes]
     plan = bench.Plan(
-        recipes, eval_seeds, args.runs, args.out, args.bootstrap_reps, not args.no_progress
+        recipes,
+        eval_seeds,
+        args.runs,
+        args.out,
+        args.bootstrap_reps,
+        not args.no_progress,
+        args.ship,
     )
     bench.check_plan(plan)
     bench.require_rliable()

@@ -4,6 +4,7 @@ command again, which reuses what finished (run folders and cached episodes)."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import signal
 import subprocess
@@ -60,6 +61,8 @@ def _command(tmp_path: Path) -> list[str]:
         tmp_path / "out",
         "--bootstrap-reps",
         200,
+        "--ship",
+        tmp_path / "ship",
         "--no-progress",
         *TINY_BENCH,
     )
@@ -120,6 +123,15 @@ def test_tiny_benchmark_stops_and_resumes(tmp_path: Path) -> None:
         s = entry["seeds"][str(seed)]
         assert Path(s["run_dir"]) == folders[seed]
         assert s["train_wall_s"] > 0
+        shipped = Path(s["shipped"])
+        assert shipped == tmp_path / "ship" / f"demo-seed{seed}"
+        assert {p.name for p in shipped.iterdir()} == {
+            "config.yaml",
+            "model.zip",
+            "obs_norm.npz",
+            "progress.csv",
+        }
+        assert hashlib.sha256((shipped / "model.zip").read_bytes()).hexdigest() == s["model_sha256"]
         (episode,) = s["episodes"]
         assert episode["seed"] == 1000 and episode["termination"]
     baselines = baselines_for("balance")

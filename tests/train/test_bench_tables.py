@@ -3,6 +3,7 @@ and docs/benchmark.md, which must say what the committed benchmark.json says."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -140,3 +141,18 @@ def test_committed_tables_are_what_benchmark_json_says(name: str) -> None:
     assert bench.with_tables(text, bench.TABLE_FILES[name](data), name) == text, (
         f"{name} is out of date with {bench.DEFAULT_BENCHMARK}: run `rcdpr-bench --tables`"
     )
+
+
+def test_shipped_policies_are_the_benchmarked_ones() -> None:
+    """Each policy folder the committed benchmark names holds the model it evaluated."""
+    source = REPO / bench.DEFAULT_BENCHMARK
+    if not source.is_file():
+        pytest.skip(f"no {bench.DEFAULT_BENCHMARK} yet")
+    for name, entry in bench.read_benchmark(source)["recipes"].items():
+        model = "model.npz" if entry["algo"] == "ars" else "model.zip"
+        for seed, s in entry["seeds"].items():
+            path = REPO / s["shipped"] / model
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+            assert digest == s["model_sha256"], (
+                f"{name} seed {seed}: {path} is not what was evaluated"
+            )

@@ -20,17 +20,18 @@ a policy is training seeds × evaluation seeds (a baseline has one row); the boo
 resamples both (``task_bootstrap``), so an interval counts the spread over evaluation
 episodes as well as over training seeds, and a baseline's is not zero.
 
-Outputs in ``--out``: ``benchmark.json`` (per recipe its training seeds' run folders and
-per-episode results, the baselines' per-episode results and every policy's aggregates:
-the one source of the tables), ``benchmark.md`` and ``profile_RECIPE.png`` (performance
-profiles: the fraction of episodes above a reward / below a cost, with 95 % bands).
-Recipes not named on the command line are kept from an existing ``benchmark.json``, so
-adding a recipe is one command. Each evaluated policy's episodes are cached in
-``OUT/cache/`` (atomically, keyed by what they depend on: the model file's hash, the
-task settings, the seeds), so a stopped run (Ctrl-C) keeps what finished and the same
-command picks up from there. ``rcdpr-bench --tables`` writes the tables of a
-``benchmark.json`` into README.md and docs/benchmark.md between the markers
-:data:`START` and :data:`END`.
+Outputs in ``--out``: ``benchmark.json`` (per recipe its training seeds' run folders, the
+hashes of their final models and per-episode results, the baselines' per-episode results
+and every policy's aggregates: the one source of the tables), ``benchmark.md`` and
+``profile_RECIPE.png`` (performance profiles: the fraction of episodes above a reward /
+below a cost, with 95 % bands); with ``--ship DIR``, each seed's policy folder (the files
+of a shipped one) in ``DIR/RECIPE-seedK``. Recipes not named on the command line are kept
+from an existing ``benchmark.json``, so adding a recipe is one command. Each evaluated
+policy's episodes are cached in ``OUT/cache/`` (atomically, keyed by what they depend on:
+the model file's hash, the task settings, the seeds), so a stopped run (Ctrl-C) keeps
+what finished and the same command picks up from there. ``rcdpr-bench --tables`` writes
+the tables of a ``benchmark.json`` into README.md and docs/benchmark.md between the
+markers :data:`START` and :data:`END`.
 """
 
 from __future__ import annotations
@@ -509,6 +510,7 @@ class Plan:
     out: Path
     reps: int
     progress: bool
+    ship: Path | None = None  # copy each seed's policy folder to SHIP/RECIPE-seedK
 
 
 def check_plan(plan: Plan) -> None:
@@ -526,6 +528,29 @@ def _say(message: str) -> None:
 def _train_wall(cache: Path, run_dir: Path) -> Path:
     """Where the bench keeps the wall time it spent training a run folder."""
     return cache / f"train-{hashlib.sha256(str(run_dir.resolve()).encode()).hexdigest()[:16]}.json"
+
+
+SHIPPED_FILES = (
+    "config.yaml",
+    "model.zip",
+    "model.npz",
+    "obs_norm.npz",
+    "eval.json",
+    "tb/progress.csv",
+)
+"""What a shipped policy folder holds (README, "Shipped policies"), where a run has them."""
+
+
+def ship(run_dir: Path, target: Path) -> None:
+    """Copy a run folder's policy and its record into ``target`` (flat, each atomically)."""
+    for name in SHIPPED_FILES:
+        source = run_dir / name
+        if source.is_file():
+            atomic_write(target / source.name, partial(_copy, source))
+
+
+def _copy(source: Path, to: Path) -> None:
+    to.write_bytes(source.read_bytes())
 
 
 def train_recipe(plan: Plan, recipe: Recipe) -> dict[int, float | None]:
@@ -567,7 +592,11 @@ def evaluate_recipe(plan: Plan, recipe: Recipe) -> dict[str, Any]:
                 trained_identity(run_dir, cfg),
                 partial(LearnedPolicy.load, run_dir),
             )
-            seeds[str(seed)] = {"run_dir": str(run_dir), "episodes": rows}
+            seeds[str(seed)] = {
+                "run_dir": str(run_dir),
+                "model_sha256": trained_identity(run_dir, cfg)["model_sha256"],
+                "episodes": rows,
+            }
         baselines: dict[str, Any] = {}
         shared = baseline_overrides(recipe.env)
         for name in names:
@@ -587,6 +616,10 @@ def recipe_entry(plan: Plan, recipe: Recipe) -> dict[str, Any]:
     evaluated = evaluate_recipe(plan, recipe)
     for seed, wall in walls.items():
         evaluated["seeds"][str(seed)]["train_wall_s"] = wall
+        if plan.ship is not None:
+            target = plan.ship / f"{recipe.name}-seed{seed}"
+            ship(run_dir_of(plan.runs, recipe.name, seed), target)
+            evaluated["seeds"][str(seed)]["shipped"] = str(target)
     cost = Cost.of(recipe.task)
     policies = {recipe.name: [s["episodes"] for s in evaluated["seeds"].values()]}
     policies.update({n: [b["episodes"]] for n, b in evaluated["baselines"].items()})
