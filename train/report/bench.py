@@ -44,7 +44,7 @@ import math
 import re
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -269,8 +269,7 @@ def train_run(run_dir: Path, cfg: TrainConfig, progress: bool) -> bool:
 
     if run_state(run_dir) is RunState.NEW:
         return train(cfg, run_dir, progress, echo=False)
-    with contextlib.redirect_stdout(None):  # resume's status line, not the bench's
-        return resume(run_dir, progress, echo=False)
+    return resume(run_dir, progress, echo=False)
 
 
 # ---------------------------------------------------------------- evaluation and its cache
@@ -295,7 +294,6 @@ class Evaluator:
     cache: Path
     seeds: Sequence[int]
     bar: Any = None
-    computed: int = field(default=0)
 
     def key(self, task: str, env: Mapping[str, Any], identity: Mapping[str, Any]) -> str:
         """The cache file name of a policy's episodes: a hash of what they depend on."""
@@ -331,7 +329,6 @@ class Evaluator:
         rows = [episode_row(first + k, s) for k, s in enumerate(stats)]
         record = {"task": task, "env": dict(env), **identity, "episodes": rows}
         atomic_write_text(path, json.dumps(record, indent=1, default=str) + "\n")
-        self.computed += 1
         return rows
 
 
@@ -586,15 +583,16 @@ def evaluate_recipe(plan: Plan, recipe: Recipe) -> dict[str, Any]:
         for seed, cfg in recipe.configs.items():
             run_dir = run_dir_of(plan.runs, recipe.name, seed)
             bar.set_postfix_str(f"seed {seed}")
+            identity = trained_identity(run_dir, cfg)
             rows = evaluator.episodes(
                 task,
                 dict(cfg.env),  # its training configuration, as rcdpr-eval runs it
-                trained_identity(run_dir, cfg),
+                identity,
                 partial(LearnedPolicy.load, run_dir),
             )
             seeds[str(seed)] = {
                 "run_dir": str(run_dir),
-                "model_sha256": trained_identity(run_dir, cfg)["model_sha256"],
+                "model_sha256": identity["model_sha256"],
                 "episodes": rows,
             }
         baselines: dict[str, Any] = {}
