@@ -89,6 +89,7 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
         "par.reset(seed=0)\n"
         "from rcdpr_agents.baselines import make_baseline\n"
         "make_baseline('shrink-bloom', 'gap')\n"
+        "make_baseline('open-loop', 'balance')  # its schedule is package data\n"
         "try:\n"
         "    import agents\n"
         "except ModuleNotFoundError:\n"
@@ -98,7 +99,7 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
     result = _run([str(python), "-c", code], work, MUJOCO_GL="egl")
     assert result.stdout.split("\n")[:2] == ["no top-level agents", "(288,) True"]
     bin_dir = env_dir / "bin"
-    for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-curves", "rcdpr-teleop"):
+    for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-bench", "rcdpr-curves", "rcdpr-teleop"):
         assert f"usage: {script}" in _run([str(bin_dir / script), "--help"], work).stdout
     _run(
         [str(bin_dir / "rcdpr-reproduce"), "paper_sim1", "--duration", "2", "--out", "out"],
