@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from rcdpr_env.config import ConfigError
 from rcdpr_train.checkpoints import CheckpointError
-from rcdpr_train.engines.interrupt import stop_on_signals
+from rcdpr_train.engines.interrupt import is_interrupt, stop_on_signals
 
 if TYPE_CHECKING:
     from rcdpr_train.config import TrainConfig
@@ -303,7 +303,13 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--runs", type=Path, default=Path("runs/bench"), help="run folders RUNS/RECIPE-seedK"
     )
-    parser.add_argument("--out", type=Path, default=Path("results/bench"), help="output folder")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: results/bench; with --tables alone, the committed "
+        f"{bench.DEFAULT_BENCHMARK.parent})",
+    )
     parser.add_argument(
         "-o",
         "--override",
@@ -318,8 +324,8 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--tables",
         action="store_true",
-        help=f"write the tables of OUT/benchmark.json (without --out: {bench.DEFAULT_BENCHMARK})"
-        " into README.md and docs/benchmark.md (after the run, when recipes are given)",
+        help="write the tables of OUT/benchmark.json into README.md and docs/benchmark.md "
+        "(after the run, when recipes are given)",
     )
     parser.add_argument(
         "--ship",
@@ -330,12 +336,11 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
-    out_given = any(a == "--out" or a.startswith("--out=") for a in (argv or sys.argv[1:]))
     try:
         if not args.recipes:
             if not args.tables:
                 raise ValueError("name at least one recipe, or give --tables")
-            source = args.out / "benchmark.json" if out_given else bench.DEFAULT_BENCHMARK
+            source = (args.out or bench.DEFAULT_BENCHMARK.parent) / "benchmark.json"
             for path in bench.write_tables(source, Path.cwd()):
                 print(f"rcdpr-bench: wrote the tables of {source} into {path}")
             return 0
@@ -345,7 +350,9 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
     try:
         with stop_on_signals():
             data = bench.run_benchmark(plan)
-    except (bench.BenchInterruptError, KeyboardInterrupt):
+    except (bench.BenchInterruptError, KeyboardInterrupt, SystemError) as err:
+        if isinstance(err, SystemError) and not is_interrupt(err):  # a second Ctrl-C in numba
+            raise
         print(
             f"rcdpr-bench: interrupted: what finished is kept in {plan.out / 'cache'} and the "
             "run folders; run the same command to continue",
@@ -373,6 +380,9 @@ def _bench_plan(args: argparse.Namespace, bench: Any) -> Any:
         raise ValueError(f"--eval-seeds {args.eval_seeds!r}: must be one range A-B")
     if len(set(args.recipes)) != len(args.recipes):
         raise ValueError("a recipe is named twice")
+    args.out = args.out or Path("results/bench")
+    if args.tables:
+        bench.check_table_files(Path.cwd())  # before the run, not after it
     check_writable(args.out, "--out")
     check_writable(args.runs, "--runs")
     if args.ship is not None:

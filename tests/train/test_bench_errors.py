@@ -144,3 +144,13 @@ def test_seed_syntax() -> None:
     assert parse_seeds("7, 3,10-11", "--x") == [3, 7, 10, 11]
     with pytest.raises(BenchError, match="at most"):
         parse_seeds(f"{2**31}", "--x")
+
+
+def test_tables_after_a_run_are_checked_before_it(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`--tables` with recipes, away from files with the markers: refused before training."""
+    monkeypatch.chdir(tmp_path)
+    result = _bench(capsys, tmp_path, "demo", "--train-seeds", "100000", "--tables")
+    assert_one_line_error(result, "rcdpr-bench", "README.md: not found")
+    _nothing_written(tmp_path)

@@ -783,16 +783,24 @@ def with_tables(text: str, tables: str, where: str) -> str:
     return f"{text[:start]}\n{tables.rstrip()}\n{text[end:]}"
 
 
+def check_table_files(root: Path) -> None:
+    """``BenchError`` unless every file of :data:`TABLE_FILES` under ``root`` has its block."""
+    for name in TABLE_FILES:
+        path = root / name
+        if not path.is_file():
+            raise BenchError(f"{path}: not found (run --tables from the repository's root)")
+        marked_block(path.read_text(), str(path))
+
+
 def write_tables(benchmark: Path, root: Path) -> list[Path]:
     """Write the tables of ``benchmark`` into :data:`TABLE_FILES` under ``root``; every
     file is checked before any is written."""
     data = read_benchmark(benchmark)
-    updates = {}
-    for name, render in TABLE_FILES.items():
-        path = root / name
-        if not path.is_file():
-            raise BenchError(f"{path}: not found")
-        updates[path] = with_tables(path.read_text(), render(data), str(path))
+    check_table_files(root)
+    updates = {
+        root / name: with_tables((root / name).read_text(), render(data), name)
+        for name, render in TABLE_FILES.items()
+    }
     for path, text in updates.items():
         atomic_write_text(path, text)
     return list(updates)
