@@ -103,7 +103,7 @@ def test_tables_render_every_number_from_the_file() -> None:
     assert "| zero | −8.25 [−9, −7.5] | 0.377 [0.37, 0.38] | 1 [1, 1] | 0.75 [0.5, 1] |" in readme
     assert "training seeds 100000, 100004; evaluation seeds 1000–1001" in readme
     docs = bench.docs_tables(data)
-    assert readme.split("\n", 2)[2] in docs  # the same aggregate table
+    assert readme.split("\n\n", 1)[1] in docs  # the same aggregate table
     assert (
         "| 100000 | 3.5 | 0.15 | 0/2 | 201 |" in docs and "| 100004 | 5.5 | 0.1 | 0/2 | – |" in docs
     )

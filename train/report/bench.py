@@ -46,6 +46,7 @@ import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -654,8 +655,6 @@ def read_benchmark(path: Path) -> dict[str, Any]:
 def run_benchmark(plan: Plan) -> dict[str, Any]:
     """Train, evaluate and aggregate every recipe; write ``benchmark.json``, ``.md`` and
     the figures (recipes already in ``benchmark.json`` and not in the plan are kept)."""
-    import rliable
-
     path = plan.out / "benchmark.json"
     data: dict[str, Any] = {"format": FORMAT, "recipes": {}}
     if path.is_file():
@@ -665,7 +664,7 @@ def run_benchmark(plan: Plan) -> dict[str, Any]:
     data["meta"] = {
         "bootstrap_reps": plan.reps,
         "confidence": CONFIDENCE,
-        "rliable": getattr(rliable, "__version__", "unknown"),
+        "rliable": version("rliable"),
         "written_by": "rcdpr-bench",
     }
     atomic_write_text(path, json.dumps(data, indent=1) + "\n")
@@ -693,8 +692,9 @@ def recipe_table(name: str, entry: Mapping[str, Any]) -> str:
     seeds, (first, last) = entry["training_seeds"], entry["eval_seeds"]
     cost = entry["cost"]["label"]
     lines = [
-        f"**`{name}`** on `{entry['task']}` ({entry['algo']}, {entry['total_timesteps']:,} "
-        f"steps; {len(seeds)} training seeds {_span(seeds)}; evaluation seeds {first}–{last})",
+        f"**`{name}`** on `{entry['task']}` ({entry['algo']}, `total_timesteps` "
+        f"{entry['total_timesteps']:,}; {len(seeds)} training seeds {_span(seeds)}; evaluation "
+        f"seeds {first}–{last})",
         "",
         f"| policy | IQM episode reward [95% CI] | IQM {cost} [95% CI] | "
         f"P({name} better): reward | P({name} better): cost |",
@@ -737,8 +737,8 @@ def readme_tables(data: Mapping[str, Any]) -> str:
     if not data.get("recipes"):
         return "*No benchmark yet: `rcdpr-bench RECIPE --out docs/benchmark --tables`.*\n"
     parts = [
-        "Benchmark (`rcdpr-bench`; interquartile means over training seeds × evaluation "
-        "episodes, 95 % stratified-bootstrap intervals, rliable; details and per-seed results "
+        "Benchmark (`rcdpr-bench`; interquartile means over training seeds × evaluation\n"
+        "episodes, 95 % stratified-bootstrap intervals, rliable; details and per-seed results\n"
         "in `docs/benchmark.md`):\n"
     ]
     parts += [recipe_table(name, entry) for name, entry in data["recipes"].items()]
