@@ -100,6 +100,7 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
         "par.reset(seed=0)\n"
         "from rcdpr_agents.baselines import make_baseline\n"
         "make_baseline('shrink-bloom', 'gap')\n"
+        "make_baseline('open-loop', 'balance')  # its schedule is package data\n"
         "try:\n"
         "    import agents\n"
         "except ModuleNotFoundError:\n"
@@ -108,7 +109,8 @@ def test_wheel_installed_outside_the_repo_makes_envs_and_runs_the_clis(
     )
     result = _run([str(python), "-c", code], work, MUJOCO_GL="egl")
     assert result.stdout.split("\n")[:2] == ["no top-level agents", "(288,) True"]
-    for script in ("rcdpr-train", "rcdpr-eval", "rcdpr-curves", "rcdpr-teleop", "rcdpr-export"):
+    scripts = ("rcdpr-train", "rcdpr-eval", "rcdpr-bench", "rcdpr-curves", "rcdpr-teleop")
+    for script in (*scripts, "rcdpr-export"):
         assert f"usage: {script}" in _run([str(installed / script), "--help"], work).stdout
     _run(
         [str(installed / "rcdpr-reproduce"), "paper_sim1", "--duration", "2", "--out", "out"],

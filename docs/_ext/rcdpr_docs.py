@@ -272,7 +272,7 @@ def task_page(task: str) -> str:
     if shipped:
         parts += [
             "Shipped in `policies/` (how each was made: [Shipped policies](../policies.md); "
-            "how they score: [Benchmark results](../benchmark.md)): "
+            "how they score: [Held-out results](../results.md)): "
             + ", ".join(f"`{name}`" for name in shipped)
             + ".",
             "",
@@ -500,16 +500,16 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
     return rows
 
 
-def benchmark_block(headline: bool) -> str:
-    """The benchmark block: the headline table (README) or every task's table (the
-    benchmark page), from the committed results files."""
+def results_block(headline: bool) -> str:
+    """The results block: the headline table (README) or every task's table (the held-out
+    results page), from the committed results files."""
     seeds = f"{EVAL_SEED}–{EVAL_SEED + EVAL_EPISODES - 1}"
     if headline:
         return "\n".join(
             [
                 f"Mean episode reward on the held-out seeds {seeds} (`rcdpr-eval`, "
-                f"{EVAL_EPISODES} episodes; every policy and metric: [Benchmark "
-                "results](docs/benchmark.md)):",
+                f"{EVAL_EPISODES} episodes; every policy and metric: [Held-out "
+                "results](docs/results.md)):",
                 "",
                 markdown_table(
                     ("task", "shipped policy", "its episode reward", "best baseline's"),
@@ -536,9 +536,9 @@ def benchmark_block(headline: bool) -> str:
 BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
     "README.md": {
         "tasks": lambda: task_table(_scene_file),
-        "benchmark": lambda: benchmark_block(headline=True),
+        "results": lambda: results_block(headline=True),
     },
-    "docs/benchmark.md": {"benchmark": lambda: benchmark_block(headline=False)},
+    "docs/results.md": {"results": lambda: results_block(headline=False)},
 }
 """File -> block name -> what goes between its markers."""
 
