@@ -320,7 +320,7 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="rcdpr-bench",
         description="Benchmark training recipes (configs/train/NAME.yaml) over training seeds "
-        "against every baseline of their task, with rliable's aggregates (IQM, 95%% "
+        "against every baseline of their task, with rliable's aggregates (IQM, 95% "
         "stratified-bootstrap intervals, probability of improvement, performance profiles). "
         "Ctrl-C keeps what finished; the same command continues. With --tables only, write "
         "the tables of a benchmark.json into README.md and docs/benchmark.md.",
