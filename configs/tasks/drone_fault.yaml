@@ -1,6 +1,6 @@
 # Drone fault: balance's trajectories and rewards; at a random time a random drone keeps
-# only a share of its thrust, and the tension distribution is told its cable's lower upper
-# bound (rcdpr_env/envs/scenes/drone_fault.py). The ranges are where eq. (29) loses its
+# only a share of its thrust, and the tension distribution is told its cable's lowered
+# upper bound (rcdpr_env/envs/scenes/drone_fault.py). The ranges are where eq. (29) loses its
 # load often and the shape oracle almost never (docs/learning.md, robust transport).
 task:
   extends: balance

@@ -1,7 +1,7 @@
-# Gusts: balance's trajectories and rewards under strong, bounded discrete gusts (1-cosine
-# pulses) and turbulence on the payload and the drones (rcdpr_env/envs/scenes/gusts.py).
-# The ranges are where eq. (29) loses its load often and the shape oracle almost never
-# (docs/learning.md, robust transport).
+# Gusts: balance's rewards on a gentle trajectory under a steady wind, strong, bounded
+# discrete gusts (1-cosine pulses) and turbulence on the payload and the drones
+# (rcdpr_env/envs/scenes/gusts.py). eq. (29) loses its load often here, but so does the
+# shape oracle: the task is not yet shown solvable (docs/learning.md, robust transport).
 task:
   extends: balance
   reward_weights:

@@ -27,7 +27,7 @@ EXPECTED_KEYS = {
     "balance": (SMOOTH_REFERENCE, set()),
     "formation": (
         SMOOTH_REFERENCE,
-        {"radius_range", "changes", "change_every", "fine_error_scale"},
+        {"radius_range", "changes", "change_every", "fine_error_scale", "feasible_targets"},
     ),
     "gap": (set(REFERENCE_KEYS), set(GOAL_KEYS)),
 }

@@ -74,7 +74,11 @@ def random_state(rng: np.random.Generator, m: int, ties: bool, near_pi: bool) ->
     error *= (np.pi - 1e-4 if near_pi else rng.uniform(0, 0.5)) / np.linalg.norm(error)
     dirs = rng.normal(size=(m, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    t_max = np.full(m, T_MAX)
+    t_max[rng.integers(m)] = 2 * T_MIN  # a weakened drone's cable: bounds of its own
     return {
+        "t_min": np.full(m, T_MIN),
+        "t_max": t_max,
         "ref_pos": rng.normal(size=3),
         "ref_rot": exp_so3(error) @ pay_rot,
         "pay_pos": rng.normal(size=3),
@@ -110,8 +114,9 @@ def test_step_readout_is_the_numpy_readout(m: int, ties: bool, near_pi: bool, se
     neighbours, safe, max_rate = min(3, m - 1), 0.9, 0.5
     obs, pos_err, rot_err, rot_norm, distances, values, *own = step_readout(
         s["ref_pos"], s["ref_rot"], s["pay_pos"], s["pay_rot"], s["pay_twist"],
-        s["cable_dirs"], s["attach_local"], s["tension_cmd"], s["tension_meas"], T_MIN, T_MAX,
-        s["goal"], s["rates"], max_rate, s["drone_pos"], s["action"], s["previous_action"],
+        s["cable_dirs"], s["attach_local"], s["tension_cmd"], s["tension_meas"], s["t_min"],
+        s["t_max"], s["goal"], s["rates"], max_rate, s["drone_pos"], s["action"],
+        s["previous_action"],
         neighbours, safe, s["cable_distances"],
     )  # fmt: skip
 
@@ -133,8 +138,8 @@ def test_step_readout_is_the_numpy_readout(m: int, ties: bool, near_pi: bool, se
         attach_local=s["attach_local"],
         tension_cmd=s["tension_cmd"],
         tension_meas=s["tension_meas"],
-        t_min=T_MIN,
-        t_max=T_MAX,
+        t_min=s["t_min"],
+        t_max=s["t_max"],
         goal=s["goal"],
         rates=s["rates"],
         max_rate=max_rate,
@@ -146,8 +151,8 @@ def test_step_readout_is_the_numpy_readout(m: int, ties: bool, near_pi: bool, se
 
     r = RewardInputs(
         tension_cmd=s["tension_cmd"],
-        t_min=T_MIN,
-        t_max=T_MAX,
+        t_min=s["t_min"],
+        t_max=s["t_max"],
         formation_error=0.0,
         drone_distances=expected_d,
         safe_distance=safe,
@@ -169,7 +174,8 @@ def test_nearest_neighbours_break_ties_by_index() -> None:
     s = random_state(np.random.default_rng(0), 4, ties=True, near_pi=False)
     obs = step_readout(
         s["ref_pos"], s["ref_rot"], s["pay_pos"], np.eye(3), s["pay_twist"], s["cable_dirs"],
-        s["attach_local"], s["tension_cmd"], s["tension_meas"], T_MIN, T_MAX, s["goal"],
+        s["attach_local"], s["tension_cmd"], s["tension_meas"], s["t_min"], s["t_max"],
+        s["goal"],
         s["rates"], 0.5, s["drone_pos"], s["action"], s["previous_action"], 3, 0.9,
         s["cable_distances"],
     )[0]  # fmt: skip

@@ -52,8 +52,8 @@ class DroneFaultScene(BalanceScene):
     task = "drone_fault"
     summary = (
         "``balance``'s trajectories; at a random time one random drone loses part of its "
-        "thrust, and the tension distribution is told its cable's lower bound: the team "
-        "must re-shape so that the others take the load."
+        "thrust, and the tension distribution is told its cable's lowered upper bound: the "
+        "team must re-shape so that the others take the load."
     )
 
     def parse_disturbance(self, spec: Mapping[str, Any]) -> None:

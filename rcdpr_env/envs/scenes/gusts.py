@@ -1,12 +1,14 @@
-"""``gusts``: ``balance``'s trajectories under strong, bounded gusts on the payload and drones.
+"""``gusts``: a gentle random trajectory under strong, bounded gusts on the payload and drones.
 
-Every episode draws a steady wind (``steady``: its force on the payload, N, horizontal,
-of a heading drawn per episode, faded in over the reference's ramp) and ``count`` discrete
-gusts (``configs/tasks/gusts.yaml``, ``task.disturbance``), each a "1-cosine" pulse, the
-discrete-gust shape of aircraft certification: over its duration ``T`` from its onset
-``t0`` the force is ``F(t) = (F_peak / 2) (1 − cos(2π (t − t0) / T))`` along a direction
-drawn per gust (horizontal azimuth uniform, a vertical share in ``vertical``), on the
-payload and, times ``drone_fraction``, on every drone. Gusts may overlap. On top blows the task's
+``balance``'s trajectory generator and rewards, with ``formation``'s gentle amplitudes
+(the wind is the task). Every episode draws a steady wind (``steady``: its force on the
+payload, N, horizontal, of a heading drawn per episode, faded in over the reference's
+ramp) and ``count`` discrete gusts (``configs/tasks/gusts.yaml``, ``task.disturbance``),
+each a "1-cosine" pulse, the discrete-gust shape of aircraft certification: over its
+duration ``T`` from its onset ``t0`` the force is
+``F(t) = (F_peak / 2) (1 − cos(2π (t − t0) / T))`` along a direction drawn per gust
+(horizontal azimuth uniform, a vertical share in ``vertical``), on the payload and,
+times ``drone_fraction``, on every drone. Gusts may overlap. On top blows the task's
 Ornstein-Uhlenbeck turbulence (``wind_force_std``, ``wind_time_constant``). The agents
 observe neither: they feel the gusts through the payload's error and their tensions.
 """
@@ -63,9 +65,9 @@ class GustsScene(BalanceScene):
 
     task = "gusts"
     summary = (
-        "``balance``'s trajectories under strong, bounded discrete gusts (1-cosine pulses "
-        "of random direction, strength and length) plus turbulence, on the payload and "
-        "the drones; the agents do not observe the wind."
+        "A gentle random trajectory under a steady wind and strong, bounded discrete gusts "
+        "(1-cosine pulses of random direction, strength and length) plus turbulence, on "
+        "the payload and the drones; the agents do not observe the wind."
     )
 
     def parse_disturbance(self, spec: Mapping[str, Any]) -> None:
