@@ -5,7 +5,8 @@
 task:
   extends: balance
   reward_weights:
-    termination: 50.0                # losing the load costs 50: never worth more than trying
+    termination: 400.0               # an early end costs one alive bonus per step of an episode:
+                                     # at 50 ending early paid after a fault (docs/learning.md)
   wind_force_std: 0.3                # N, turbulence (Ornstein-Uhlenbeck) on every body
   wind_time_constant: 1.0            # s
   reference:                         # formation's gentle trajectory: the wind is the task

@@ -5,7 +5,8 @@
 task:
   extends: balance
   reward_weights:
-    termination: 50.0                # losing the load costs 50: never worth more than trying
+    termination: 400.0               # an early end costs one alive bonus per step of an episode:
+                                     # at 50 ending early paid after a fault (docs/learning.md)
   randomize:
     payload_mass: 0.2        # relative: 0.8-1.2 kg
     payload_com: 0.015       # m, each axis (clipped into the box)

@@ -169,8 +169,8 @@ class TaskConfig:
             if measured is not None and spread > measured.get(key, 0.0):
                 raise ConfigError(
                     f"task.randomize.{key}",
-                    f"must be in [0, {measured.get(key, 0.0):g}] on {self.name!r}: its baselines, "
-                    f"oracle and shipped policy were measured up to there, got {spread:g}",
+                    f"must be in [0, {measured.get(key, 0.0):g}] on {self.name!r}: its baselines "
+                    f"and oracle were measured up to there, got {spread:g}",
                 )
 
     def weight(self, term: str) -> float:

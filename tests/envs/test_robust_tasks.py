@@ -53,12 +53,34 @@ def test_unknown_load_refuses_ranges_beyond_what_it_was_measured_on() -> None:
     TransportCore("balance", randomize={"payload_com": 0.03})  # balance has no such limit
 
 
+@pytest.mark.parametrize(
+    ("task", "disturbance", "path"),
+    [
+        ("drone_fault", {"fault_time": [1.0, 8.0]}, "task.disturbance.fault_time"),
+        ("drone_fault", {"share": [0.02, 0.5]}, "task.disturbance.share"),
+        ("gusts", {"peak_force": [2.0, 6.0]}, "task.disturbance.peak_force"),
+        ("gusts", {"count": 5}, "task.disturbance.count"),
+    ],
+)
+def test_disturbances_beyond_what_a_task_was_measured_on_are_refused(
+    task: str, disturbance: dict, path: str
+) -> None:
+    with pytest.raises(ConfigError, match="oracle were measured there") as err:
+        TransportCore(task, disturbance=disturbance)
+    assert err.value.path == path
+
+
+def test_disturbances_within_what_a_task_was_measured_on_are_taken() -> None:
+    core = TransportCore("drone_fault", disturbance={"fault_time": 3.0, "share": [0.05, 0.1]})
+    assert core.scene.fault.fault_time == (3.0, 3.0)
+
+
 def test_drone_fault_lowers_one_bound_and_thrust_at_the_fault_time() -> None:
     core = TransportCore("drone_fault")
     core.reset(np.random.default_rng(3))
     scene, t_max, max_thrust = core.scene, core.system.tension.t_max, core.system.drone.max_thrust
     drone, share, when = scene.faulty % 8, scene.share, scene.fault_time
-    assert 4.0 <= when <= 12.0 and 0.02 <= share <= 0.1
+    assert 2.0 <= when <= 8.0 and 0.02 <= share <= 0.1
     thrust = core.model.actuator_ctrlrange[core.loop.sim.index.thrust_actuators, 1]
     before, after = None, None
     while core.loop.sim.time < when + 0.2:

@@ -87,6 +87,9 @@ class Scene:
     measured_randomize: ClassVar[Mapping[str, float] | None] = None
     """The largest ``randomize`` spreads the task's results were measured on (None: the
     task config's own limits); a larger one is refused at construction, saying why."""
+    measured_disturbance: ClassVar[Mapping[str, tuple[float, float]] | None] = None
+    """The ``task.disturbance`` ranges the task's results were measured on (None: any
+    valid range); a range reaching outside one is refused at construction, saying why."""
 
     def __init__(
         self,
@@ -108,6 +111,7 @@ class Scene:
         self.targets = np.array([self.rest_radius])
         self.parse(reference, goal)
         self.parse_disturbance(disturbance)
+        self._check_measured(disturbance)
 
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         """Read and check the task's settings (``task.reference``, ``task.goal``)."""
@@ -117,6 +121,16 @@ class Scene:
         """Read and check ``task.disturbance``, what goes wrong in an episode (gusts, a
         fault); a task without one takes no settings there."""
         check_keys(spec, (), "task.disturbance")
+
+    def _check_measured(self, spec: Mapping[str, Any]) -> None:
+        for key, (low, high) in (self.measured_disturbance or {}).items():
+            got = read_range(spec, key, "task.disturbance")
+            if got[0] < low or got[1] > high:
+                raise ConfigError(
+                    f"task.disturbance.{key}",
+                    f"must lie in [{low:g}, {high:g}] on {self.task!r}: its baselines and "
+                    f"oracle were measured there, got {spec[key]!r}",
+                )
 
     def onset(self) -> float:
         """When this episode's disturbance starts (s): a privileged fact, for oracles."""

@@ -1,11 +1,13 @@
-"""``drone_fault``: ``balance``'s trajectories, and one drone loses part of its thrust.
+"""``drone_fault``: a random trajectory, and one drone loses part of its thrust.
 
-At a time drawn per episode (``fault_time``), a drone drawn per episode keeps only a share
-of its thrust above hover (``share``, drawn per episode): its largest thrust drops to
+``balance``'s trajectory generator and rewards (larger and faster trajectories in
+``configs/tasks/drone_fault.yaml``, where a fault matters). At a time drawn per episode
+(``fault_time``), a drone drawn per episode keeps only a share of its thrust above hover
+(``share``, drawn per episode): its largest thrust drops to
 ``m g + share · (max_thrust − m g)`` and a health monitor tells the tension distribution
 its cable's upper bound is now ``share · t_max``. The team's geometry is the healthy one:
-with the bound lowered, the distribution of the resting team is often infeasible, and the
-internal motions must re-shape the team so that the others take the load. Each drone
+with the bound lowered, the distribution of the resting team is often infeasible, and
+the internal motions must re-shape the team so that the others take the load. Each drone
 observes its own bounds (its margins in the observation); the others see the fault only
 through the tensions and the payload.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -47,14 +50,17 @@ class FaultParams:
 
 
 class DroneFaultScene(BalanceScene):
-    """``balance``'s reference and goal; one drone weakens at this episode's fault time."""
+    """``balance``'s reference generator and goal; one drone weakens at this episode's
+    fault time."""
 
     task = "drone_fault"
     summary = (
-        "``balance``'s trajectories; at a random time one random drone loses part of its "
-        "thrust, and the tension distribution is told its cable's lowered upper bound: the "
-        "team must re-shape so that the others take the load."
+        "Follow a random 6-DoF trajectory (larger and faster than ``balance``'s); at a "
+        "random time one random drone loses part of its thrust, and the tension "
+        "distribution is told its cable's lowered upper bound: the team must re-shape so "
+        "that the others take the load."
     )
+    measured_disturbance = MappingProxyType({"fault_time": (2.0, 8.0), "share": (0.02, 0.1)})
 
     def parse_disturbance(self, spec: Mapping[str, Any]) -> None:
         self.fault = FaultParams.parse(spec)

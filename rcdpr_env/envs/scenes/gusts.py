@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -68,6 +69,17 @@ class GustsScene(BalanceScene):
         "A gentle random trajectory under a steady wind and strong, bounded discrete gusts "
         "(1-cosine pulses of random direction, strength and length) plus turbulence, on "
         "the payload and the drones; the agents do not observe the wind."
+    )
+    measured_disturbance = MappingProxyType(
+        {
+            "steady": (2.0, 4.0),
+            "count": (2.0, 4.0),
+            "peak_force": (2.0, 4.0),
+            "duration": (1.0, 3.0),
+            "vertical": (-0.3, 0.3),
+            "drone_fraction": (0.3, 0.5),
+            "window": (2.0, 17.0),
+        }
     )
 
     def parse_disturbance(self, spec: Mapping[str, Any]) -> None:
