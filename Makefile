@@ -174,11 +174,13 @@ docs-media: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) docs/_ext/media.py clips
 	$(PY) docs/_ext/media.py teleop
 
-# The evaluation behind the benchmark page: rcdpr-eval of the shipped policies against
-# every baseline on the held-out seeds 1000-1004 (docs/results/TASK.json), then the
-# blocks; an hour or so on 2 cores.
+# The evaluations behind the results pages: rcdpr-eval of the shipped policies against
+# every baseline on the held-out seeds 1000-1004 (docs/results/TASK.json), those of the
+# robust-transport tasks with the privileged shape oracle on seeds 6000-6019
+# (docs/results/robust/TASK.json), then the blocks; an hour or so on 2 cores.
 docs-results: install
 	MUJOCO_GL=$(MUJOCO_GL) $(PY) docs/_ext/rcdpr_docs.py results
+	MUJOCO_GL=$(MUJOCO_GL) $(PY) docs/_ext/rcdpr_docs.py results --robust
 	$(PY) docs/_ext/rcdpr_docs.py blocks
 
 clean:

@@ -112,14 +112,17 @@ class LinearModel:
             weights[:, sines : sines + old] = self.weights[:, constant + 1 + old :]
         return LinearModel(weights, self.num_timesteps, harmonics)
 
-    def save(self, path: str | Path) -> None:
-        """``model.npz`` (see the module docstring); ``path`` is written as given."""
+    def save(self, path: str | Path, **counters: int) -> None:
+        """``model.npz`` (see the module docstring), with ``counters`` as extra integer
+        keys (a training checkpoint's ``iteration``); ``path`` is written as given."""
+        extra = {key: np.int64(value) for key, value in counters.items()}
         with open(path, "wb") as fh:
             np.savez(
                 fh,
                 weights=self.weights,
                 num_timesteps=np.int64(self.num_timesteps),
                 harmonics=np.int64(self.harmonics),
+                **extra,
             )
 
     @classmethod

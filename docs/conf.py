@@ -27,7 +27,7 @@ extensions = [
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
-exclude_patterns = ["results", "figures", "media"]
+exclude_patterns = ["results", "figures", "media", "benchmark"]  # data, not pages
 
 html_theme = "furo"
 html_title = f"rcdpr-env {release}"

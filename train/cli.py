@@ -25,6 +25,14 @@ if TYPE_CHECKING:
     from rcdpr_train.config import TrainConfig
 
 
+def add_override_option(parser: argparse.ArgumentParser, help_text: str) -> None:
+    """``-o/--override KEY=VALUE``, repeatable: config overrides in the dotted syntax of
+    :func:`rcdpr_env.validation.parse_override`."""
+    parser.add_argument(
+        "-o", "--override", action="append", default=[], metavar="KEY=VALUE", help=help_text
+    )
+
+
 def output_name(scenario: str) -> str:
     """The folder name of a scenario's outputs: its file stem, reduced to safe characters."""
     stem = Path(scenario).stem
@@ -70,14 +78,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
         default=None,
         help="run for this many seconds instead of the scenario's duration",
     )
-    parser.add_argument(
-        "-o",
-        "--override",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="system config override, e.g. -o tension.solver=dual_newton",
-    )
+    add_override_option(parser, "system config override, e.g. -o tension.solver=dual_newton")
     args = parser.parse_args(argv)
     if args.video:
         # Headless by default; must be set before MuJoCo is first imported.
@@ -163,14 +164,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
     source.add_argument(
         "--resume", type=Path, metavar="RUN_DIR", help="continue a run from its latest checkpoint"
     )
-    parser.add_argument(
-        "-o",
-        "--override",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="config override, e.g. -o ppo.learning_rate=1e-4 -o n_envs=4",
-    )
+    add_override_option(parser, "config override, e.g. -o ppo.learning_rate=1e-4 -o n_envs=4")
     parser.add_argument(
         "--run-dir", type=Path, default=None, help="run folder (default: runs/<config>-<time>)"
     )
@@ -344,14 +338,7 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
         help="output folder (default: results/bench; with --tables alone, the committed "
         f"{bench.DEFAULT_BENCHMARK.parent})",
     )
-    parser.add_argument(
-        "-o",
-        "--override",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="config override for every recipe, e.g. -o total_timesteps=8000",
-    )
+    add_override_option(parser, "config override for every recipe, e.g. -o total_timesteps=8000")
     parser.add_argument(
         "--bootstrap-reps", type=int, default=10_000, help="bootstrap samples per interval"
     )

@@ -9,5 +9,5 @@ task:
                                      # at 50 ending early paid after a fault (docs/learning.md)
   randomize:
     payload_mass: 0.2        # relative: 0.8-1.2 kg
-    payload_com: 0.015       # m, each axis (clipped into the box)
+    payload_com: 0.0125      # m, each axis (clipped into the box)
     payload_inertia: 0.3     # relative

@@ -9,7 +9,7 @@ train:
   env:
     action_mode: offset
   init_from: policies/balance_mappo
-  total_timesteps: 3200000            # drone steps (8 per env step): 400k env steps
+  total_timesteps: 4800000            # drone steps (8 per env step): 600k env steps
   n_envs: 4
   vec_env: batched
   seed: 0

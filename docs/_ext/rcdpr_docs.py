@@ -9,7 +9,9 @@
   docs/*.md (the task table, the benchmark results), committed; a test fails while one
   is stale.
 * ``python docs/_ext/rcdpr_docs.py results`` (``make docs-results``): the ``rcdpr-eval``
-  runs behind the benchmark results, into ``docs/results/TASK.json``.
+  runs behind the held-out results, into ``docs/results/TASK.json``; ``results --robust``
+  those of the robust-transport tasks, with the privileged shape oracle, into
+  ``docs/results/robust/TASK.json``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,13 @@ MEDIA_DIR = DOCS / "media"
 EVAL_EPISODES, EVAL_SEED = 5, 1000
 """The held-out evaluation of the results: seeds 1000-1004, never used in training or
 tuning (``docs/learning.md``)."""
+
+ROBUST_DIR = RESULTS_DIR / "robust"
+ROBUST_TASKS = ("unknown_load", "drone_fault", "gusts")
+ROBUST_EPISODES, ROBUST_SEED = 20, 6000
+"""The robust-transport tasks' evaluation: 20 episodes on seeds 6000-6019, never used in
+training, tuning or choosing the ranges (those were chosen on study seeds 30000 and up;
+``docs/learning.md`` says why 5000-5019, the first evaluation, no longer count)."""
 
 SHIPPED: dict[str, tuple[str, ...]] = {
     "balance": ("policies/balance_shared", "policies/balance_mappo"),
@@ -425,25 +434,32 @@ def write_pages(docs: Path = DOCS) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------- results
-def run_results(tasks: Sequence[str]) -> None:
-    """``rcdpr-eval`` of every baseline and the shipped policies of each task on the
-    held-out seeds; ``results.json`` of each into ``docs/results/TASK.json``."""
+def run_results(tasks: Sequence[str], robust: bool = False) -> None:
+    """``rcdpr-eval`` of every baseline and the shipped policies of each task (with
+    ``robust``, the shape oracle too, on the robust-transport seeds); ``results.json`` of
+    each into ``docs/results/TASK.json`` (``docs/results/robust/TASK.json``)."""
     from rcdpr_agents.baselines import baselines_for
+    from rcdpr_agents.oracle import ORACLE
     from rcdpr_train.cli import eval_main
 
-    RESULTS_DIR.mkdir(exist_ok=True)
+    folder, seed, episodes = (
+        (ROBUST_DIR, ROBUST_SEED, ROBUST_EPISODES)
+        if robust
+        else (RESULTS_DIR, EVAL_SEED, EVAL_EPISODES)
+    )
+    folder.mkdir(parents=True, exist_ok=True)
     for task in tasks:
-        policies = [*baselines_for(task), *SHIPPED.get(task, ())]
+        policies = [*baselines_for(task), *SHIPPED.get(task, ()), *([ORACLE] if robust else [])]
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / task
             args = [f"--policy={p}" for p in policies]
-            args += ["--task", task, "--episodes", str(EVAL_EPISODES), "--seed", str(EVAL_SEED)]
-            if eval_main([*args, "--out", str(out)]) != 0:
+            args += ["--task", task, "--episodes", str(episodes), "--seed", str(seed)]
+            if eval_main([*args, "--out", str(out), "--no-progress"]) != 0:
                 raise SystemExit(f"rcdpr-eval failed on {task}")
             results = json.loads((out / "results.json").read_text())
             results["meta"]["command"] = "rcdpr-eval " + " ".join(args)
-            (RESULTS_DIR / f"{task}.json").write_text(json.dumps(results, indent=2) + "\n")
-            shutil.copy(out / "episodes.csv", RESULTS_DIR / f"{task}.episodes.csv")
+            (folder / f"{task}.json").write_text(json.dumps(results, indent=2) + "\n")
+            shutil.copy(out / "episodes.csv", folder / f"{task}.episodes.csv")
 
 
 def result_tasks() -> list[str]:
@@ -532,6 +548,45 @@ def results_block(headline: bool) -> str:
     return "\n".join(parts).rstrip()
 
 
+def robust_block() -> str:
+    """Per robust-transport task with results: how many episodes each policy keeps whole,
+    its reward, cost and tracking, the privileged oracle's row marked, not ranked."""
+    from rcdpr_agents.oracle import ORACLE
+
+    parts = []
+    for task in ROBUST_TASKS:
+        path = ROBUST_DIR / f"{task}.json"
+        if not path.is_file():
+            continue
+        data = json.loads(path.read_text())
+        rows = []
+        for name, stats in data["policies"].items():
+            whole = stats["terminations"].get("time_limit", 0)
+            ends = ", ".join(
+                f"{k}: {v}" for k, v in sorted(stats["terminations"].items()) if k != "time_limit"
+            )
+            rows.append(
+                (
+                    f"*`{name}`* (privileged)" if name == ORACLE else f"`{name}`",
+                    f"{whole}/{stats['episodes']}",
+                    _cell(stats, "episode_reward", 1.0, "{:.1f}", True),
+                    _cell(stats, "tension_balance_cost", 1.0, "{:.3f}", True),
+                    _cell(stats, "payload_pos_err", 1e3, "{:.2f}", False),
+                    ends or "none",
+                )
+            )
+        header = ("policy", "whole episodes", "episode reward", "tension-balance cost")
+        parts += [
+            f"### `{task}`",
+            "",
+            markdown_table((*header, "payload pos err (mm)", "early ends"), rows),
+            "",
+            f"`{data['meta']['command']}` (`docs/results/robust/{task}.json`)",
+            "",
+        ]
+    return "\n".join(parts).rstrip()
+
+
 # ---------------------------------------------------------------------------- blocks
 BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
     "README.md": {
@@ -539,6 +594,7 @@ BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
         "results": lambda: results_block(headline=True),
     },
     "docs/results.md": {"results": lambda: results_block(headline=False)},
+    "docs/learning.md": {"robust": robust_block},
 }
 """File -> block name -> what goes between its markers."""
 
@@ -589,8 +645,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("blocks", help="refill the generated blocks of README.md and docs/*.md")
     sub.add_parser("pages", help="write the generated pages (as the docs build does)")
-    results = sub.add_parser("results", help="run the evaluations behind the benchmark page")
-    results.add_argument("tasks", nargs="*", default=list(SHIPPED))
+    results = sub.add_parser("results", help="run the evaluations behind the results pages")
+    results.add_argument("tasks", nargs="*", help="default: every task with results")
+    results.add_argument(
+        "--robust", action="store_true", help="the robust-transport tasks, with the oracle"
+    )
     args = parser.parse_args(argv)
     if args.command == "blocks":
         write_blocks()
@@ -598,7 +657,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for path in write_pages():
             print(path.relative_to(ROOT))
     else:
-        run_results(args.tasks)
+        run_results(args.tasks or (ROBUST_TASKS if args.robust else list(SHIPPED)), args.robust)
     return 0
 
 

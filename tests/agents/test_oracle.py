@@ -54,8 +54,9 @@ def test_playing_ahead_foretells_the_env_and_leaves_it_alone() -> None:
 @pytest.mark.slow
 def test_the_oracle_keeps_an_unknown_load_that_eq29_loses() -> None:
     core = TransportCore("unknown_load")
-    assert run_episode(core, make_baseline("fixed-frame", "unknown_load"), 40001).steps < 400
+    seed = 30004  # a study seed (docs/learning.md): eq. (29) loses it within a second
+    assert run_episode(core, make_baseline("fixed-frame", "unknown_load"), seed).steps < 400
     oracle = ShapeOracle()
-    stats = run_episode(core, oracle, 40001)
+    stats = run_episode(core, oracle, seed)
     assert stats.termination_reason is None and stats.steps == 400
     assert oracle.shape != Shape()  # it did not keep the rest shape

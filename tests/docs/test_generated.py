@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from rcdpr_agents.baselines import baselines_for
+from rcdpr_agents.oracle import ORACLE
 from rcdpr_env.envs.rewards import TERMS
 from rcdpr_env.envs.scenes import task_names
 from rcdpr_env.envs.terminations import TERMINATION_REASONS
@@ -78,6 +79,16 @@ def test_every_task_with_shipped_results_has_them_for_every_baseline() -> None:
         assert set(baselines_for(task)) <= labels
         assert {Path(p).name for p in shipped} <= labels
         assert results["meta"]["command"].startswith("rcdpr-eval ")
+
+
+@pytest.mark.parametrize("task", tool.ROBUST_TASKS)
+def test_each_robust_task_has_results_for_every_baseline_and_the_oracle(task: str) -> None:
+    results = json.loads((DOCS / "results" / "robust" / f"{task}.json").read_text())
+    assert set(results["policies"]) == {*baselines_for(task), ORACLE}
+    assert all(s["episodes"] == tool.ROBUST_EPISODES for s in results["policies"].values())
+    assert f"--seed {tool.ROBUST_SEED}" in results["meta"]["command"]
+    table = tool.robust_block()
+    assert f"### `{task}`" in table and f"*`{ORACLE}`* (privileged)" in table
 
 
 @pytest.mark.parametrize("task", task_names())

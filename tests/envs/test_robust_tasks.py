@@ -42,7 +42,7 @@ def test_unknown_load_draws_a_payload_the_controller_does_not_know() -> None:
         assert core.loop.body.mass == nominal.mass  # the controller plans with the nominal
         np.testing.assert_array_equal(core.loop.body.com_local, nominal.com)
         assert abs(true.mass - nominal.mass) <= 0.2 * nominal.mass + 1e-12
-        assert np.all(np.abs(np.asarray(true.com) - nominal.com) <= 0.015 + 1e-12)
+        assert np.all(np.abs(np.asarray(true.com) - nominal.com) <= 0.0125 + 1e-12)
     assert len({row[0] for row in drawn}) == 6 and np.ptp(np.array(drawn)[:, 1:]) > 0.005
 
 

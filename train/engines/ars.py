@@ -223,14 +223,7 @@ class SearchState:
 
     def save(self, path: str | Path) -> None:
         """A checkpoint: the keys of ``model.npz`` and ``iteration``."""
-        with open(path, "wb") as fh:
-            np.savez(
-                fh,
-                weights=self.weights,
-                num_timesteps=np.int64(self.num_timesteps),
-                iteration=np.int64(self.iteration),
-                harmonics=np.int64(self.harmonics),
-            )
+        self.model().save(path, iteration=self.iteration)
 
     @classmethod
     def load(cls, path: Path) -> SearchState:

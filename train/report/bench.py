@@ -132,7 +132,7 @@ def _span(seeds: Sequence[int]) -> str:
 
 
 def env_seeds(cfg: TrainConfig) -> range:
-    """The seeds a run's training envs start from: ``seed .. seed + n_envs - 1`` (the vector
+    """The seeds a run's training envs start from: ``seed`` to ``seed + n_envs - 1`` (the vector
     env seeds env i with ``seed + i``; ARS draws its episodes' seeds at or above
     :data:`TRAINING_SEED_BASE` from ``seed`` instead)."""
     return range(cfg.seed, cfg.seed + (1 if cfg.algo == "ars" else cfg.n_envs))

@@ -315,17 +315,31 @@ class PaperSeries:
         fig.suptitle(text if note is None else f"{text}\n{note}", fontsize=11)
 
 
-def _payload_position(s: PaperSeries, path: Path) -> None:
-    """Fig. 3d / 6b: payload position, reference dashed vs actual."""
+def _reference_vs_actual(
+    s: PaperSeries,
+    path: Path,
+    series: tuple[np.ndarray, np.ndarray],
+    axes_of: tuple[Sequence[str], str],
+    names: tuple[str, str],
+) -> None:
+    """Three stacked axes (``axes_of``: their DoF names and unit), the reference dashed
+    and the actual solid, the free DoFs marked; ``names``: the figure's key and title."""
+    (reference, actual), (dofs, unit) = series, axes_of
     with _figure(path, 3, (8.0, 7.0), layout="constrained") as (fig, axes):
         for k, ax in enumerate(axes):
-            ax.plot(s.t, s.p_ref[:, k], "k--", lw=1.2, label="reference")
-            ax.plot(s.t, s.p[:, k], color="tab:blue", lw=1.3, label="actual")
-            ax.set_ylabel(f"{_POS_NAMES[k]} [m]")
-            _mark_free(ax, _POS_NAMES[k], s.dofs)
+            ax.plot(s.t, reference[:, k], "k--", lw=1.2, label="reference")
+            ax.plot(s.t, actual[:, k], color="tab:blue", lw=1.3, label="actual")
+            ax.set_ylabel(f"{dofs[k]} [{unit}]")
+            _mark_free(ax, dofs[k], s.dofs)
         axes[0].legend(loc="upper left", fontsize=8)
         _finish_time_axes(axes, s.t)
-        s.suptitle(fig, "payload_position", "payload position, reference vs actual")
+        s.suptitle(fig, *names)
+
+
+def _payload_position(s: PaperSeries, path: Path) -> None:
+    """Fig. 3d / 6b: payload position, reference dashed vs actual."""
+    names = ("payload_position", "payload position, reference vs actual")
+    _reference_vs_actual(s, path, (s.p_ref, s.p), (_POS_NAMES, "m"), names)
 
 
 def _payload_orientation(s: PaperSeries, path: Path) -> None:
@@ -334,15 +348,9 @@ def _payload_orientation(s: PaperSeries, path: Path) -> None:
     rpy = quat_to_rpy(s.q)
     rpy_ref = np.unwrap(quat_to_rpy(s.q_ref), axis=0)
     rpy_act = rpy_ref + _wrap(rpy - rpy_ref)
-    with _figure(path, 3, (8.0, 7.0), layout="constrained") as (fig, axes):
-        for k, ax in enumerate(axes):
-            ax.plot(s.t, np.degrees(rpy_ref[:, k]), "k--", lw=1.2, label="reference")
-            ax.plot(s.t, np.degrees(rpy_act[:, k]), color="tab:blue", lw=1.3, label="actual")
-            ax.set_ylabel(f"{_RPY_NAMES[k]} [deg]")
-            _mark_free(ax, _RPY_NAMES[k], s.dofs)
-        axes[0].legend(loc="upper left", fontsize=8)
-        _finish_time_axes(axes, s.t)
-        s.suptitle(fig, "payload_orientation", "payload roll-pitch-yaw, reference vs actual")
+    names = ("payload_orientation", "payload roll-pitch-yaw, reference vs actual")
+    degrees = (np.degrees(rpy_ref), np.degrees(rpy_act))
+    _reference_vs_actual(s, path, degrees, (_RPY_NAMES, "deg"), names)
 
 
 def _tracking_error(s: PaperSeries, path: Path) -> None:

@@ -8,11 +8,12 @@ is what a real team measures: each drone its own cable's direction and commanded
 measured tension, the payload's pose, error and twist, and its neighbours' positions (what
 they would broadcast); never the true parameters.
 
-An offset centre of mass unbalances the tensions and, within a second or two of motion,
-makes the tension distribution infeasible for the resting team (eq. 29): a team that leans
-its formation towards the heavy side, judging it from its tensions and the payload's tilt,
-keeps its load (``docs/learning.md``, robust transport: the shape oracle's figures and why
-the ranges are what they are).
+An offset centre of mass tilts the payload before the controller's feedback catches it
+and, within a second or two of motion, makes the tension distribution infeasible for the
+resting team (eq. 29). A shape chosen before that transient keeps the load (the shape
+oracle keeps every study episode whole); one chosen after it, from the tensions and the
+tilt, has so far not (``docs/learning.md``, robust transport: the figures and why the
+ranges are what they are).
 """
 
 from __future__ import annotations
@@ -32,5 +33,5 @@ class UnknownLoadScene(BalanceScene):
         "payload; the agents observe only what a real team measures."
     )
     measured_randomize = MappingProxyType(
-        {"payload_mass": 0.2, "payload_com": 0.015, "payload_inertia": 0.3}
+        {"payload_mass": 0.2, "payload_com": 0.0125, "payload_inertia": 0.3}
     )
