@@ -3,9 +3,11 @@
 It is an upper reference that shows what internal motions can do on a task, not a
 competitor: at :meth:`ShapeOracle.reset` it plays the whole episode ahead on copies of the
 env (:func:`play_ahead`: a :func:`copy.deepcopy` of the core just reset steps bit for bit
-as the original does), once per candidate shape, and keeps the shape whose episode runs
-whole with the highest reward (the longest-lived when none runs whole). It therefore
-knows everything the env will do: the true payload, the fault, the gusts to come.
+as the original does on the compiled backend; on the numpy reference, whose copies
+rebuild OSQP's workspaces, to about 1e-12 N), once per candidate shape, and keeps the
+shape whose episode runs whole with the highest reward (the longest-lived when none runs
+whole). It therefore knows everything the env will do: the true payload, the fault, the
+gusts to come.
 
 A shape holds every cable, from the moment the task's disturbance starts
 (:meth:`rcdpr_env.envs.scenes.Scene.onset`: a drone fault's time, else the start), at a

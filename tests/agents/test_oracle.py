@@ -48,7 +48,10 @@ def test_playing_ahead_foretells_the_env_and_leaves_it_alone() -> None:
         if out.terminated:
             assert k + 1 == steps and not whole
             break
-    assert total == reward  # bit for bit: the copy is the env
+    if core.system.backend == "numba":
+        assert total == reward  # bit for bit: the copy is the env
+    else:  # a copy rebuilds OSQP's workspaces (OsqpTensionSolver.__setstate__): 1e-12 N
+        assert total == pytest.approx(reward, rel=1e-9, abs=0.0)
 
 
 @pytest.mark.slow
