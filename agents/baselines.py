@@ -31,6 +31,7 @@ from rcdpr_agents.greedy import GreedyTension
 from rcdpr_agents.open_loop import OpenLoop, Schedule, schedule_path
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.observations import observation_slices
 from rcdpr_env.envs.scenes import formation_radius, task_names, task_spec
 from rcdpr_env.envs.tasks import TaskConfig
 from rcdpr_env.sim.references import quintic_smoothstep
@@ -134,6 +135,9 @@ _MIN_ANGLE = np.radians(10.0)
 """Smallest cable angle from the vertical that a planned shrink goes to (rad)."""
 
 _SEPARATION_MARGIN = 0.03
+
+_FAULT_SEVERITY = observation_slices()["goal"].start + 2
+"""Where the health monitor's broadcast lies in an observation row (``drone_fault``)."""
 """m above the env's safe drone distance that a planned shrink keeps."""
 
 
@@ -172,6 +176,11 @@ class ShrinkBloom(_LeadMixin):
     the scene's window and the payload reference (:meth:`window_schedule`): a shrink
     that ends just before the resting team would touch a wall, and a bloom of the same
     amount once the resting team would be clear of the window again (``gap``).
+
+    With ``fault_bloom`` set (an amount ``s = ∫α dt``), the team blooms by ``s`` at
+    ``max_alpha`` from the first step at which the health monitor's broadcast (the
+    observed goal's third entry, ``drone_fault``) reports a fault: a decentralised law,
+    since every drone observes the broadcast.
     """
 
     def __init__(
@@ -185,7 +194,12 @@ class ShrinkBloom(_LeadMixin):
         window_alpha: float | None = None,
         window_margin: float = 0.06,
         window_pad: float = 0.25,
+        fault_bloom: float | None = None,
     ) -> None:
+        if fault_bloom is not None and not fault_bloom > 0:
+            raise ValueError(f"need fault_bloom > 0, got {fault_bloom}")
+        self.fault_bloom = None if fault_bloom is None else float(fault_bloom)
+        self._fault_window: tuple[float, float, float] | None = None
         self.schedule = [(float(a), float(b), float(c)) for a, b, c in schedule]
         if window_alpha is not None and not 0 < window_alpha <= max_alpha:
             raise ValueError(f"need 0 < window_alpha <= max_alpha, got {window_alpha}")
@@ -217,6 +231,7 @@ class ShrinkBloom(_LeadMixin):
         self._frame = self.frame or core.task.action_frame
         if self.window_alpha is not None:
             self.schedule = self.window_schedule(core)
+        self._fault_window = None
 
     def window_schedule(self, core: TransportCore) -> list[tuple[float, float, float]]:
         """Shrink and bloom windows ``(t_start, t_end, α)`` for the episode just reset.
@@ -300,7 +315,9 @@ class ShrinkBloom(_LeadMixin):
             a = self.radius_gain * (r - core.scene.target_radius(core.loop.sim.time))
             return float(np.clip(a, -self.max_alpha, self.max_alpha))
         value = 0.0
-        for start, end, amp in self.schedule:
+        fault = [] if self._fault_window is None else [self._fault_window]
+        windows = [*self.schedule, *fault]
+        for start, end, amp in windows:
             if self.ramp == 0.0:
                 value += amp if start <= t < end else 0.0
                 continue
@@ -323,6 +340,10 @@ class ShrinkBloom(_LeadMixin):
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
         """Project α (n × e3) on the action basis (payload rotation read ``lead`` ahead)."""
         t = core.loop.sim.time
+        broadcast = self.fault_bloom is not None and observations[0, _FAULT_SEVERITY] > 0
+        if broadcast and self._fault_window is None:
+            duration = self.fault_bloom / self.max_alpha + self.ramp
+            self._fault_window = (t, t + max(duration, 2 * self.ramp), -self.max_alpha)
         return rates_to_actions(core, self.omega(core, t + self._lead), self._lead)
 
 

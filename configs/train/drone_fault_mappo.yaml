@@ -1,6 +1,7 @@
 # drone_fault with MAPPO-style PPO, warm-started from the shipped balance_mappo policy (the
 # same observations and action interface): it flies balance's trajectories already and
-# must learn to re-shape the team when a drone weakens (its own bounds tell it).
+# must learn to re-shape the team when a drone weakens (its own bounds, and the health
+# monitor's broadcast of the fault's severity in the goal's third entry, tell it).
 # Run: rcdpr-train --config drone_fault_mappo --run-dir runs/drone_fault_mappo
 train:
   task: drone_fault
@@ -9,7 +10,7 @@ train:
   env:
     action_mode: offset
   init_from: policies/balance_mappo
-  total_timesteps: 4800000            # drone steps (8 per env step): 600k env steps
+  total_timesteps: 2400000            # drone steps (8 per env step): 300k env steps
   n_envs: 4
   vec_env: batched
   seed: 0

@@ -79,6 +79,15 @@ def observation_size(neighbours: int) -> int:
     return BASE_SIZE + 3 * neighbours
 
 
+def observation_slices(neighbours: int = 0) -> dict[str, slice]:
+    """Name -> where that part lies in one agent's observation row."""
+    slices, start = {}, 0
+    for name, size in observation_structure(neighbours).items():
+        slices[name] = slice(start, start + size)
+        start += size
+    return slices
+
+
 def observation_structure(neighbours: int) -> dict[str, int]:
     """Name -> size of each part of one agent's observation, in order (Gymnasium v5's
     ``observation_structure``); the sizes add up to :func:`observation_size`."""

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.observations import observation_slices
 from rcdpr_env.validation import ConfigError
 
 ROBUST = ("unknown_load", "drone_fault", "gusts")
@@ -103,6 +104,24 @@ def test_drone_fault_lowers_one_bound_and_thrust_at_the_fault_time() -> None:
     np.testing.assert_array_equal(core.loop.tension_bounds[1], np.full(8, t_max))
     thrust = core.model.actuator_ctrlrange[core.loop.sim.index.thrust_actuators, 1]
     assert np.all(thrust == max_thrust)
+
+
+def test_drone_fault_broadcasts_its_severity_to_every_drone_from_the_fault_on() -> None:
+    core = TransportCore("drone_fault")
+    core.reset(np.random.default_rng(5))
+    scene = core.scene
+    goal = observation_slices()["goal"]
+    seen_before = seen_after = False
+    while core.loop.sim.time < scene.fault_time + 0.2:
+        obs = core.step(np.zeros((8, 2))).observations
+        severity = obs[:, goal][:, 2]
+        if core.loop.sim.time < scene.fault_time:
+            np.testing.assert_array_equal(severity, 0.0)
+            seen_before = True
+        elif core.loop.sim.time > scene.fault_time + 0.1:
+            np.testing.assert_array_equal(severity, np.float32(1.0 - scene.share))
+            seen_after = True
+    assert seen_before and seen_after
 
 
 def test_gusts_are_a_steady_wind_and_one_minus_cosine_pulses() -> None:

@@ -8,8 +8,10 @@
 its cable's upper bound is now ``share · t_max``. The team's geometry is the healthy one:
 with the bound lowered, the distribution of the resting team is often infeasible, and
 the internal motions must re-shape the team so that the others take the load. Each drone
-observes its own bounds (its margins in the observation); the others see the fault only
-through the tensions and the payload.
+observes its own bounds (its margins in the observation), and the health monitor
+broadcasts the fault's severity to the whole team: the goal's third entry, ``0`` while
+every drone is whole and ``1 − share`` from the fault on (which drone failed is not
+broadcast). The goal's other entries are ``balance``'s.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from rcdpr_env.sim.references import ReferenceSource
 from rcdpr_env.validation import ConfigError, check_keys
 
 KEYS = ("fault_time", "share")
+FAULT_BLOOM = 0.3
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,14 @@ class DroneFaultScene(BalanceScene):
         "distribution is told its cable's lowered upper bound: the team must re-shape so "
         "that the others take the load."
     )
+    baseline_options = MappingProxyType(
+        {
+            # Eq. (30) closed on the health monitor: bloom by s = ∫α dt at 0.4 rad/s once
+            # the fault is broadcast (s chosen on study seeds 31000-31011, docs/learning.md).
+            "shrink-bloom": {"fault_bloom": FAULT_BLOOM},
+            "radius-feedback": {},  # balance's goal in the first two entries
+        }
+    )
     measured_disturbance = MappingProxyType({"fault_time": (2.0, 8.0), "share": (0.02, 0.1)})
 
     def parse_disturbance(self, spec: Mapping[str, Any]) -> None:
@@ -77,6 +88,13 @@ class DroneFaultScene(BalanceScene):
     def onset(self) -> float:
         """The fault time."""
         return self.fault_time
+
+    def goal_vector(self, t: float, payload_pos: Array, drone_pos: Array) -> Array:
+        """``(target radius, radius − target, severity)``: the severity ``1 − share`` the
+        health monitor broadcasts from the fault time on, ``0`` before it."""
+        goal = super().goal_vector(t, payload_pos, drone_pos)
+        goal[2] = 1.0 - self.share if t >= self.fault_time else 0.0
+        return goal
 
     def thrust_shares(self, t: float, num_drones: int) -> Array | None:
         """All whole before the fault time, then the faulty drone at its share."""
