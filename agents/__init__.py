@@ -26,12 +26,13 @@ from rcdpr_agents.baselines import (
     make_baseline,
     rates_to_actions,
 )
-from rcdpr_agents.feedback import RadiusFeedback, TensionFeedback
+from rcdpr_agents.feedback import FaultBloom, RadiusFeedback, TensionFeedback
 from rcdpr_agents.greedy import GreedyTension
 
 __all__ = [
     "BASELINES",
     "EpisodeStats",
+    "FaultBloom",
     "FixedFrame",
     "GreedyTension",
     "Policy",

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_env import MAX_EPISODE_STEPS
-from rcdpr_env.core.geometry import Array
+from rcdpr_env.core.geometry import Array, cross, tangent_basis
 from rcdpr_env.envs.core import StepOutcome, TransportCore
 from rcdpr_env.envs.spaces import ACTION_DIM
 from rcdpr_env.envs.terminations import termination_reason
@@ -49,6 +49,27 @@ class Policy(Protocol):
 
 
 # ---------------------------------------------------------------------- API conversions
+def offset_as_rate_actions(
+    core: TransportCore, offset: NDArray[np.floating], who: str
+) -> NDArray[np.float64]:
+    """Actions of ``core``'s interface that steer the cables to the offset-mode targets
+    ``offset`` ``(m, 2)``: the offsets themselves in the offset mode, in the rate mode the
+    rates of the offset mode's proportional law (commanded as every baseline is). ``who``
+    names the policy in the error for another mode."""
+    interface, task = core.actions, core.task
+    offset = np.clip(np.asarray(offset, dtype=float), -1.0, 1.0)
+    if task.action_mode == "offset":
+        return offset
+    if task.action_mode != "rate":
+        raise ValueError(f"{who} acts in the rate or offset mode, not {task.action_mode!r}")
+    n = core.frame_directions()
+    omega = interface.offset_rates(n, offset)  # the target rate, in the action frame
+    u, v = tangent_basis(n)
+    n_dot = cross(omega, n)  # rate mode: omega = max_rate · n × (a0 u + a1 v)
+    rates = np.stack([np.sum(n_dot * u, axis=1), np.sum(n_dot * v, axis=1)], axis=1)
+    return np.clip(rates / task.max_rate, -1.0, 1.0)
+
+
 def gym_action(actions: NDArray[np.floating]) -> NDArray[np.float32]:
     """Flat Gymnasium action ``(2m,)``: agent i's pair at entries ``2i, 2i + 1``."""
     return np.asarray(actions, dtype=np.float32).reshape(-1)

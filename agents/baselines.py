@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_agents.base import Policy
-from rcdpr_agents.feedback import RadiusFeedback, TensionFeedback
+from rcdpr_agents.feedback import FaultBloom, RadiusFeedback, TensionFeedback
 from rcdpr_agents.greedy import GreedyTension
 from rcdpr_agents.open_loop import OpenLoop, Schedule, schedule_path
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
@@ -354,16 +354,17 @@ BASELINES = (
     "greedy",
     "tension-feedback",
     "radius-feedback",
+    "fault-bloom",
     "open-loop",
 )
 
-TASK_SPECIFIC = ("shrink-bloom", "radius-feedback")
+TASK_SPECIFIC = ("shrink-bloom", "radius-feedback", "fault-bloom")
 """Baselines that run only on the tasks whose scene gives their settings
 (:attr:`rcdpr_env.envs.scenes.Scene.baseline_options`); ``open-loop`` runs on the tasks
 with a searched schedule (:func:`rcdpr_agents.open_loop.schedule_path`); the others run on
 every task."""
 
-_CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback")
+_CONFIGURABLE = ("shrink-bloom", "tension-feedback", "radius-feedback", "fault-bloom")
 """Baselines whose class takes keyword options (:func:`make_baseline`)."""
 
 
@@ -394,6 +395,7 @@ def make_baseline(name: str, task: str | TaskConfig, **options: Any) -> Policy:
         "greedy": GreedyTension,
         "tension-feedback": TensionFeedback,
         "radius-feedback": RadiusFeedback,
+        "fault-bloom": FaultBloom,
         "open-loop": lambda: OpenLoop(Schedule.load(task_name)),
     }
     if name not in factories:

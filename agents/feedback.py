@@ -21,6 +21,16 @@ the radius. All drones command the same rate, so the team stays symmetric as it 
 radius, and the drones' lags behind their anchors cancel in the net force on the payload
 (``docs/learning.md``). It needs a goal whose entries are (target radius, radius −
 target): it runs on the tasks whose scene lists it in its ``baseline_options``.
+
+**Fault bloom** (``drone_fault``). Every drone moves its cable's target polar angle away
+from the action frame's z axis in proportion to the fault severity the health monitor
+broadcasts (goal entry 2, observation entry 24: ``0`` while the team is whole)::
+
+    offset target_i = (0, gain · severity)   (rad; offset interface: a_i1 = that / max_offset)
+
+so the team blooms as soon as a drone weakens and the others take its load. It acts in
+the offset interface (where it is a residual policy's law) and, as a baseline, through
+the rate interface, steering to the same targets by the offset mode's law.
 """
 
 from __future__ import annotations
@@ -28,7 +38,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from rcdpr_agents.base import offset_as_rate_actions
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.observations import observation_slices
 
 TENSION_ENTRY = 18
 """Observation entry of the drone's commanded tension ``(t − t_m)/h``."""
@@ -45,6 +57,16 @@ DEFAULT_RADIUS_GAIN = 2.0
 early; never the evaluation seeds)."""
 
 
+FAULT_SEVERITY_ENTRY = observation_slices()["goal"].start + 2
+"""Observation entry of the fault severity the health monitor broadcasts (``drone_fault``)."""
+
+DEFAULT_FAULT_BLOOM = 0.2
+"""rad of polar angle per unit severity: of blooms of 0.1, 0.15, 0.2 and 0.25 rad held
+from the fault on, 0.2 kept the most study episodes whole (12 of 12, seeds 31000–31011
+of ``drone_fault``; this law at gains 0.2 and 0.25: 12 and 11; never the evaluation
+seeds)."""
+
+
 class EntryFeedback:
     """``a_i = (0, −gain · scale · o_i[entry])``, clipped to [−1, 1]: an elevation (polar)
     rate against one entry of each drone's own observation, no azimuth rate. A base for
@@ -53,6 +75,9 @@ class EntryFeedback:
 
     entry: int
     default_gain: float
+    action_modes: tuple[str, ...] = ("rate", "polar_rate")
+    """The interfaces whose action ``(0, a_1)`` the law gives directly (a residual
+    policy's ``action_mode``)."""
 
     def __init__(self, gain: float | None = None) -> None:
         gain = self.default_gain if gain is None else gain
@@ -92,3 +117,19 @@ class RadiusFeedback(EntryFeedback):
     def scale(self, core: TransportCore) -> float:
         """1 / max_rate: the gain is in rad/s of polar angle per metre of radius error."""
         return 1.0 / core.task.max_rate
+
+
+class FaultBloom(EntryFeedback):
+    """Offset targets ``(0, gain · severity)`` rad for every drone (module docstring)."""
+
+    entry = FAULT_SEVERITY_ENTRY
+    default_gain = DEFAULT_FAULT_BLOOM
+    action_modes = ("offset",)
+
+    def scale(self, core: TransportCore) -> float:
+        """−1 / max_offset: a positive gain blooms (a positive polar offset)."""
+        return -1.0 / core.task.max_offset
+
+    def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
+        """The offset targets, as the offset interface's actions or the rate interface's."""
+        return offset_as_rate_actions(core, super().act(observations, core), "fault-bloom")

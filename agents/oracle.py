@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rcdpr_agents.base import offset_as_rate_actions
 from rcdpr_env import MAX_EPISODE_STEPS
-from rcdpr_env.core.geometry import cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
 
 __all__ = ["DEFAULT_SHAPES", "ORACLE", "Shape", "ShapeOracle"]
@@ -74,23 +74,10 @@ class _HoldShape:
 
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
         """The action that steers the cables to the shape (module docstring)."""
-        interface, task = core.actions, core.task
         offset = np.zeros((core.num_agents, 2))
         if core.loop.sim.time >= self.start:
-            offset[:, 1] = self.shape.offsets(interface.rest_azimuth) / task.max_offset
-        offset = np.clip(offset, -1.0, 1.0)
-        if task.action_mode == "offset":
-            return offset
-        if task.action_mode != "rate":
-            raise ValueError(
-                f"the shape oracle acts in the rate or offset mode, not {task.action_mode!r}"
-            )
-        n = core.frame_directions()
-        omega = interface.offset_rates(n, offset)  # the target rate, in the action frame
-        u, v = tangent_basis(n)
-        n_dot = cross(omega, n)  # rate mode: omega = max_rate · n × (a0 u + a1 v)
-        rates = np.stack([np.sum(n_dot * u, axis=1), np.sum(n_dot * v, axis=1)], axis=1)
-        return np.clip(rates / task.max_rate, -1.0, 1.0)
+            offset[:, 1] = self.shape.offsets(core.actions.rest_azimuth) / core.task.max_offset
+        return offset_as_rate_actions(core, offset, "the shape oracle")
 
 
 class ShapeOracle:

@@ -26,13 +26,12 @@ from numpy.typing import NDArray
 from rcdpr_agents.base import Policy
 from rcdpr_agents.baselines import make_baseline
 
-RESIDUAL_LAWS = ("tension-feedback", "radius-feedback")
+RESIDUAL_LAWS = ("tension-feedback", "radius-feedback", "fault-bloom")
 """The baselines a residual policy can be built on: the decentralised feedback laws of
-:mod:`rcdpr_agents.feedback`, each drone's action a function of its own observation."""
-
-RESIDUAL_ACTION_MODES = ("rate", "polar_rate")
-"""The ``action_mode`` values the laws act in: their action ``(0, a_1)`` is a polar rate
-in both (``a_0 = 0``: no azimuth rate, or the rest azimuth in ``polar_rate``)."""
+:mod:`rcdpr_agents.feedback`, each drone's action a function of its own observation.
+Each acts in the ``action_mode`` values of its ``action_modes``: tension and radius
+feedback command a polar rate ``(0, a_1)`` (``rate``, ``polar_rate``: no azimuth rate, or
+the rest azimuth), fault bloom a polar offset (``offset``)."""
 
 
 def residual_actions(

@@ -377,7 +377,7 @@ class TrainConfig:
         runs, in the rate interface the laws act in, stepped in this process (``vec_env:
         batched``, where the wrapper reads each env's task), with no cloning warm start;
         or (``algo: ars``) a run folder trained on the task, in its training env."""
-        from rcdpr_agents.residual import RESIDUAL_ACTION_MODES, is_trained_base, residual_law
+        from rcdpr_agents.residual import is_trained_base, residual_law
 
         if self.residual is None:
             return
@@ -397,11 +397,11 @@ class TrainConfig:
                 )
             return
         mode = self.env.get("action_mode", "rate")
-        if mode not in RESIDUAL_ACTION_MODES:
+        modes = getattr(base, "action_modes", ())
+        if mode not in modes:
             raise ConfigError(
                 "train.residual",
-                f"the feedback laws command polar rates: needs env.action_mode in "
-                f"{RESIDUAL_ACTION_MODES}, got {mode!r}",
+                f"{self.residual} acts in env.action_mode {modes}, got {mode!r}",
             )
         if self.vec_env != "batched" and self.algo != "ars":  # ars runs whole episodes
             raise ConfigError("train.residual", "needs vec_env: batched")

@@ -187,12 +187,17 @@ def test_radius_feedback_reads_the_present_target_not_the_lead_ahead_one() -> No
 
 def test_make_baseline_names() -> None:
     """Every listed name builds a Policy on the tasks it runs on (radius-feedback: not on
-    gap, whose goal has no radius) and is refused by name elsewhere; unknown names fail
-    with the list."""
-    for task in ("balance", "formation", "gap"):
+    gap, whose goal has no radius; fault-bloom only on drone_fault, the one task with a
+    health broadcast) and is refused by name elsewhere; unknown names fail with the list."""
+    for task in ("balance", "formation", "gap", "drone_fault"):
         for name in baselines_for(task):
             assert isinstance(make_baseline(name, task), Policy)
-    assert baselines_for("gap") == tuple(b for b in BASELINES if b != "radius-feedback")
+    assert baselines_for("gap") == tuple(
+        b for b in BASELINES if b not in ("radius-feedback", "fault-bloom")
+    )
+    assert "fault-bloom" in baselines_for("drone_fault")
+    with pytest.raises(ValueError, match=r"fault-bloom.*'balance'"):
+        make_baseline("fault-bloom", "balance")
     with pytest.raises(ValueError, match=r"radius-feedback.*'gap'"):
         make_baseline("radius-feedback", "gap")
     assert isinstance(make_baseline("greedy", "balance"), GreedyTension)

@@ -46,7 +46,7 @@ def test_only_the_decentralised_laws_and_only_where_the_task_runs_them() -> None
             residual_law(name, "formation")
     with pytest.raises(ValueError, match="gap"):
         residual_law("radius-feedback", "gap")
-    assert set(RESIDUAL_LAWS) == {"tension-feedback", "radius-feedback"}
+    assert set(RESIDUAL_LAWS) == {"tension-feedback", "radius-feedback", "fault-bloom"}
 
 
 def test_a_learned_policy_acts_as_law_plus_correction() -> None:
@@ -112,7 +112,7 @@ def test_training_envs_step_the_law_under_a_zero_correction() -> None:
     [
         (["residual=shrink-bloom"], "decentralised laws"),
         (["task=gap", "eval_baselines=[]"], "radius-feedback"),
-        (["env.action_mode=offset"], "action_mode in"),
+        (["env.action_mode=offset"], "acts in env.action_mode"),
         (["vec_env=subproc"], "vec_env: batched"),
         (["pretrain={baseline: radius-feedback}", "algo=ppo"], "one warm start"),
         (

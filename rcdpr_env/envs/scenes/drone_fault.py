@@ -69,6 +69,7 @@ class DroneFaultScene(BalanceScene):
             # the fault is broadcast (s chosen on study seeds 31000-31011, docs/learning.md).
             "shrink-bloom": {"fault_bloom": FAULT_BLOOM},
             "radius-feedback": {},  # balance's goal in the first two entries
+            "fault-bloom": {},  # the broadcast severity, the goal's third entry
         }
     )
     measured_disturbance = MappingProxyType({"fault_time": (2.0, 8.0), "share": (0.02, 0.1)})
