@@ -3,6 +3,7 @@
 # must learn to re-shape the team when a drone weakens (its own bounds, and the health
 # monitor's broadcast of the fault's severity in the goal's third entry, tell it).
 # Run: rcdpr-train --config drone_fault_mappo --run-dir runs/drone_fault_mappo
+# Not shipped: it does not learn to use the broadcast (docs/learning.md, robust transport).
 train:
   task: drone_fault
   mode: shared

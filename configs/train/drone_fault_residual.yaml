@@ -4,6 +4,7 @@
 # which starts at exactly zero (rcdpr_agents.residual). Decentralised at deployment: the
 # law and the policy read the drone's own observation.
 # Run: rcdpr-train --config drone_fault_residual --run-dir runs/drone_fault_residual
+# Not shipped: it does not beat the law (docs/learning.md, robust transport).
 train:
   task: drone_fault
   mode: shared
@@ -22,13 +23,14 @@ train:
   eval_episodes: 4
   eval_seed: 10000                    # tuning seeds; the evaluation seeds are 6000 on
   eval_baselines: [fixed-frame, fault-bloom]
-  ppo:
-    learning_rate: 3.0e-4
-    n_steps: 128
-    batch_size: 1024
+  lr_schedule: linear
+  ppo:                                # at 3e-4, 128, 1024 and log-std -1.6 it did worse
+    learning_rate: 1.0e-4
+    n_steps: 256
+    batch_size: 2048
     n_epochs: 5
     gamma: 0.99
     gae_lambda: 0.95
     clip_range: 0.2
     ent_coef: 0.0
-    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.6}
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -2.3}

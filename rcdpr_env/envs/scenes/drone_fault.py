@@ -59,9 +59,9 @@ class DroneFaultScene(BalanceScene):
     task = "drone_fault"
     summary = (
         "Follow a random 6-DoF trajectory (larger and faster than ``balance``'s); at a "
-        "random time one random drone loses part of its thrust, and the tension "
-        "distribution is told its cable's lowered upper bound: the team must re-shape so "
-        "that the others take the load."
+        "random time one random drone loses part of its thrust; the tension "
+        "distribution is told its cable's lowered upper bound and the team the fault's "
+        "severity: the team must re-shape so that the others take the load."
     )
     baseline_options = MappingProxyType(
         {
