@@ -26,12 +26,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rcdpr_agents.base import Policy
-from rcdpr_agents.feedback import FaultBloom, RadiusFeedback, TensionFeedback
+from rcdpr_agents.feedback import (
+    FAULT_SEVERITY_ENTRY,
+    FaultBloom,
+    RadiusFeedback,
+    TensionFeedback,
+)
 from rcdpr_agents.greedy import GreedyTension
 from rcdpr_agents.open_loop import OpenLoop, Schedule, schedule_path
 from rcdpr_env.core.geometry import E3, Array, cross, tangent_basis
 from rcdpr_env.envs.core import TransportCore
-from rcdpr_env.envs.observations import observation_slices
 from rcdpr_env.envs.scenes import formation_radius, task_names, task_spec
 from rcdpr_env.envs.tasks import TaskConfig
 from rcdpr_env.sim.references import quintic_smoothstep
@@ -135,9 +139,6 @@ _MIN_ANGLE = np.radians(10.0)
 """Smallest cable angle from the vertical that a planned shrink goes to (rad)."""
 
 _SEPARATION_MARGIN = 0.03
-
-_FAULT_SEVERITY = observation_slices()["goal"].start + 2
-"""Where the health monitor's broadcast lies in an observation row (``drone_fault``)."""
 """m above the env's safe drone distance that a planned shrink keeps."""
 
 
@@ -340,7 +341,7 @@ class ShrinkBloom(_LeadMixin):
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
         """Project α (n × e3) on the action basis (payload rotation read ``lead`` ahead)."""
         t = core.loop.sim.time
-        broadcast = self.fault_bloom is not None and observations[0, _FAULT_SEVERITY] > 0
+        broadcast = self.fault_bloom is not None and observations[0, FAULT_SEVERITY_ENTRY] > 0
         if broadcast and self._fault_window is None:
             duration = self.fault_bloom / self.max_alpha + self.ramp
             self._fault_window = (t, t + max(duration, 2 * self.ramp), -self.max_alpha)

@@ -374,8 +374,9 @@ class TrainConfig:
 
     def _check_residual(self) -> None:
         """``residual``: a law of :data:`~rcdpr_agents.residual.RESIDUAL_LAWS` the task
-        runs, in the rate interface the laws act in, stepped in this process (``vec_env:
-        batched``, where the wrapper reads each env's task), with no cloning warm start;
+        runs, in an interface the law acts in (its ``action_modes``), stepped in this
+        process (``vec_env: batched``, where the wrapper reads each env's task), with no
+        cloning warm start;
         or (``algo: ars``) a run folder trained on the task, in its training env."""
         from rcdpr_agents.residual import is_trained_base, residual_law
 

@@ -30,7 +30,10 @@ from rcdpr_env.sim.references import ReferenceSource
 from rcdpr_env.validation import ConfigError, check_keys
 
 KEYS = ("fault_time", "share")
+
 FAULT_BLOOM = 0.3
+"""``shrink-bloom``'s bloom ``s = ∫α dt`` once the fault is broadcast: of 0.2, 0.3, 0.35,
+0.4 and 0.5 it kept the most study episodes whole (11 of 12, seeds 31000–31011)."""
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,7 @@ class DroneFaultScene(BalanceScene):
     baseline_options = MappingProxyType(
         {
             # Eq. (30) closed on the health monitor: bloom by s = ∫α dt at 0.4 rad/s once
-            # the fault is broadcast (s chosen on study seeds 31000-31011, docs/learning.md).
+            # the fault is broadcast.
             "shrink-bloom": {"fault_bloom": FAULT_BLOOM},
             "radius-feedback": {},  # balance's goal in the first two entries
             "fault-bloom": {},  # the broadcast severity, the goal's third entry
