@@ -1,6 +1,7 @@
-# unknown_load with MAPPO-style PPO, warm-started from the shipped balance_mappo policy (the
-# same observations and action interface): it flies balance's trajectories already and
-# must learn to lean the formation towards a centre of mass it cannot see.
+# unknown_load with MAPPO-style PPO from scratch: the team must learn to shape itself for
+# a payload whose mass and centre of mass it cannot see, from its tensions and the
+# payload's motion. (Warm-started from balance_mappo, which keeps fewer episodes whole on
+# this task than eq. (29), it did worse: docs/learning.md, robust transport.)
 # Run: rcdpr-train --config unknown_load_mappo --run-dir runs/unknown_load_mappo
 train:
   task: unknown_load
@@ -8,8 +9,7 @@ train:
   algo: mappo
   env:
     action_mode: offset
-  init_from: policies/balance_mappo
-  total_timesteps: 3200000            # drone steps (8 per env step): 400k env steps
+  total_timesteps: 2400000            # drone steps (8 per env step): 300k env steps
   n_envs: 4
   vec_env: batched
   seed: 0
@@ -18,7 +18,7 @@ train:
   checkpoint_every: 400000
   eval_every: 400000
   eval_episodes: 4
-  eval_seed: 10000                    # tuning seeds; evaluation seeds are 1000 on
+  eval_seed: 10000                    # tuning seeds; the evaluation seeds are 6000 on
   eval_baselines: [fixed-frame, tension-feedback]
   ppo:
     learning_rate: 3.0e-4

@@ -434,6 +434,12 @@ def write_pages(docs: Path = DOCS) -> list[Path]:
 
 
 # ---------------------------------------------------------------------------- results
+ROBUST_SHIPPED: dict[str, tuple[str, ...]] = {
+    "unknown_load": ("policies/unknown_load_mappo",),
+}
+"""The shipped policies of the robust-transport tasks, evaluated beside their baselines."""
+
+
 def run_results(tasks: Sequence[str], robust: bool = False) -> None:
     """``rcdpr-eval`` of every baseline and the shipped policies of each task (with
     ``robust``, the shape oracle too, on the robust-transport seeds); ``results.json`` of
@@ -449,7 +455,8 @@ def run_results(tasks: Sequence[str], robust: bool = False) -> None:
     )
     folder.mkdir(parents=True, exist_ok=True)
     for task in tasks:
-        policies = [*baselines_for(task), *SHIPPED.get(task, ()), *([ORACLE] if robust else [])]
+        shipped = (ROBUST_SHIPPED if robust else SHIPPED).get(task, ())
+        policies = [*baselines_for(task), *shipped, *([ORACLE] if robust else [])]
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / task
             args = [f"--policy={p}" for p in policies]
@@ -550,11 +557,13 @@ def results_block(headline: bool) -> str:
 
 def robust_block() -> str:
     """Per robust-transport task with results: how many episodes each policy keeps whole,
-    its reward, cost and tracking, the privileged oracle's row marked, not ranked."""
+    its reward, cost and tracking, the shipped policy and the privileged oracle's row
+    marked (the oracle's not ranked)."""
     from rcdpr_agents.oracle import ORACLE
 
     parts = []
     for task in ROBUST_TASKS:
+        shipped = {Path(p).name for p in ROBUST_SHIPPED.get(task, ())}
         path = ROBUST_DIR / f"{task}.json"
         if not path.is_file():
             continue
@@ -567,7 +576,9 @@ def robust_block() -> str:
             )
             rows.append(
                 (
-                    f"*`{name}`* (privileged)" if name == ORACLE else f"`{name}`",
+                    f"*`{name}`* (privileged)"
+                    if name == ORACLE
+                    else f"`{name}`" + (" (shipped)" if name in shipped else ""),
                     f"{whole}/{stats['episodes']}",
                     _cell(stats, "episode_reward", 1.0, "{:.1f}", True),
                     _cell(stats, "tension_balance_cost", 1.0, "{:.3f}", True),

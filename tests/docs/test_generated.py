@@ -84,7 +84,8 @@ def test_every_task_with_shipped_results_has_them_for_every_baseline() -> None:
 @pytest.mark.parametrize("task", tool.ROBUST_TASKS)
 def test_each_robust_task_has_results_for_every_baseline_and_the_oracle(task: str) -> None:
     results = json.loads((DOCS / "results" / "robust" / f"{task}.json").read_text())
-    assert set(results["policies"]) == {*baselines_for(task), ORACLE}
+    shipped = {Path(p).name for p in tool.ROBUST_SHIPPED.get(task, ())}
+    assert set(results["policies"]) == {*baselines_for(task), ORACLE, *shipped}
     assert all(s["episodes"] == tool.ROBUST_EPISODES for s in results["policies"].values())
     assert f"--seed {tool.ROBUST_SEED}" in results["meta"]["command"]
     table = tool.robust_block()

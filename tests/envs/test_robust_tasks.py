@@ -43,15 +43,27 @@ def test_unknown_load_draws_a_payload_the_controller_does_not_know() -> None:
         assert core.loop.body.mass == nominal.mass  # the controller plans with the nominal
         np.testing.assert_array_equal(core.loop.body.com_local, nominal.com)
         assert abs(true.mass - nominal.mass) <= 0.2 * nominal.mass + 1e-12
-        assert np.all(np.abs(np.asarray(true.com) - nominal.com) <= 0.0125 + 1e-12)
-    assert len({row[0] for row in drawn}) == 6 and np.ptp(np.array(drawn)[:, 1:]) > 0.005
+        assert np.all(np.abs(np.asarray(true.com) - nominal.com) <= 0.065 + 1e-12)
+    assert len({row[0] for row in drawn}) == 6 and np.ptp(np.array(drawn)[:, 1:]) > 0.02
+
+
+def test_unknown_load_stiffens_only_its_own_payload_attitude_gains() -> None:
+    """The task's controller setting: rotation gains 256 and 32, the position gains and
+    every other task's gains the paper's 64 and 16."""
+    gains = TransportCore("unknown_load").system.gains
+    np.testing.assert_array_equal(gains.payload_kp, [64, 64, 64, 256, 256, 256])
+    np.testing.assert_array_equal(gains.payload_kd, [16, 16, 16, 32, 32, 32])
+    for task in ("balance", "drone_fault", "gusts"):
+        gains = TransportCore(task).system.gains
+        np.testing.assert_array_equal(gains.payload_kp, np.full(6, 64.0))
+        np.testing.assert_array_equal(gains.payload_kd, np.full(6, 16.0))
 
 
 def test_unknown_load_refuses_ranges_beyond_what_it_was_measured_on() -> None:
     with pytest.raises(ConfigError, match="measured up to there") as err:
-        TransportCore("unknown_load", randomize={"payload_com": 0.03})
+        TransportCore("unknown_load", randomize={"payload_com": 0.07})
     assert err.value.path == "task.randomize.payload_com"
-    TransportCore("balance", randomize={"payload_com": 0.03})  # balance has no such limit
+    TransportCore("balance", randomize={"payload_com": 0.07})  # balance has no such limit
 
 
 @pytest.mark.parametrize(

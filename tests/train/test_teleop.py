@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rcdpr_agents.baselines import BASELINES
 from rcdpr_train.apps.teleop import (
     KEY_BACKSPACE,
     KEY_DOWN,
@@ -19,6 +20,7 @@ from rcdpr_train.apps.teleop import (
     KEY_PAGE_UP,
     KEY_RIGHT,
     KEY_SPACE,
+    POLICIES,
     KeyboardPilot,
     TeleopSession,
     TeleopSettings,
@@ -43,8 +45,10 @@ def payload(session: TeleopSession) -> np.ndarray:
 
 def test_keys_name_their_events() -> None:
     assert key_event(KEY_RIGHT) == "move +x" and key_event(KEY_DOWN) == "move -y"
-    assert key_event(ord("1")) == "policy zero" and key_event(ord("7")) == "policy learned"
-    assert key_event(KEY_SPACE) == "stop" and key_event(ord("8")) is None
+    last = ord("1") + len(POLICIES) - 1  # the baselines but open-loop, then learned
+    assert len(POLICIES) == len(BASELINES)
+    assert key_event(ord("1")) == "policy zero" and key_event(last) == "policy learned"
+    assert key_event(KEY_SPACE) == "stop" and key_event(last + 1) is None
     assert key_event(ord("a")) is None
 
 
@@ -109,13 +113,14 @@ def test_learned_policy_runs_on_its_own_action_interface() -> None:
     settings = TeleopSettings(learned=str(REPO / "policies" / "balance_mappo"))
     session = TeleopSession(settings)
     assert session.core.task.action_mode == "rate"
-    session.handle_key(ord("7"))
+    learned = ord("1") + POLICIES.index("learned")
+    session.handle_key(learned)
     assert session.policy_name == "learned" and session.core.task.action_mode == "offset"
     run(session, 20)
     session.handle_key(ord("2"))
     assert session.core.task.action_mode == "rate"
     without = TeleopSession(TeleopSettings())
-    without.handle_key(ord("7"))
+    without.handle_key(learned)
     assert without.policy_name == "fixed-frame" and "no learned policy" in without.message
 
 

@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 import yaml
 
-from rcdpr_agents.baselines import BASELINES
+from rcdpr_agents.baselines import baselines_for
 from rcdpr_agents.learned import ALGORITHMS, LearnedPolicy, PolicyLoadError
 from rcdpr_train.cli import eval_main
 from rcdpr_train.report import evaluate as evaluate_module
@@ -63,11 +63,12 @@ def _eval(*args: object) -> subprocess.CompletedProcess:
 @pytest.mark.cli
 def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_path: Path) -> None:
     out = tmp_path / "eval"
-    policies = [*BASELINES, str(shared_run.run_dir)]
+    baselines = baselines_for("balance")  # every baseline but those of other tasks
+    policies = [*baselines, str(shared_run.run_dir)]
     args = [arg for p in policies for arg in ("--policy", p)]
     result = _eval(*args, "--task", "balance", "--episodes", 1, "--seed", 7, "--out", out)
     assert_ok(result)
-    labels = [*BASELINES, shared_run.run_dir.name]
+    labels = [*baselines, shared_run.run_dir.name]
 
     # results.json: the run's settings, then one summary per policy, in the given order
     data = json.loads((out / "results.json").read_text())
@@ -78,7 +79,7 @@ def test_every_baseline_and_a_trained_policy_side_by_side(shared_run: Run, tmp_p
         "env_overrides": {},
         # demo: the task's defaults but the offset interface; the baselines keep the rates
         "policy_env_overrides": {
-            **{label: {} for label in BASELINES},
+            **{label: {} for label in baselines},
             shared_run.run_dir.name: {"action_mode": "offset"},
         },
         "env_differences": {shared_run.run_dir.name: {}},

@@ -8,12 +8,15 @@ is what a real team measures: each drone its own cable's direction and commanded
 measured tension, the payload's pose, error and twist, and its neighbours' positions (what
 they would broadcast); never the true parameters.
 
-An offset centre of mass tilts the payload before the controller's feedback catches it
-and, within a second or two of motion, makes the tension distribution infeasible for the
-resting team (eq. 29). A shape chosen before that transient keeps the load (the shape
-oracle keeps every study episode whole); one chosen after it, from the tensions and the
-tilt, has so far not (``docs/learning.md``, robust transport: the figures and why the
-ranges are what they are).
+The task's controller setting (``system_overrides`` in its YAML) stiffens the payload's
+attitude gains (256 and 32 on the rotation error, 4 and 2 times the paper's): with the
+paper's gains an offset centre of mass tilted the payload within a second into a tension
+distribution no later motion could save, a controller transient rather than a task for
+internal motions. With them, what ends episodes is cable slack on the light side of the
+load, for the whole episode: the resting team (eq. 29) keeps about two thirds of the
+episodes, the shape oracle (a constant shape chosen knowing the payload) every study
+episode (``docs/learning.md``, robust transport: the figures and why the ranges are what
+they are).
 """
 
 from __future__ import annotations
@@ -33,5 +36,5 @@ class UnknownLoadScene(BalanceScene):
         "payload; the agents observe only what a real team measures."
     )
     measured_randomize = MappingProxyType(
-        {"payload_mass": 0.2, "payload_com": 0.0125, "payload_inertia": 0.3}
+        {"payload_mass": 0.2, "payload_com": 0.065, "payload_inertia": 0.3}
     )
