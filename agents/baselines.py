@@ -341,9 +341,8 @@ class ShrinkBloom(_LeadMixin):
     def act(self, observations: NDArray[np.floating], core: TransportCore) -> NDArray[np.float64]:
         """Project α (n × e3) on the action basis (payload rotation read ``lead`` ahead)."""
         t = core.loop.sim.time
-        bloom = self.fault_bloom
-        broadcast = bloom is not None and observations[0, FAULT_SEVERITY_ENTRY] > 0
-        if bloom is not None and broadcast and self._fault_window is None:
+        bloom, reported = self.fault_bloom, observations[0, FAULT_SEVERITY_ENTRY] > 0
+        if bloom is not None and reported and self._fault_window is None:
             duration = bloom / self.max_alpha + self.ramp
             self._fault_window = (t, t + max(duration, 2 * self.ramp), -self.max_alpha)
         return rates_to_actions(core, self.omega(core, t + self._lead), self._lead)
