@@ -1,7 +1,9 @@
 # Gusts: balance's rewards on a gentle trajectory under a steady wind, strong, bounded
 # discrete gusts (1-cosine pulses) and turbulence on the payload and the drones
-# (rcdpr_env/envs/scenes/gusts.py). eq. (29) loses its load often here, but so does the
-# shape oracle: the task is not yet shown solvable (docs/learning.md, robust transport).
+# (rcdpr_env/envs/scenes/gusts.py). eq. (29) loses its load in half the episodes; no
+# constant shape saves them, a motion that follows the wind does: the oracle, which plays
+# the greedy optimiser's motion ahead beside its shapes, keeps every evaluation episode
+# whole (docs/learning.md, robust transport).
 task:
   extends: balance
   reward_weights:

@@ -1,6 +1,7 @@
 """The privileged shape oracle (rcdpr_agents.oracle): its candidate holds the stated
-shape, playing ahead leaves the env alone and foretells exactly what the env does, and
-it keeps an episode whole that eq. (29) loses."""
+shape, playing ahead leaves the env alone and foretells exactly what the env does, it
+picks the better of its candidate motions and then flies exactly that motion, and it
+keeps an episode whole that eq. (29) loses."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 from rcdpr_agents.base import run_episode
 from rcdpr_agents.baselines import make_baseline
-from rcdpr_agents.oracle import Shape, ShapeOracle, _HoldShape, play_ahead
+from rcdpr_agents.oracle import Shape, ShapeOracle, _HoldShape, oracle_for, play_ahead
 from rcdpr_env.envs.core import TransportCore
 
 
@@ -52,6 +53,36 @@ def test_playing_ahead_foretells_the_env_and_leaves_it_alone() -> None:
         assert total == reward  # bit for bit: the copy is the env
     else:  # a copy rebuilds OSQP's workspaces (OsqpTensionSolver.__setstate__): 1e-12 N
         assert total == pytest.approx(reward, rel=1e-9, abs=0.0)
+
+
+def test_the_oracle_flies_the_best_of_its_motions_exactly() -> None:
+    core = TransportCore("balance", num_drones=4)
+    seed = 3
+    own = {
+        name: run_episode(core, make_baseline(name, "balance"), seed)
+        for name in ("zero", "fixed-frame")
+    }
+    scores = {
+        name: (s.termination_reason is None, s.steps, s.total_reward) for name, s in own.items()
+    }
+    assert len(set(scores.values())) == 2  # the two motions differ on this seed
+    oracle = ShapeOracle(
+        shapes=(), motions=[(n, lambda n=n: make_baseline(n, "balance")) for n in scores]
+    )
+    stats = run_episode(core, oracle, seed)
+    best = max(scores, key=lambda name: scores[name])
+    assert oracle.choice == best and oracle.shape is None
+    if core.system.backend == "numba":
+        assert stats.total_reward == own[best].total_reward  # bit for bit: that motion's episode
+    else:
+        assert stats.total_reward == pytest.approx(own[best].total_reward, rel=1e-9, abs=0.0)
+
+
+def test_each_task_names_the_motions_its_oracle_adds() -> None:
+    assert [name for name, _ in oracle_for("gusts").motions] == ["greedy"]
+    assert oracle_for("balance").motions == () and oracle_for("unknown_load").motions == ()
+    with pytest.raises(ValueError, match="at least one shape or motion"):
+        ShapeOracle(shapes=())
 
 
 @pytest.mark.slow

@@ -29,7 +29,7 @@ from rcdpr_agents.learned import (
     model_file,
     norm_from_vecnormalize,
 )
-from rcdpr_agents.oracle import ORACLE, ShapeOracle
+from rcdpr_agents.oracle import ORACLE, oracle_for
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.tasks import ACTION_INTERFACE_KEYS, make_task_config
 from rcdpr_train.checkpoints import atomic_write, atomic_write_text, save_obs_norm
@@ -50,7 +50,7 @@ def resolve_policy(name: str, task: str) -> Policy:
     if name in BASELINES:
         return make_baseline(name, task)
     if name == ORACLE:
-        return ShapeOracle()
+        return oracle_for(task)
     if not Path(name).exists():
         raise PolicyLoadError(
             f"{name}: neither a baseline ({', '.join(BASELINES)}), the privileged {ORACLE} "

@@ -84,6 +84,9 @@ class Scene:
     """The baselines that need this task's settings, each with its keyword options
     (:func:`rcdpr_agents.baselines.make_baseline`): the task runs these besides the
     baselines that run on every task."""
+    oracle_motions: ClassVar[tuple[str, ...]] = ()
+    """Baselines the privileged oracle plays ahead beside its constant shapes
+    (:func:`rcdpr_agents.oracle.oracle_for`): motions that follow the task's disturbance."""
     measured_randomize: ClassVar[Mapping[str, float] | None] = None
     """The largest ``randomize`` spreads the task's results were measured on (None: the
     task config's own limits); a larger one is refused at construction, saying why."""

@@ -70,6 +70,7 @@ class GustsScene(BalanceScene):
         "(1-cosine pulses of random direction, strength and length) plus turbulence, on "
         "the payload and the drones; the agents do not observe the wind."
     )
+    oracle_motions = ("greedy",)  # no constant shape rides out a gust; a following motion can
     measured_disturbance = MappingProxyType(
         {
             "steady": (2.0, 4.0),
