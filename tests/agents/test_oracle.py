@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from rcdpr_agents.base import run_episode
-from rcdpr_agents.baselines import make_baseline
+from rcdpr_agents.baselines import baselines_for, make_baseline
 from rcdpr_agents.oracle import Shape, ShapeOracle, _HoldShape, oracle_for, play_ahead
 from rcdpr_env.envs.core import TransportCore
+from rcdpr_env.envs.scenes import task_names, task_spec
 
 
 def _polar(core: TransportCore) -> np.ndarray:
@@ -79,6 +80,8 @@ def test_the_oracle_flies_the_best_of_its_motions_exactly() -> None:
 
 
 def test_each_task_names_the_motions_its_oracle_adds() -> None:
+    for task in task_names():  # each a baseline the task runs
+        assert set(task_spec(task).scene.oracle_motions) <= set(baselines_for(task)), task
     assert [name for name, _ in oracle_for("gusts").motions] == ["greedy"]
     assert oracle_for("balance").motions == () and oracle_for("unknown_load").motions == ()
     with pytest.raises(ValueError, match="at least one shape or motion"):
