@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 from rcdpr_env.validation import ConfigError
 from rcdpr_train.checkpoints import CheckpointError
 from rcdpr_train.engines.interrupt import is_interrupt, stop_on_signals
+from rcdpr_train.errors import fail
 
 if TYPE_CHECKING:
     from rcdpr_train.config import TrainConfig
@@ -89,7 +90,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
         check_writable(args.out, "--out")
         out_dirs = output_dirs(args.scenarios, args.out)
     except OutputError as err:
-        return _fail("rcdpr-reproduce", err)
+        return fail("rcdpr-reproduce", err)
     for name, out_dir in zip(args.scenarios, out_dirs, strict=True):
         try:
             metrics = reproduce(
@@ -100,7 +101,7 @@ def reproduce_main(argv: Sequence[str] | None = None) -> int:
                 duration=args.duration,
             )
         except USER_ERRORS as err:
-            return _fail("rcdpr-reproduce", ValueError(f"{name}: {err}"))
+            return fail("rcdpr-reproduce", ValueError(f"{name}: {err}"))
         summary = ", ".join(
             f"{k}={v:.4g}"
             for k, v in metrics.items()
@@ -145,12 +146,6 @@ def check_writable(folder: Path, option: str) -> None:
         raise OutputError(f"{option} {folder}: cannot write there ({existing} is not a folder)")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise OutputError(f"{option} {folder}: cannot write there ({existing} is read-only)")
-
-
-def _fail(prog: str, err: BaseException) -> int:
-    message = " ".join(str(err).split())  # one line, whatever the exception says
-    print(f"{prog}: error: {message}", file=sys.stderr)
-    return 2
 
 
 def train_main(argv: Sequence[str] | None = None) -> int:
@@ -203,7 +198,7 @@ def train_main(argv: Sequence[str] | None = None) -> int:
             with stop_on_signals():
                 done = resume(run_dir, progress) if args.resume else train(cfg, run_dir, progress)
     except (ConfigError, FileNotFoundError, ValueError, CheckpointError) as err:
-        return _fail("rcdpr-train", err)
+        return fail("rcdpr-train", err)
     status = "finished" if done else "interrupted (checkpoint saved; continue with --resume)"
     print(f"rcdpr-train: {status}: {run_dir}")
     return 0 if done else 130
@@ -267,7 +262,7 @@ def eval_main(argv: Sequence[str] | None = None) -> int:
             progress=not args.no_progress,
         )
     except USER_ERRORS as err:
-        return _fail("rcdpr-eval", err)
+        return fail("rcdpr-eval", err)
     print(table)
     print(f"rcdpr-eval: wrote {args.out}/results.{{md,json,csv}} and plots")
     return 0
@@ -297,7 +292,7 @@ def export_main(argv: Sequence[str] | None = None) -> int:
 
         described = export(args.run, args.onnx)
     except errors as err:
-        return _fail("rcdpr-export", err)
+        return fail("rcdpr-export", err)
     checked = described["check"]
     print(
         f"rcdpr-export: wrote {args.onnx} and {sidecar_path(args.onnx)} (within "
@@ -367,7 +362,7 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
             return 0
         plan = _bench_plan(args, bench)
     except (*USER_ERRORS, CheckpointError) as err:
-        return _fail("rcdpr-bench", err)
+        return fail("rcdpr-bench", err)
     try:
         with stop_on_signals():
             data = bench.run_benchmark(plan)
@@ -381,7 +376,7 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
         )
         return 130
     except USER_ERRORS as err:
-        return _fail("rcdpr-bench", err)
+        return fail("rcdpr-bench", err)
     for name in (r.name for r in plan.recipes):
         print(bench.recipe_table(name, data["recipes"][name]))
     print(f"rcdpr-bench: wrote {plan.out}/benchmark.{{json,md}} and profile_*.png")

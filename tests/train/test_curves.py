@@ -313,7 +313,7 @@ def test_no_runs_is_a_clear_error(
         find_runs([tmp_path / "missing"])
     assert main([str(empty), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("rcdpr-curves: no run folders") and str(empty) in err
+    assert err.startswith("rcdpr-curves: error: no run folders") and str(empty) in err
     assert not (tmp_path / "o").exists()
     with pytest.raises(SystemExit):
         main([str(empty)])  # --out is required

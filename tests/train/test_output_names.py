@@ -145,7 +145,7 @@ def test_a_replay_never_writes_over_the_session_it_replays(
         if spelling in SAME_FOLDER:
             assert code == 2 and not replayed, err
             lines = err.strip().splitlines()
-            assert len(lines) == 1 and lines[0].startswith("rcdpr-teleop: --record "), err
+            assert len(lines) == 1 and lines[0].startswith("rcdpr-teleop: error: --record "), err
             assert "would write over that recording" in lines[0]
         else:
             assert code == 0 and replayed == [Path(spelling(src))], err

@@ -42,6 +42,7 @@ from rcdpr_env.sim.loop import TickOutput
 from rcdpr_env.sim.references import JoypadReference, PayloadReference
 from rcdpr_env.sim.scenario import load_scenario, tick_timeseries
 from rcdpr_train.checkpoints import atomic_write, atomic_write_text
+from rcdpr_train.errors import fail
 
 # GLFW key codes, as MuJoCo's viewer passes them to its key callback.
 KEY_RIGHT, KEY_LEFT, KEY_DOWN, KEY_UP = 262, 263, 264, 265
@@ -484,7 +485,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``rcdpr-teleop``: fly a task's payload from the keyboard, or replay a session."""
     import argparse
     import os
-    import sys
 
     parser = argparse.ArgumentParser(
         prog="rcdpr-teleop",
@@ -532,8 +532,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         session = TeleopSession(settings, record=args.record is not None)
         fly(session, args.duration, True, args.record, args.video, args.wait_for_key)
     except (ValueError, RuntimeError, OSError) as err:
-        print(f"rcdpr-teleop: {err}", file=sys.stderr)
-        return 2
+        return fail("rcdpr-teleop", err)
     return 0
 
 

@@ -77,6 +77,7 @@ import matplotlib.pyplot as plt
 from rcdpr_env.envs.scenes import DEFAULT_TASK, task_names, task_spec
 from rcdpr_env.envs.tasks import make_task_config, task_system
 from rcdpr_env.validation import ConfigError
+from rcdpr_train.errors import fail
 from rcdpr_train.report.plots import DPI, _colors
 
 __all__ = [
@@ -801,8 +802,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.simplefilter("always")
             written = make_curves(args.paths, args.out, args.label_from, args.points, args.metric)
     except (ConfigError, FileNotFoundError, ValueError, yaml.YAMLError) as err:
-        print(f"rcdpr-curves: {err}", file=sys.stderr)
-        return 2
+        return fail("rcdpr-curves", err)
     for w in caught:
         print(f"rcdpr-curves: warning: {w.message}", file=sys.stderr)
     for path in written:
