@@ -350,6 +350,13 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
         metavar="DIR",
         help="copy each seed's policy folder to DIR/RECIPE-seedK (e.g. policies/bench)",
     )
+    parser.add_argument(
+        "--checkpoint",
+        choices=bench.CHECKPOINTS,
+        default="final",
+        help="each seed's policy to evaluate and ship: the final one (default), or best/ "
+        "(the checkpoint that scored best on the recipe's tuning seeds)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     try:
@@ -415,6 +422,7 @@ def _bench_plan(args: argparse.Namespace, bench: Any) -> Any:
         args.bootstrap_reps,
         not args.no_progress,
         args.ship,
+        args.checkpoint,
     )
     bench.check_plan(plan)
     bench.require_rliable()

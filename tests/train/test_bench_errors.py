@@ -56,6 +56,7 @@ def _nothing_written(tmp_path: Path) -> None:
         (["balance_rllib"], ["engine: rllib"]),
         (["demo", "--bootstrap-reps", "5"], ["--bootstrap-reps"]),
         ([], ["name at least one recipe"]),
+        (["demo", "--checkpoint", "best"], ["demo evaluates no checkpoint", "--checkpoint final"]),
     ],
 )
 def test_refused_before_any_work(

@@ -6,10 +6,12 @@ For each recipe (a committed ``configs/train/NAME.yaml``) and training seed ``K`
 folder ``RUNS/RECIPE-seedK`` is trained with the train machinery, or continued, or reused
 when it has finished (its checkpoints say which; a folder holding another recipe's or
 task's run is refused). Every seed's final policy (the run folder's ``model.zip`` /
-``model.npz``) and every baseline that applies to the task
-(:func:`rcdpr_agents.baselines.baselines_for`, ``open-loop`` included) is evaluated on the
-evaluation seeds with ``rcdpr-eval``'s machinery: the trained policies in their training
-configuration, the baselines in the same task through the rate interface.
+``model.npz``), or with ``--checkpoint best`` its ``best/`` (the checkpoint that scored
+best on the recipe's tuning seeds, what the robust-transport recipes ship), and every
+baseline that applies to the task (:func:`rcdpr_agents.baselines.baselines_for`,
+``open-loop`` included) is evaluated on the evaluation seeds with ``rcdpr-eval``'s
+machinery: the trained policies in their training configuration, the baselines in the
+same task through the rate interface.
 
 Aggregates, per policy: the interquartile mean (IQM) of the episode reward and of the
 task's cost (its scene's :attr:`~rcdpr_env.envs.scenes.Scene.cost_term`, read as
@@ -92,6 +94,11 @@ FORMAT = 1
 
 CONFIDENCE = 0.95
 REWARD = "episode_reward"
+
+
+CHECKPOINTS = ("final", "best")
+"""Which policy of each training seed is evaluated and shipped: the run folder's final
+one, or ``best/``."""
 
 
 class BenchError(ValueError):
@@ -333,9 +340,23 @@ class Evaluator:
         return rows
 
 
-def trained_identity(run_dir: Path, cfg: TrainConfig) -> dict[str, Any]:
+def policy_dir(run_dir: Path, checkpoint: str) -> Path:
+    """The folder of a run's evaluated policy: the run folder (final) or its ``best/``."""
+    return run_dir if checkpoint == "final" else run_dir / "best"
+
+
+def writes_best(cfg: TrainConfig) -> bool:
+    """Whether a run of ``cfg`` evaluates checkpoints on its tuning seeds (and so keeps
+    ``best/``)."""
+    return cfg.eval_episodes > 0 and cfg.eval_every <= cfg.total_timesteps
+
+
+def trained_identity(folder: Path, cfg: TrainConfig) -> dict[str, Any]:
     """What a trained policy's episodes depend on: its model file's content."""
-    return {"policy": "trained", "model_sha256": _sha256(run_dir / model_file(cfg.algo))}
+    model = folder / model_file(cfg.algo)
+    if not model.is_file():
+        raise BenchError(f"{model} is missing: the run evaluated no checkpoint to keep")
+    return {"policy": "trained", "model_sha256": _sha256(model)}
 
 
 def baseline_identity(name: str, task: str) -> dict[str, Any]:
@@ -509,12 +530,23 @@ class Plan:
     reps: int
     progress: bool
     ship: Path | None = None  # copy each seed's policy folder to SHIP/RECIPE-seedK
+    checkpoint: str = "final"  # one of CHECKPOINTS
 
 
 def check_plan(plan: Plan) -> None:
     """Every check that needs no training: seeds and run folders (nothing is written)."""
+    if plan.checkpoint not in CHECKPOINTS:
+        raise BenchError(f"--checkpoint {plan.checkpoint!r}: one of {', '.join(CHECKPOINTS)}")
     for recipe in plan.recipes:
         check_seeds(recipe.name, recipe.configs, plan.eval_seeds)
+        cfg = next(iter(recipe.configs.values()))
+        if plan.checkpoint == "best" and not writes_best(cfg):
+            raise BenchError(
+                f"--checkpoint best: {recipe.name} evaluates no checkpoint on its tuning seeds "
+                f"(eval_episodes {cfg.eval_episodes}, eval_every {cfg.eval_every:,} of "
+                f"total_timesteps {cfg.total_timesteps:,}), so it keeps no best/; use "
+                "--checkpoint final"
+            )
         for seed, cfg in recipe.configs.items():
             check_run_dir(run_dir_of(plan.runs, recipe.name, seed), cfg, recipe.name)
 
@@ -538,11 +570,18 @@ SHIPPED_FILES = (
 )
 """What a shipped policy folder holds (README, "Shipped policies"), where a run has them."""
 
+POLICY_FILES = ("config.yaml", "model.zip", "model.npz", "obs_norm.npz", "best.json")
+"""The files of :data:`SHIPPED_FILES` that belong to the evaluated policy (the rest are the
+run's record), with ``best/``'s record of when it was chosen."""
 
-def ship(run_dir: Path, target: Path) -> None:
-    """Copy a run folder's policy and its record into ``target`` (flat, each atomically)."""
-    for name in SHIPPED_FILES:
-        source = run_dir / name
+
+def ship(run_dir: Path, target: Path, checkpoint: str = "final") -> None:
+    """Copy a run's evaluated policy (:func:`policy_dir`) and the run's record into
+    ``target`` (flat, each atomically)."""
+    folder = policy_dir(run_dir, checkpoint)
+    names = dict.fromkeys((*SHIPPED_FILES, *POLICY_FILES))
+    for name in names:
+        source = (folder if name in POLICY_FILES else run_dir) / name
         if source.is_file():
             atomic_write(target / source.name, partial(_copy, source))
 
@@ -572,7 +611,8 @@ def train_recipe(plan: Plan, recipe: Recipe) -> dict[int, float | None]:
 
 
 def evaluate_recipe(plan: Plan, recipe: Recipe) -> dict[str, Any]:
-    """Every seed's final policy and every baseline of the task on the evaluation seeds."""
+    """Every seed's policy (final or ``best/``) and every baseline of the task on the
+    evaluation seeds."""
     task, n = recipe.task, len(plan.eval_seeds)
     names = baselines_for(task)
     bar = episode_bar(
@@ -583,13 +623,14 @@ def evaluate_recipe(plan: Plan, recipe: Recipe) -> dict[str, Any]:
     try:
         for seed, cfg in recipe.configs.items():
             run_dir = run_dir_of(plan.runs, recipe.name, seed)
+            folder = policy_dir(run_dir, plan.checkpoint)
             bar.set_postfix_str(f"seed {seed}")
-            identity = trained_identity(run_dir, cfg)
+            identity = trained_identity(folder, cfg)
             rows = evaluator.episodes(
                 task,
                 dict(cfg.env),  # its training configuration, as rcdpr-eval runs it
                 identity,
-                partial(LearnedPolicy.load, run_dir),
+                partial(LearnedPolicy.load, folder),
             )
             seeds[str(seed)] = {
                 "run_dir": str(run_dir),
@@ -617,7 +658,7 @@ def recipe_entry(plan: Plan, recipe: Recipe) -> dict[str, Any]:
         evaluated["seeds"][str(seed)]["train_wall_s"] = wall
         if plan.ship is not None:
             target = plan.ship / f"{recipe.name}-seed{seed}"
-            ship(run_dir_of(plan.runs, recipe.name, seed), target)
+            ship(run_dir_of(plan.runs, recipe.name, seed), target, plan.checkpoint)
             evaluated["seeds"][str(seed)]["shipped"] = str(target)
     cost = Cost.of(recipe.task)
     policies = {recipe.name: [s["episodes"] for s in evaluated["seeds"].values()]}
@@ -629,6 +670,7 @@ def recipe_entry(plan: Plan, recipe: Recipe) -> dict[str, Any]:
         "task": recipe.task,
         "config": f"configs/train/{recipe.name}.yaml",
         "overrides": list(recipe.overrides),
+        "checkpoint": plan.checkpoint,
         "algo": cfg.algo,
         "total_timesteps": cfg.total_timesteps,
         "cost": {"column": cost.column, "label": cost.label},
@@ -691,10 +733,15 @@ def recipe_table(name: str, entry: Mapping[str, Any]) -> str:
     the probability that the recipe improves on each baseline."""
     seeds, (first, last) = entry["training_seeds"], entry["eval_seeds"]
     cost = entry["cost"]["label"]
+    kept = (
+        "each seed's `best/`, chosen on its tuning seeds"
+        if entry.get("checkpoint") == "best"
+        else "final policies"
+    )
     lines = [
         f"**`{name}`** on `{entry['task']}` ({entry['algo']}, `total_timesteps` "
-        f"{entry['total_timesteps']:,}; {len(seeds)} training seeds {_span(seeds)}; evaluation "
-        f"seeds {first}–{last})",
+        f"{entry['total_timesteps']:,}; {len(seeds)} training seeds {_span(seeds)}, {kept}; "
+        f"evaluation seeds {first}–{last})",
         "",
         f"| policy | IQM episode reward [95% CI] | IQM {cost} [95% CI] | "
         f"P({name} better): reward | P({name} better): cost |",
