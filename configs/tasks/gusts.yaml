@@ -3,7 +3,7 @@
 # (rcdpr_env/envs/scenes/gusts.py). eq. (29) loses its load in half the episodes; no
 # constant shape saves them, a motion that follows the wind does: the oracle, which plays
 # the greedy optimiser's motion ahead beside its shapes, keeps every evaluation episode
-# whole (docs/learning.md, robust transport).
+# whole (docs/learning.md, robust transport). The shipped gusts_mappo keeps 17 of 20.
 task:
   extends: balance
   reward_weights:

@@ -1,14 +1,17 @@
-# gusts with MAPPO-style PPO from scratch: the team must learn to re-shape itself under a
-# wind it cannot see, from its tensions and the payload's motion (the greedy optimiser,
-# which follows the wind with the controller's full state, keeps most episodes whole).
+# gusts with MAPPO-style PPO, warm-started from the shipped balance_mappo policy (the same
+# observations and action interface): it balances the tensions on balance's trajectories
+# already, and keeps more gusts episodes whole than eq. (29) before any training here; it
+# must learn to ride out a wind it cannot see, from its tensions and the payload's motion.
+# (From scratch the same recipe was no better than eq. (29): docs/learning.md, robust
+# transport.) The shipped policy is the run's final one (policies/gusts_mappo).
 # Run: rcdpr-train --config gusts_mappo --run-dir runs/gusts_mappo
-# Not shipped: no better than eq. (29) on study seeds (docs/learning.md, robust transport).
 train:
   task: gusts
   mode: shared
   algo: mappo
   env:
     action_mode: offset
+  init_from: policies/balance_mappo
   total_timesteps: 2400000            # drone steps (8 per env step): 300k env steps
   n_envs: 4
   vec_env: batched

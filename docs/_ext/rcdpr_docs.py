@@ -436,6 +436,7 @@ def write_pages(docs: Path = DOCS) -> list[Path]:
 # ---------------------------------------------------------------------------- results
 ROBUST_SHIPPED: dict[str, tuple[str, ...]] = {
     "unknown_load": ("policies/unknown_load_mappo",),
+    "gusts": ("policies/gusts_mappo",),
 }
 """The shipped policies of the robust-transport tasks, evaluated beside their baselines."""
 
