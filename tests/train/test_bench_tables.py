@@ -102,7 +102,8 @@ def test_tables_render_every_number_from_the_file() -> None:
     assert "| **balance_mappo** (2 seeds) | 4.5 [3.5, 5.5] | 0.125 [0.1, 0.15] | – | – |" in readme
     assert "| zero | −8.25 [−9, −7.5] | 0.377 [0.37, 0.38] | 1 [1, 1] | 0.75 [0.5, 1] |" in readme
     assert "training seeds 100000, 100004, final policies; evaluation seeds 1000–1001" in readme
-    best = {"format": bench.FORMAT, "recipes": {"balance_mappo": {**_entry(), "checkpoint": "best"}}}
+    best_entry = {**_entry(), "checkpoint": "best"}
+    best = {"format": bench.FORMAT, "recipes": {"balance_mappo": best_entry}}
     assert "100004, each seed's `best/`, chosen on its tuning seeds;" in bench.readme_tables(best)
     docs = bench.docs_tables(data)
     assert readme.split("\n\n", 1)[1] in docs  # the same aggregate table
