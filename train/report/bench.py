@@ -560,28 +560,20 @@ def _train_wall(cache: Path, run_dir: Path) -> Path:
     return cache / f"train-{hashlib.sha256(str(run_dir.resolve()).encode()).hexdigest()[:16]}.json"
 
 
-SHIPPED_FILES = (
-    "config.yaml",
-    "model.zip",
-    "model.npz",
-    "obs_norm.npz",
-    "eval.json",
-    "tb/progress.csv",
-)
-"""What a shipped policy folder holds (README, "Shipped policies"), where a run has them."""
-
 POLICY_FILES = ("config.yaml", "model.zip", "model.npz", "obs_norm.npz", "best.json")
-"""The files of :data:`SHIPPED_FILES` that belong to the evaluated policy (the rest are the
-run's record), with ``best/``'s record of when it was chosen."""
+"""A shipped folder's files from the evaluated policy's folder (:func:`policy_dir`; a
+``best/`` adds its record of when it was chosen), where it has them."""
+
+RUN_RECORD_FILES = ("eval.json", "tb/progress.csv")
+"""A shipped folder's files from the run folder: its evaluations and its training log."""
 
 
 def ship(run_dir: Path, target: Path, checkpoint: str = "final") -> None:
-    """Copy a run's evaluated policy (:func:`policy_dir`) and the run's record into
-    ``target`` (flat, each atomically)."""
+    """Copy a run's evaluated policy and the run's record into ``target`` (flat, each
+    atomically): what a shipped policy folder holds (README, "Shipped policies")."""
     folder = policy_dir(run_dir, checkpoint)
-    names = dict.fromkeys((*SHIPPED_FILES, *POLICY_FILES))
-    for name in names:
-        source = (folder if name in POLICY_FILES else run_dir) / name
+    sources = [folder / n for n in POLICY_FILES] + [run_dir / n for n in RUN_RECORD_FILES]
+    for source in sources:
         if source.is_file():
             atomic_write(target / source.name, partial(_copy, source))
 
