@@ -54,6 +54,14 @@ def test_ship_copies_the_evaluated_policy_and_the_run_record(
     assert _files(tmp_path / "shipped") == expected
 
 
+def test_shipping_the_final_policy_over_a_best_leaves_no_best_record(tmp_path: Path) -> None:
+    run = _run_folder(tmp_path)
+    bench.ship(run, tmp_path / "shipped", "best")
+    bench.ship(run, tmp_path / "shipped", "final")
+    assert "best.json" not in _files(tmp_path / "shipped")
+    assert _files(tmp_path / "shipped")["model.zip"] == "final model"
+
+
 def test_the_identity_is_the_evaluated_model(tmp_path: Path) -> None:
     run = _run_folder(tmp_path)
     cfg = load_train_config("balance_mappo", [])

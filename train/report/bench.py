@@ -570,12 +570,15 @@ RUN_RECORD_FILES = ("eval.json", "tb/progress.csv")
 
 def ship(run_dir: Path, target: Path, checkpoint: str = "final") -> None:
     """Copy a run's evaluated policy and the run's record into ``target`` (flat, each
-    atomically): what a shipped policy folder holds (README, "Shipped policies")."""
+    atomically): what a shipped policy folder holds (README, "Shipped policies"). A file
+    the source lacks is removed from ``target``, so no earlier ship's file outlives it."""
     folder = policy_dir(run_dir, checkpoint)
     sources = [folder / n for n in POLICY_FILES] + [run_dir / n for n in RUN_RECORD_FILES]
     for source in sources:
         if source.is_file():
             atomic_write(target / source.name, partial(_copy, source))
+        else:
+            (target / source.name).unlink(missing_ok=True)
 
 
 def _copy(source: Path, to: Path) -> None:
