@@ -99,18 +99,40 @@ def _entry() -> dict:
 def test_tables_render_every_number_from_the_file() -> None:
     data = {"format": bench.FORMAT, "recipes": {"balance_mappo": _entry()}}
     readme = bench.readme_tables(data)
-    assert "| **balance_mappo** (2 seeds) | 4.5 [3.5, 5.5] | 0.125 [0.1, 0.15] | – | – |" in readme
-    assert "| zero | −8.25 [−9, −7.5] | 0.377 [0.37, 0.38] | 1 [1, 1] | 0.75 [0.5, 1] |" in readme
-    assert "training seeds 100000, 100004, final policies; evaluation seeds 1000–1001" in readme
-    best_entry = {**_entry(), "checkpoint": "best"}
-    best = {"format": bench.FORMAT, "recipes": {"balance_mappo": best_entry}}
-    assert "100004, each seed's `best/`, chosen on its tuning seeds;" in bench.readme_tables(best)
+    assert (
+        "| `balance_mappo` | `balance` | 2 (final policies) | 1000–1001 | 4.5 [3.5, 5.5] "
+        "| zero | −8.25 [−9, −7.5] | 1 [1, 1] |" in readme
+    )
     docs = bench.docs_tables(data)
-    assert readme.split("\n\n", 1)[1] in docs  # the same aggregate table
+    assert "| **balance_mappo** (2 seeds) | 4.5 [3.5, 5.5] | 0.125 [0.1, 0.15] | – | – |" in docs
+    assert "| zero | −8.25 [−9, −7.5] | 0.377 [0.37, 0.38] | 1 [1, 1] | 0.75 [0.5, 1] |" in docs
+    assert "training seeds 100000, 100004, final policies; evaluation seeds 1000–1001" in docs
+    best_entry = {**_entry(), "checkpoint": "best"}
+    assert "100004, each seed's `best/`, chosen on its tuning seeds;" in bench.recipe_table(
+        "balance_mappo", best_entry
+    )
     assert (
         "| 100000 | 3.5 | 0.15 | 0/2 | 201 |" in docs and "| 100004 | 5.5 | 0.1 | 0/2 | – |" in docs
     )
     assert "](benchmark/profile_balance_mappo.png)" in docs
+
+
+def test_the_summary_compares_with_the_strongest_baseline() -> None:
+    """The README's row names the baseline of highest IQM reward and the recipe's P(better)
+    against it, whichever order the baselines come in."""
+    entry = _entry()
+    entry["aggregates"]["greedy"] = {
+        "runs": 1,
+        "episodes": 2,
+        "episode_reward": {"value": 6.0, "ci": [5.0, 7.0]},
+        "cost": {"value": 0.2, "ci": [0.1, 0.3]},
+    }
+    entry["probability_of_improvement"]["greedy"] = {
+        "episode_reward": {"value": 0.25, "ci": [0.0, 0.5]},
+        "cost": {"value": 0.5, "ci": [0.25, 0.75]},
+    }
+    table = bench.summary_table({"recipes": {"balance_mappo": entry}})
+    assert "| greedy | 6 [5, 7] | 0.25 [0, 0.5] |" in table and "| zero |" not in table
 
 
 def test_with_tables_replaces_the_block_only() -> None:

@@ -728,11 +728,7 @@ def recipe_table(name: str, entry: Mapping[str, Any]) -> str:
     the probability that the recipe improves on each baseline."""
     seeds, (first, last) = entry["training_seeds"], entry["eval_seeds"]
     cost = entry["cost"]["label"]
-    kept = (
-        "each seed's `best/`, chosen on its tuning seeds"
-        if entry.get("checkpoint") == "best"
-        else "final policies"
-    )
+    kept = _checkpoint_kept(entry)
     lines = [
         f"**`{name}`** on `{entry['task']}` ({entry['algo']}, `total_timesteps` "
         f"{entry['total_timesteps']:,}; {len(seeds)} training seeds {_span(seeds)}, {kept}; "
@@ -774,17 +770,46 @@ def seeds_table(name: str, entry: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _checkpoint_kept(entry: Mapping[str, Any]) -> str:
+    """How a recipe's evaluated policies were kept, as the tables say it."""
+    if entry.get("checkpoint") == "best":
+        return "each seed's `best/`, chosen on its tuning seeds"
+    return "final policies"
+
+
+def summary_table(data: Mapping[str, Any]) -> str:
+    """One row per recipe: its IQM reward beside that of its task's strongest baseline (the
+    highest IQM reward) and the probability that the recipe does better than it."""
+    lines = [
+        "| recipe | task | training seeds | evaluation seeds | IQM episode reward [95% CI] "
+        "| strongest baseline | its IQM episode reward [95% CI] | P(recipe better): reward |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, entry in data["recipes"].items():
+        aggregates = entry["aggregates"]
+        strongest = max(
+            (p for p in aggregates if p != name), key=lambda p: aggregates[p][REWARD]["value"]
+        )
+        pair = entry["probability_of_improvement"][strongest]
+        first, last = entry["eval_seeds"]
+        lines.append(
+            f"| `{name}` | `{entry['task']}` | {len(entry['training_seeds'])} "
+            f"({_checkpoint_kept(entry)}) | {first}–{last} | {_cell(aggregates[name][REWARD])} "
+            f"| {strongest} | {_cell(aggregates[strongest][REWARD])} | {_cell(pair[REWARD])} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def readme_tables(data: Mapping[str, Any]) -> str:
-    """The README's block: every recipe's aggregate table."""
+    """The README's block: one summary row per recipe (the full tables are the docs')."""
     if not data.get("recipes"):
         return "*No benchmark yet: `rcdpr-bench RECIPE --out docs/benchmark --tables`.*\n"
-    parts = [
+    intro = (
         "Benchmark (`rcdpr-bench`; interquartile means over training seeds × evaluation\n"
-        "episodes, 95 % stratified-bootstrap intervals, rliable; details and per-seed results\n"
-        "in `docs/benchmark.md`):\n"
-    ]
-    parts += [recipe_table(name, entry) for name, entry in data["recipes"].items()]
-    return "\n".join(parts)
+        "episodes, 95 % stratified-bootstrap intervals, rliable; every baseline, the task\n"
+        "costs and per-seed results in `docs/benchmark.md`):\n"
+    )
+    return intro + "\n" + summary_table(data)
 
 
 def docs_tables(data: Mapping[str, Any], figures: str = "benchmark/") -> str:
