@@ -1,4 +1,4 @@
-# balance_shared with MAPPO-style PPO (train/mappo.py): the shared actor reads each drone's
+# balance_shared with MAPPO-style PPO (agents/mappo.py): the shared actor reads each drone's
 # own observation, a centralised critic the global state (all 8 observations) too; the
 # settings are balance_shared's, untuned (mappo reads the ppo: section).
 # Run: rcdpr-train --config balance_mappo --run-dir runs/balance_mappo
@@ -17,7 +17,7 @@ train:
   checkpoint_every: 200000
   eval_every: 200000
   eval_episodes: 3
-  eval_seed: 10000                    # tuning seeds; docs/benchmark.md uses 1000..1004
+  eval_seed: 10000                    # tuning seeds; the evaluation seeds are 1000 on
   eval_baselines: [fixed-frame, tension-feedback]
   ppo:                                # mappo's settings
     learning_rate: 3.0e-4

@@ -23,7 +23,7 @@ train:
   checkpoint_every: 1024000           # every 5 iterations
   eval_every: 1024000
   eval_episodes: 10
-  eval_seed: 10000                    # tuning seeds; docs/benchmark.md uses 1000..1004
+  eval_seed: 10000                    # tuning seeds; the evaluation seeds are 1000 on
   eval_baselines: [radius-feedback]
   ars:
     directions: 8

@@ -17,7 +17,7 @@ train:
   checkpoint_every: 200000
   eval_every: 200000
   eval_episodes: 3
-  eval_seed: 10000                    # tuning seeds; docs/benchmark.md uses 1000..1004
+  eval_seed: 10000                    # tuning seeds; the evaluation seeds are 1000 on
   eval_baselines: [fixed-frame, shrink-bloom]
   ppo:
     learning_rate: 3.0e-4

@@ -1,7 +1,8 @@
 """The documentation's pictures that the project renders itself (``make docs-media``).
 
 * ``clips``: ``docs/media/TASK.gif`` for every registered task, the first seconds of an
-  episode of its shipped policy (the last of ``SHIPPED`` in ``rcdpr_docs.py``) or, where
+  episode of its shipped policy (the last of ``SHIPPED`` or ``ROBUST_SHIPPED`` in
+  ``rcdpr_docs.py``) or, where
   none is shipped, of a baseline (:data:`CLIP_BASELINES`), rendered by the env's ``rgb_array`` mode
   (the tracking camera, cables coloured by tension), with ``TASK.json`` beside it (what
   the clip shows, for its page's caption).
@@ -27,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from rcdpr_docs import MEDIA_DIR, ROOT, SHIPPED
+from rcdpr_docs import MEDIA_DIR, ROBUST_SHIPPED, ROOT, SHIPPED
 
 CLIP_SECONDS = 10.0  # of simulated time
 CLIP_EVERY = 3  # env steps per frame: 20 Hz / 3, played at the same speed
@@ -54,8 +55,9 @@ def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any], int]:
     from rcdpr_agents.learned import LearnedPolicy
     from rcdpr_env.envs.core import TransportCore
 
-    if task in SHIPPED:
-        folder = ROOT / SHIPPED[task][-1]
+    shipped = {**SHIPPED, **ROBUST_SHIPPED}
+    if task in shipped:
+        folder = ROOT / shipped[task][-1]
         policy = LearnedPolicy.load(folder)
         label = f"the shipped policy `{folder.name}`"
         return label, policy, dict(policy.env_overrides), CLIP_SEED

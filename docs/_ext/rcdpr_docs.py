@@ -277,21 +277,27 @@ def task_page(task: str) -> str:
         "",
     ]
     shipped = shipped_for(task)
+    robust = task in ROBUST_TASKS
+    scores = (
+        f"[the research log](../learning.md#{task})"
+        if robust
+        else "[Held-out results](../results.md)"
+    )
     parts += ["## Trained policies", ""]
     if shipped:
         parts += [
             "Shipped in `policies/` (how each was made: [Shipped policies](../policies.md); "
-            "how they score: [Held-out results](../results.md)): "
-            + ", ".join(f"`{name}`" for name in shipped)
-            + ".",
+            f"how they score: {scores}): " + ", ".join(f"`{name}`" for name in shipped) + ".",
             "",
         ]
     else:
         parts += ["None shipped yet ([docs/learning.md](../learning.md) has what was tried).", ""]
+    seed, episodes = (ROBUST_SEED, ROBUST_EPISODES) if robust else (EVAL_SEED, EVAL_EPISODES)
+    policies = [*baselines_for(task), *(f"policies/{name}" for name in shipped)]
     parts += [
         "```sh",
-        f".venv/bin/rcdpr-eval --task {task} --episodes 5 --seed 1000 "
-        + " ".join(f"--policy {name}" for name in baselines_for(task)),
+        f".venv/bin/rcdpr-eval --task {task} --episodes {episodes} --seed {seed} "
+        + " ".join(f"--policy {name}" for name in policies),
         "```",
         "",
     ]

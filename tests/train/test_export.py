@@ -52,6 +52,8 @@ SHIPPED = {
     "balance_mappo": "MAPPO",
     "formation_mappo": "MAPPO",
     "gap_mappo": "MAPPO",
+    "unknown_load_mappo": "MAPPO",
+    "gusts_mappo": "MAPPO",
     "formation_ars": "ARS on a law",
     "formation_ars_radius": "ARS on a law",
     "formation_ars_gentle": "ARS on a law",
@@ -174,6 +176,12 @@ def _max_difference(run_dir: Path, out: Path) -> float:
 
 ONE_OF_EACH_KIND = ("balance_shared", "gap_mappo", "formation_ars_gentle", "formation_ars_mappo")
 """The shipped run of each kind the fast tests export (make test exports all)."""
+
+
+def test_every_shipped_run_is_exported() -> None:
+    """A run shipped in ``policies/`` (not the benchmark's seeds) is in :data:`SHIPPED`."""
+    on_disk = {path.parent.name for path in POLICIES.glob("*/config.yaml")}
+    assert on_disk == set(SHIPPED)
 
 
 @pytest.mark.parametrize(
