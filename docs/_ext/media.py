@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import subprocess
@@ -28,14 +29,21 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from rcdpr_docs import MEDIA_DIR, ROBUST_SHIPPED, ROOT, SHIPPED
+from rcdpr_docs import (
+    EVAL_SEED,
+    MEDIA_DIR,
+    ROBUST_SEED,
+    ROBUST_SHIPPED,
+    ROBUST_TASKS,
+    ROOT,
+    SHIPPED,
+)
 
 CLIP_SECONDS = 10.0  # of simulated time
 CLIP_EVERY = 3  # env steps per frame: 20 Hz / 3, played at the same speed
 CLIP_CROP = (40, 20, 600, 380)  # of the 640 x 480 frame: the team, less of the floor
 CLIP_SIZE = (336, 216)
 CLIP_COLOURS = 64
-CLIP_SEED = 1000  # the first held-out evaluation seed
 MAX_CLIP_BYTES = 1_000_000
 
 
@@ -43,35 +51,50 @@ CLIP_BASELINES = ("fixed-frame", "tension-feedback", "radius-feedback", "shrink-
 """Where a task has no shipped policy: the first of these that runs on it and keeps the
 whole clip on one of the held-out seeds (the paper's eq. (29) first)."""
 
-CLIP_SEEDS = range(CLIP_SEED, CLIP_SEED + 5)
+CLIP_TRIES = 5
+"""How many held-out seeds, from the first, a baseline's clip may try."""
+
+
+def first_held_out_seed(task: str) -> int:
+    """The first of ``task``'s evaluation seeds (the robust-transport tasks have their own)."""
+    return ROBUST_SEED if task in ROBUST_TASKS else EVAL_SEED
 
 
 def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any], int]:
-    """``(label, policy, env overrides, seed)`` of the clip of ``task``: its shipped policy
-    on the first held-out seed, else the first baseline of :data:`CLIP_BASELINES` and seed
-    of :data:`CLIP_SEEDS` that keep ``steps`` env steps (the last tried if none does)."""
-    from rcdpr_agents.base import run_episode
+    """``(label, policy, env overrides, seed)`` of the clip of ``task``: its shipped policy,
+    else the first baseline of :data:`CLIP_BASELINES` that runs on it, on the first of the
+    task's held-out seeds (of the first :data:`CLIP_TRIES`) that keeps ``steps`` env steps
+    (the last tried if none does); the label says what was tried."""
+    from rcdpr_agents.base import Policy, run_episode
     from rcdpr_agents.baselines import baselines_for, make_baseline
     from rcdpr_agents.learned import LearnedPolicy
     from rcdpr_env.envs.core import TransportCore
 
+    candidates: list[tuple[str, Policy, dict[str, Any]]] = []
     shipped = {**SHIPPED, **ROBUST_SHIPPED}
     if task in shipped:
         folder = ROOT / shipped[task][-1]
-        policy = LearnedPolicy.load(folder)
-        label = f"the shipped policy `{folder.name}`"
-        return label, policy, dict(policy.env_overrides), CLIP_SEED
-    tries = [(s, n) for s in CLIP_SEEDS for n in CLIP_BASELINES if n in baselines_for(task)]
-    for seed, name in tries:
-        core = TransportCore(task)
-        stats = run_episode(core, make_baseline(name, task), seed=seed, max_steps=steps)
+        learned = LearnedPolicy.load(folder)
+        candidates.append((f"the shipped policy `{folder.name}`", learned, learned.env_overrides))
+        tried = " (on the first of seeds {} where it keeps the whole clip)"
+    else:
+        names = [name for name in CLIP_BASELINES if name in baselines_for(task)]
+        for name in names:
+            what = "eq. (29), the controller alone" if name == "fixed-frame" else "the baseline"
+            candidates.append((f"{what} (`{name}`", make_baseline(name, task), {}))
+        tried = f"; the first of {', '.join(names)} to keep the whole clip"
+        tried += " on the first of seeds {})"
+    first = first_held_out_seed(task)
+    seeds = range(first, first + CLIP_TRIES)
+    for seed, choice in itertools.product(seeds, candidates):
+        core = TransportCore(task, **choice[2])
+        stats = run_episode(core, choice[1], seed=seed, max_steps=steps)
         core.close()
         if stats.termination_reason is None:
             break
-    label = "eq. (29), the controller alone" if name == "fixed-frame" else "the baseline"
-    label += f" (`{name}`; the first of {', '.join(CLIP_BASELINES)} on the first of seeds "
-    label += f"{CLIP_SEEDS[0]}–{CLIP_SEEDS[-1]} to keep the whole clip)"
-    return label, make_baseline(name, task), {}, seed
+    label, policy, overrides = choice
+    label += tried.format(f"{seeds[0]}–{seeds[-1]}")
+    return label, policy, dict(overrides), seed
 
 
 def render_clip(task: str) -> Path:
