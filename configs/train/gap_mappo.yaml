@@ -1,6 +1,8 @@
 # The shipped gap policy (policies/gap_mappo): MAPPO-style PPO, the shared actor reading each
 # drone's own observation, a centralised critic the global state; offset action interface,
-# team reward. Passes the randomised window on every evaluation seed (docs/policies.md).
+# team reward. 3.2 M drone steps: passing the window is found late and at a different step
+# on every training seed (1.2 M to 2.8 M), so at 1.6 M most seeds still hit the wall
+# (docs/benchmark.md, docs/learning.md). The seed is the benchmark's first training seed.
 # Reproduce: rcdpr-train --config gap_mappo --run-dir runs/gap_mappo
 train:
   task: gap
@@ -9,10 +11,10 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
-  total_timesteps: 1600000
+  total_timesteps: 3200000
   n_envs: 4
   vec_env: batched
-  seed: 0
+  seed: 100000
   normalize_obs: false
   normalize_reward: true
   checkpoint_every: 200000

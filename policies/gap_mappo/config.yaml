@@ -5,10 +5,10 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
-  total_timesteps: 1600000
+  total_timesteps: 3200000
   n_envs: 4
   vec_env: batched
-  seed: 0
+  seed: 100000
   normalize_obs: false
   normalize_reward: true
   checkpoint_every: 200000
@@ -35,4 +35,10 @@ train:
       - 64
       log_std_init: -1.6
   sac: {}
+  ars: {}
   pretrain: {}
+  init_from: null
+  lr_schedule: constant
+  residual: null
+  engine: sb3
+  rllib: {}

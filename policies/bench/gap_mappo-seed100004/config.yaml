@@ -5,7 +5,7 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
-  total_timesteps: 1600000
+  total_timesteps: 3200000
   n_envs: 4
   vec_env: batched
   seed: 100004
