@@ -1,8 +1,9 @@
 # The shipped gap policy (policies/gap_mappo): MAPPO-style PPO, the shared actor reading each
 # drone's own observation, a centralised critic the global state; offset action interface,
-# team reward. 3.2 M drone steps: passing the window is found late and at a different step
-# on every training seed (1.2 M to 2.8 M), so at 1.6 M most seeds still hit the wall
-# (docs/benchmark.md, docs/learning.md). The seed is the benchmark's first training seed.
+# team reward. 3.2 M drone steps: each training seed finds the shrink that passes the
+# window at its own step (1.2 M to 2.6 M; one of five benchmark seeds never), so at 1.6 M
+# most seeds still hit the wall; a seed can lose the pass again, so the shipped policy is
+# the run's best/ (docs/benchmark.md, docs/learning.md). The seed is the benchmark's first.
 # Reproduce: rcdpr-train --config gap_mappo --run-dir runs/gap_mappo
 train:
   task: gap

@@ -62,9 +62,9 @@ def first_held_out_seed(task: str) -> int:
 
 def clip_policy(task: str, steps: int) -> tuple[str, Any, dict[str, Any], int]:
     """``(label, policy, env overrides, seed)`` of the clip of ``task``: its shipped policy,
-    else the first baseline of :data:`CLIP_BASELINES` that runs on it, on the first of the
-    task's held-out seeds (of the first :data:`CLIP_TRIES`) that keeps ``steps`` env steps
-    (the last tried if none does); the label says what was tried."""
+    else the baselines of :data:`CLIP_BASELINES` that run on it, in that order; the first of
+    them, on the first of the task's held-out seeds (of the first :data:`CLIP_TRIES`), that
+    keeps ``steps`` env steps (the last tried if none does); the label says what was tried."""
     from rcdpr_agents.base import Policy, run_episode
     from rcdpr_agents.baselines import baselines_for, make_baseline
     from rcdpr_agents.learned import LearnedPolicy
