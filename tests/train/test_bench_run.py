@@ -122,7 +122,7 @@ def test_tiny_benchmark_stops_and_resumes(tmp_path: Path) -> None:
     for seed in SEEDS:
         s = entry["seeds"][str(seed)]
         assert Path(s["run_dir"]) == folders[seed]
-        assert s["train_wall_s"] > 0
+        assert s["train_wall_s"] > 0 and s["train_wall_from"] == "bench"
         shipped = Path(s["shipped"])
         assert shipped == tmp_path / "ship" / f"demo-seed{seed}"
         assert {p.name for p in shipped.iterdir()} == {

@@ -117,6 +117,31 @@ def test_tables_render_every_number_from_the_file() -> None:
     assert "](benchmark/profile_balance_mappo.png)" in docs
 
 
+def test_a_reused_runs_wall_time_is_its_logs_and_marked() -> None:
+    entry = _entry()
+    entry["seeds"]["100004"].update(train_wall_s=1150.4, train_wall_from="log")
+    table = bench.seeds_table("balance_mappo", entry)
+    assert "| 100004 | 5.5 | 0.1 | 0/2 | 1150 (log) |" in table
+    assert "| 100000 | 3.5 | 0.15 | 0/2 | 201 |" in table
+    assert "(log): a run the bench reused" in table
+    assert "(log)" not in bench.seeds_table("balance_mappo", _entry())
+
+
+def _progress(path: Path, elapsed: list[str]) -> None:
+    path.mkdir(parents=True)
+    rows = [f"{t},{k}" for k, t in enumerate(elapsed)]
+    (path / "progress.csv").write_text("time/time_elapsed,time/iterations\n" + "\n".join(rows))
+
+
+def test_logged_train_wall_sums_the_stretches_of_a_resumed_run(tmp_path: Path) -> None:
+    # trained for 300 s, resumed (the column restarts), 120 s more; a row without the column
+    _progress(tmp_path / "run" / "tb", ["100", "300", "", "20", "120"])
+    assert bench.logged_train_wall(tmp_path / "run") == pytest.approx(420.0)
+    _progress(tmp_path / "fresh" / "tb", ["5", "50", "90"])
+    assert bench.logged_train_wall(tmp_path / "fresh") == pytest.approx(90.0)
+    assert bench.logged_train_wall(tmp_path / "missing") is None
+
+
 def test_the_summary_compares_with_the_strongest_baseline() -> None:
     """The README's row names the baseline of highest IQM reward and the recipe's P(better)
     against it, whichever order the baselines come in."""

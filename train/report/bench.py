@@ -39,6 +39,7 @@ markers :data:`START` and :data:`END`.
 from __future__ import annotations
 
 import contextlib
+import csv
 import hashlib
 import importlib.util
 import json
@@ -49,6 +50,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from importlib.metadata import version
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -585,10 +587,34 @@ def _copy(source: Path, to: Path) -> None:
     to.write_bytes(source.read_bytes())
 
 
-def train_recipe(plan: Plan, recipe: Recipe) -> dict[int, float | None]:
-    """Train (or finish) every seed's run; the wall seconds the bench spent on each."""
+ELAPSED = "time/time_elapsed"
+"""The ``progress.csv`` column of seconds since training (or its latest resume) began."""
+
+
+def logged_train_wall(run_dir: Path) -> float | None:
+    """A run's training wall seconds as its own log says (``tb/progress.csv``): the last
+    ``time/time_elapsed`` of each stretch, summed, since the column restarts at each
+    resume. None without a log. For run folders the bench reused rather than trained."""
+    log = run_dir / "tb" / "progress.csv"
+    if not log.is_file():
+        return None
+    with log.open(newline="") as handle:
+        elapsed = [float(row[ELAPSED]) for row in csv.DictReader(handle) if row.get(ELAPSED)]
+    if not elapsed:
+        return None
+    ends = [a for a, b in pairwise(elapsed) if b < a]
+    return sum(ends) + elapsed[-1]
+
+
+TrainWall = tuple[float | None, str]
+"""Seconds of a seed's training and where they come from: ``bench`` (timed by the bench
+as it trained) or ``log`` (a reused run's own log, :func:`logged_train_wall`)."""
+
+
+def train_recipe(plan: Plan, recipe: Recipe) -> dict[int, TrainWall]:
+    """Train (or finish) every seed's run; the wall seconds each took, and their source."""
     cache = plan.out / "cache"
-    walls: dict[int, float | None] = {}
+    walls: dict[int, TrainWall] = {}
     for k, (seed, cfg) in enumerate(recipe.configs.items(), 1):
         run_dir = run_dir_of(plan.runs, recipe.name, seed)
         record = _train_wall(cache, run_dir)
@@ -601,7 +627,11 @@ def train_recipe(plan: Plan, recipe: Recipe) -> dict[int, float | None]:
             atomic_write_text(record, json.dumps({"run_dir": str(run_dir), "wall_s": spent}) + "\n")
             if not done or not finished(run_dir, cfg):
                 raise BenchInterruptError
-        walls[seed] = None if spent is None else round(float(spent), 1)
+        if spent is None:
+            logged = logged_train_wall(run_dir)
+            walls[seed] = (None if logged is None else round(logged, 1), "log")
+        else:
+            walls[seed] = (round(float(spent), 1), "bench")
     return walls
 
 
@@ -649,8 +679,9 @@ def recipe_entry(plan: Plan, recipe: Recipe) -> dict[str, Any]:
     """A recipe's part of ``benchmark.json``: trained, evaluated, aggregated, profiled."""
     walls = train_recipe(plan, recipe)
     evaluated = evaluate_recipe(plan, recipe)
-    for seed, wall in walls.items():
+    for seed, (wall, source) in walls.items():
         evaluated["seeds"][str(seed)]["train_wall_s"] = wall
+        evaluated["seeds"][str(seed)]["train_wall_from"] = source
         if plan.ship is not None:
             target = plan.ship / f"{recipe.name}-seed{seed}"
             ship(run_dir_of(plan.runs, recipe.name, seed), target, plan.checkpoint)
@@ -762,10 +793,16 @@ def seeds_table(name: str, entry: Mapping[str, Any]) -> str:
         rows = s["episodes"]
         early = sum(r["termination"] != "time_limit" for r in rows)
         wall = s.get("train_wall_s")
+        logged = s.get("train_wall_from") == "log"
+        shown = "–" if wall is None else f"{wall:.0f}" + (" (log)" if logged else "")
         lines.append(
             f"| {seed} | {_num(np.mean([r[REWARD] for r in rows]))} | "
-            f"{_num(np.mean([r[column] for r in rows]))} | {early}/{len(rows)} | "
-            f"{'–' if wall is None else f'{wall:.0f}'} |"
+            f"{_num(np.mean([r[column] for r in rows]))} | {early}/{len(rows)} | {shown} |"
+        )
+    if any(s.get("train_wall_from") == "log" for s in entry["seeds"].values()):
+        lines.append(
+            "\n(log): a run the bench reused; its wall time is the run's own log's "
+            f"(`tb/progress.csv`, `{ELAPSED}`)."
         )
     return "\n".join(lines) + "\n"
 
