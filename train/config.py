@@ -253,6 +253,7 @@ class TrainConfig:
     pretrain: Mapping[str, Any] = field(default_factory=dict)  # behaviour-cloning warm start
     init_from: str | None = None  # fine-tune: start from this run folder's (or .zip's) weights
     lr_schedule: str = "constant"  # constant | linear (to 0 at total_timesteps), LR_SCHEDULES
+    curriculum: Mapping[str, Any] = field(default_factory=dict)  # a drawn range, moved in training
     residual: str | None = None  # learn a correction to this feedback law (RESIDUAL_LAWS)
     engine: str = "sb3"  # sb3 | rllib (rcdpr_train.engines.rllib)
     rllib: Mapping[str, Any] = field(default_factory=dict)  # engine: rllib; keys RLLIB_KEYS
@@ -263,6 +264,7 @@ class TrainConfig:
         self._check_ars()
         self._check_residual()
         self._check_engine()
+        self._check_curriculum()
 
     def _check_logistics(self) -> None:
         """Task, mode, counts, seeds, switches, device and evaluation baselines."""
@@ -304,7 +306,7 @@ class TrainConfig:
 
         choice(self.algo, tuple(ALGOS), "train.algo")
         choice(self.lr_schedule, LR_SCHEDULES, "train.lr_schedule")
-        for name in ("env", "ppo", "sac", "ars", "pretrain", "rllib"):
+        for name in ("env", "ppo", "sac", "ars", "pretrain", "rllib", "curriculum"):
             if not isinstance(getattr(self, name), Mapping):
                 raise ConfigError(
                     f"train.{name}", f"must be a mapping, got {getattr(self, name)!r}"
@@ -454,6 +456,23 @@ class TrainConfig:
                 f"must be a multiple of rllib.num_env_runners ({runners}), got {self.n_envs}",
             )
 
+    def _check_curriculum(self) -> None:
+        """``curriculum``: a range the task draws, moved by the SB3 engine in the one
+        process that holds the training envs (``rcdpr_train.engines.curriculum``)."""
+        from rcdpr_train.engines.curriculum import curriculum_of
+
+        if not self.curriculum:
+            return
+        needs = {
+            "train.algo": (self.algo != "ars", "ppo, mappo or sac"),
+            "train.engine": (self.engine == "sb3", "sb3"),
+            "train.vec_env": (self.vec_env == "batched", "batched (one process holds the envs)"),
+        }
+        for path, (ok, wanted) in needs.items():
+            if not ok:
+                raise ConfigError(path, f"must be {wanted} with a curriculum")
+        curriculum_of(self.curriculum, self.task, self.env, self.total_timesteps)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``config.yaml``."""
         out = asdict(self)
@@ -461,6 +480,7 @@ class TrainConfig:
         out["env"], out["ppo"], out["sac"] = dict(self.env), dict(self.ppo), dict(self.sac)
         out["ars"] = dict(self.ars)
         out["pretrain"], out["rllib"] = dict(self.pretrain), dict(self.rllib)
+        out["curriculum"] = dict(self.curriculum)
         return out
 
     def training_settings(self) -> dict[str, Any]:

@@ -56,6 +56,12 @@ from rcdpr_train.engines.callbacks import (
     PeriodicEvaluation,
     StopOnRequest,
 )
+from rcdpr_train.engines.curriculum import (
+    Curriculum,
+    CurriculumStep,
+    apply_curriculum,
+    curriculum_of,
+)
 from rcdpr_train.engines.interrupt import is_interrupt
 from rcdpr_train.engines.vec import make_vec_env
 
@@ -161,11 +167,19 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
         from rcdpr_train.engines.pretrain import FrozenActor
 
         callbacks.append(FrozenActor(critic_rollouts))
+    curriculum = training_curriculum(cfg)
+    if curriculum is not None:
+        callbacks.append(CurriculumStep(curriculum, venv))
     if cfg.eval_episodes > 0:
         callbacks.append(
             PeriodicEvaluation(cfg.eval_every, evaluation_during_training(cfg, run_dir, venv))
         )
     return CallbackList(callbacks)
+
+
+def training_curriculum(cfg: TrainConfig) -> Curriculum | None:
+    """The run's curriculum (``train.curriculum``; None without one)."""
+    return curriculum_of(cfg.curriculum, cfg.task, cfg.env, cfg.total_timesteps)
 
 
 def _learn(
@@ -180,6 +194,9 @@ def _learn(
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
     model.set_logger(training_logger(run_dir, echo))
     target = model.num_timesteps + remaining
+    curriculum = training_curriculum(cfg)
+    if curriculum is not None:  # the episodes the first reset draws follow it too
+        apply_curriculum(venv, curriculum, model.num_timesteps)
     try:
         model.learn(
             total_timesteps=remaining,

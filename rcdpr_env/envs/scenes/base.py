@@ -135,6 +135,17 @@ class Scene:
                     f"oracle were measured there, got {spec[key]!r}",
                 )
 
+    def drawn_ranges(self) -> dict[str, tuple[float, float]]:
+        """The ``task.goal`` / ``task.reference`` settings drawn per episode that
+        :meth:`set_range` may move, each with its ``(low, high)`` now (none here)."""
+        return {}
+
+    def set_range(self, key: str, low: float, high: float) -> None:
+        """Draw the setting ``key`` from ``[low, high]`` from the next episode on, for a
+        training curriculum (``train.curriculum``); the episode in flight keeps its draw."""
+        drawn = list(self.drawn_ranges())
+        raise ConfigError(f"task.{key}", f"must be one of {self.task}'s drawn settings {drawn}")
+
     def onset(self) -> float:
         """When this episode's disturbance starts (s): a privileged fact, for oracles."""
         return 0.0

@@ -185,6 +185,22 @@ class GapScene(Scene):
         if r["x_end"][0] <= r["x_start"][0]:
             raise ConfigError("task.reference.x_end", "must be > x_start")
 
+    def drawn_ranges(self) -> dict[str, tuple[float, float]]:
+        """Every setting but the fixed ones (:data:`FIXED`)."""
+        return {k: v for k, v in self.ranges.items() if k not in FIXED}
+
+    def set_range(self, key: str, low: float, high: float) -> None:
+        """Checked as the task's YAML is; refused (and the range kept) if invalid."""
+        if key not in self.drawn_ranges():
+            super().set_range(key, low, high)
+        before = self.ranges[key]
+        self.ranges[key] = read_range({key: [low, high]}, key, "task")
+        try:
+            self._check_ranges()
+        except ConfigError:
+            self.ranges[key] = before
+            raise
+
     def _set_window(self) -> None:
         self.window_x = self.draw["window_x"]
         self.window_y = self.draw["window_y"]
