@@ -1,9 +1,10 @@
 # The shipped gap policy (policies/gap_mappo): MAPPO-style PPO, the shared actor reading each
 # drone's own observation, a centralised critic the global state; offset action interface,
-# team reward. 3.2 M drone steps: each training seed finds the shrink that passes the
-# window at its own step (1.2 M to 2.6 M; one of five benchmark seeds never), so at 1.6 M
-# most seeds still hit the wall; a seed can lose the pass again, so the shipped policy is
-# the run's best/ (docs/benchmark.md, docs/learning.md). The seed is the benchmark's first.
+# team reward. The training windows narrow from wide to the task's over the first 1 M drone
+# steps (the curriculum below): without it one of five benchmark seeds never found the
+# shrink that passes the window within 3.2 M, with it every seed does (at 1.0 M to 2.8 M).
+# A seed can lose the pass again, so the shipped policy is the run's best/
+# (docs/benchmark.md, docs/learning.md). The seed is the benchmark's first.
 # Reproduce: rcdpr-train --config gap_mappo --run-dir runs/gap_mappo
 train:
   task: gap
@@ -12,6 +13,10 @@ train:
   env:
     action_mode: offset
     max_offset: 0.8
+  curriculum:                       # training windows from wide to the task's
+    setting: half_width
+    start: [1.05, 1.2]                # m: the resting team passes the widest
+    steps: 1000000                    # then the task's [0.8, 0.95] to the end
   total_timesteps: 3200000
   n_envs: 4
   vec_env: batched

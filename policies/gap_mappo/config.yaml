@@ -39,6 +39,12 @@ train:
   pretrain: {}
   init_from: null
   lr_schedule: constant
+  curriculum:
+    setting: half_width
+    start:
+    - 1.05
+    - 1.2
+    steps: 1000000
   residual: null
   engine: sb3
   rllib: {}
