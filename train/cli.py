@@ -312,7 +312,8 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
         "against every baseline of their task, with rliable's aggregates (IQM, 95% "
         "stratified-bootstrap intervals, probability of improvement, performance profiles). "
         "Ctrl-C keeps what finished; the same command continues. With --tables only, write "
-        "the tables of a benchmark.json into README.md and docs/benchmark.md.",
+        "the tables of a benchmark.json into README.md, docs/benchmark.md and the "
+        "benchmark.md beside it.",
     )
     parser.add_argument("recipes", nargs="*", help="configs/train names, e.g. balance_mappo")
     parser.add_argument(
@@ -340,8 +341,8 @@ def bench_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--tables",
         action="store_true",
-        help="write the tables of OUT/benchmark.json into README.md and docs/benchmark.md "
-        "(after the run, when recipes are given)",
+        help="write the tables of OUT/benchmark.json into README.md, docs/benchmark.md and "
+        "OUT/benchmark.md (after the run, when recipes are given)",
     )
     parser.add_argument(
         "--ship",

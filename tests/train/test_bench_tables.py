@@ -117,6 +117,17 @@ def test_tables_render_every_number_from_the_file() -> None:
     assert "](benchmark/profile_balance_mappo.png)" in docs
 
 
+def test_early_ends_count_the_episodes_cut_short_and_name_why() -> None:
+    def row(reason: str) -> dict[str, str]:
+        return {"termination": reason}
+
+    assert bench.early_ends([row("time_limit")] * 3) == "0/3"
+    rows = [row(r) for r in ("wall_collision", "time_limit", "td_infeasible", "wall_collision")]
+    assert bench.early_ends(rows) == "3/4 (wall_collision 2, td_infeasible 1)"
+    tie = [row("td_infeasible"), row("drone_collision")]
+    assert bench.early_ends(tie) == "2/2 (drone_collision 1, td_infeasible 1)"
+
+
 def test_a_reused_runs_wall_time_is_its_logs_and_marked() -> None:
     entry = _entry()
     entry["seeds"]["100004"].update(train_wall_s=1150.4, train_wall_from="log")
@@ -169,14 +180,16 @@ def test_with_tables_replaces_the_block_only() -> None:
         bench.with_tables(text + bench.START, "x", "f")
 
 
-def test_write_tables_writes_both_files(tmp_path: Path) -> None:
+def test_write_tables_writes_both_files_and_the_benchmarks_own(tmp_path: Path) -> None:
     for name in bench.TABLE_FILES:
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(f"# {name}\n{bench.START}\n{bench.END}\n")
     source = tmp_path / "benchmark.json"
     source.write_text(json.dumps({"format": bench.FORMAT, "recipes": {"balance_mappo": _entry()}}))
     written = bench.write_tables(source, tmp_path)
-    assert sorted(written) == sorted(tmp_path / n for n in bench.TABLE_FILES)
+    beside = tmp_path / "benchmark.md"
+    assert sorted(written) == sorted([beside, *(tmp_path / n for n in bench.TABLE_FILES)])
+    assert "| 100000 | 3.5 | 0.15 | 0/2 | 201 |" in beside.read_text()
     assert "| zero |" in (tmp_path / "README.md").read_text()
     assert "| 100000 |" in (tmp_path / "docs" / "benchmark.md").read_text()
 
@@ -190,6 +203,17 @@ def test_committed_tables_are_what_benchmark_json_says(name: str) -> None:
     text = (REPO / name).read_text()
     assert bench.with_tables(text, bench.TABLE_FILES[name](data), name) == text, (
         f"{name} is out of date with {bench.DEFAULT_BENCHMARK}: run `rcdpr-bench --tables`"
+    )
+
+
+def test_the_committed_benchmark_md_is_what_benchmark_json_says() -> None:
+    """docs/benchmark/benchmark.md, written beside benchmark.json, holds its tables."""
+    source = REPO / bench.DEFAULT_BENCHMARK
+    if not source.is_file():
+        pytest.skip(f"no {bench.DEFAULT_BENCHMARK} yet")
+    written = source.with_name("benchmark.md").read_text()
+    assert written == bench.docs_tables(bench.read_benchmark(source), figures=""), (
+        f"{source.with_name('benchmark.md')} is out of date: run `rcdpr-bench --tables`"
     )
 
 

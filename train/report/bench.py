@@ -46,6 +46,7 @@ import json
 import math
 import re
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -780,9 +781,20 @@ def recipe_table(name: str, entry: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def early_ends(rows: Sequence[Mapping[str, Any]]) -> str:
+    """How many episodes ended before the time limit, and why: ``13/20 (drone_collision 9,
+    td_infeasible 4)``, the commonest reason first (``0/20`` when none did)."""
+    reasons = Counter(r["termination"] for r in rows if r["termination"] != "time_limit")
+    count = f"{sum(reasons.values())}/{len(rows)}"
+    if not reasons:
+        return count
+    ranked = sorted(reasons.items(), key=lambda item: (-item[1], item[0]))
+    return f"{count} ({', '.join(f'{reason} {n}' for reason, n in ranked)})"
+
+
 def seeds_table(name: str, entry: Mapping[str, Any]) -> str:
-    """Per training seed: mean reward and cost over the evaluation seeds, early ends, and
-    the wall time of its training."""
+    """Per training seed: mean reward and cost over the evaluation seeds, early ends and
+    their reasons, and the wall time of its training."""
     column = entry["cost"]["column"]
     lines = [
         f"| `{name}` seed | mean episode reward | mean {entry['cost']['label']} | early ends "
@@ -791,13 +803,12 @@ def seeds_table(name: str, entry: Mapping[str, Any]) -> str:
     ]
     for seed, s in entry["seeds"].items():
         rows = s["episodes"]
-        early = sum(r["termination"] != "time_limit" for r in rows)
         wall = s.get("train_wall_s")
         logged = s.get("train_wall_from") == "log"
         shown = "–" if wall is None else f"{wall:.0f}" + (" (log)" if logged else "")
         lines.append(
             f"| {seed} | {_num(np.mean([r[REWARD] for r in rows]))} | "
-            f"{_num(np.mean([r[column] for r in rows]))} | {early}/{len(rows)} | {shown} |"
+            f"{_num(np.mean([r[column] for r in rows]))} | {early_ends(rows)} | {shown} |"
         )
     if any(s.get("train_wall_from") == "log" for s in entry["seeds"].values()):
         lines.append(
@@ -897,14 +908,16 @@ def check_table_files(root: Path) -> None:
 
 
 def write_tables(benchmark: Path, root: Path) -> list[Path]:
-    """Write the tables of ``benchmark`` into :data:`TABLE_FILES` under ``root``; every
-    file is checked before any is written."""
+    """Write the tables of ``benchmark`` into :data:`TABLE_FILES` under ``root``, and its
+    own ``benchmark.md`` beside it anew (so a change of the tables' form reaches all
+    three); every file is checked before any is written."""
     data = read_benchmark(benchmark)
     check_table_files(root)
     updates = {
         root / name: with_tables((root / name).read_text(), render(data), name)
         for name, render in TABLE_FILES.items()
     }
+    updates[benchmark.with_name("benchmark.md")] = docs_tables(data, figures="")
     for path, text in updates.items():
         atomic_write_text(path, text)
     return list(updates)
