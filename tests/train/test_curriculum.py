@@ -10,16 +10,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-import rcdpr_train.engines.ppo as ppo_module
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.validation import ConfigError
 from rcdpr_train.config import load_train_config
 from rcdpr_train.engines.curriculum import Curriculum, apply_curriculum, training_scenes
-from rcdpr_train.engines.ppo import resume, train
 from rcdpr_train.engines.vec import make_vec_env
-from tests.train.train_cli_testlib import TINY_SHARED_CONFIG
+from tests.train.train_cli_testlib import TINY_SHARED_CONFIG, interrupt_then_resume
 
 ROLLOUT = 2 * 8 * 16  # drone slots per update: 2 envs x 8 drones x 16 steps
 STEPS = 2 * ROLLOUT  # the curriculum's length
@@ -104,32 +101,11 @@ def _logged_bounds(run_dir: Path) -> list[tuple[int, float, float]]:
     ]
 
 
-class _StopAt(BaseCallback):
-    """Ctrl-C, as a user would press it, once the run has reached ``step``."""
-
-    def __init__(self, step: int) -> None:
-        super().__init__()
-        self.step = step
-
-    def _on_step(self) -> bool:
-        if self.num_timesteps >= self.step:
-            raise KeyboardInterrupt
-        return True
-
-
 def test_a_run_follows_the_curriculum_across_a_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     run_dir = tmp_path / "run"
-    callbacks = ppo_module._callbacks
-
-    def interrupting(*args: Any) -> CallbackList:
-        return CallbackList([callbacks(*args), _StopAt(2 * ROLLOUT)])
-
-    monkeypatch.setattr(ppo_module, "_callbacks", interrupting)
-    assert not train(load_train_config(TINY_GAP), run_dir, False)
-    monkeypatch.setattr(ppo_module, "_callbacks", callbacks)
-    assert resume(run_dir, False)
+    interrupt_then_resume(load_train_config(TINY_GAP), run_dir, 2 * ROLLOUT, monkeypatch)
     logged = _logged_bounds(run_dir)
     # the rollout that Ctrl-C cut short (from ROLLOUT on) wrote no row; the resume began
     # at 2 * ROLLOUT, where the interrupted run's checkpoint was saved

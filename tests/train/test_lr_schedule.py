@@ -10,13 +10,11 @@ from typing import Any
 
 import pytest
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-import rcdpr_train.engines.ppo as ppo_module
 from rcdpr_agents.learned import LearnedPolicy
 from rcdpr_train.config import load_train_config
-from rcdpr_train.engines.ppo import resume, train
-from tests.train.train_cli_testlib import TINY_SHARED_CONFIG
+from rcdpr_train.engines.ppo import train
+from tests.train.train_cli_testlib import TINY_SHARED_CONFIG, interrupt_then_resume
 
 LR = 1e-3
 ROLLOUT = 256  # drone slots per update of TINY_SHARED_CONFIG: 1 env x 8 drones x 32 steps
@@ -70,32 +68,13 @@ def test_constant_schedule_is_the_default(tmp_path: Path) -> None:
     assert _final_rate(run_dir) == LR
 
 
-class _StopAt(BaseCallback):
-    """Ctrl-C, as a user would press it, once the run has reached ``step``."""
-
-    def __init__(self, step: int) -> None:
-        super().__init__()
-        self.step = step
-
-    def _on_step(self) -> bool:
-        if self.num_timesteps >= self.step:
-            raise KeyboardInterrupt
-        return True
-
-
 def test_a_resumed_run_continues_the_schedule(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     run_dir = tmp_path / "resumed"
-    callbacks = ppo_module._callbacks
-
-    def interrupting(*args: Any) -> CallbackList:
-        return CallbackList([callbacks(*args), _StopAt(2 * ROLLOUT)])
-
-    monkeypatch.setattr(ppo_module, "_callbacks", interrupting)
-    assert not train(load_train_config({**TINY, "lr_schedule": "linear"}), run_dir, False)
-    monkeypatch.setattr(ppo_module, "_callbacks", callbacks)
-    assert resume(run_dir, False)
+    interrupt_then_resume(
+        load_train_config({**TINY, "lr_schedule": "linear"}), run_dir, 2 * ROLLOUT, monkeypatch
+    )
     rates = _logged_rates(run_dir)
     assert [steps for steps, _ in rates if steps >= 2 * ROLLOUT], "no update after the resume"
     for steps, rate in rates:  # one line across both parts, not restarted at LR

@@ -261,3 +261,29 @@ def stored_policy_class(model_zip: Path) -> tuple[str, str]:
     assert names == ["SHORT_BINUNICODE", "SHORT_BINUNICODE", "STACK_GLOBAL", "STOP"], ops
     module, name = (arg for op, arg in ops if op == "SHORT_BINUNICODE")
     return str(module), str(name)
+
+
+def interrupt_then_resume(
+    cfg: Any, run_dir: Path, step: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Train ``cfg`` in-process, stopped by Ctrl-C (as a user would press it) once the run
+    has reached ``step``, then ``resume`` it to the end."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+    import rcdpr_train.engines.ppo as ppo_module
+
+    class StopAt(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= step:
+                raise KeyboardInterrupt
+            return True
+
+    callbacks = ppo_module._callbacks
+
+    def interrupting(*args: Any) -> CallbackList:
+        return CallbackList([callbacks(*args), StopAt()])
+
+    monkeypatch.setattr(ppo_module, "_callbacks", interrupting)
+    assert not ppo_module.train(cfg, run_dir, False)
+    monkeypatch.setattr(ppo_module, "_callbacks", callbacks)
+    assert ppo_module.resume(run_dir, False)
