@@ -1,12 +1,13 @@
 """A training curriculum over one of the task's drawn ranges (``curriculum:`` in the config).
 
-``curriculum: {setting: half_width, start: [1.0, 1.1], steps: 1200000}`` draws the
+``curriculum: {setting: half_width, start: [1.05, 1.2], steps: 1000000}`` draws the
 training episodes' ``half_width`` from ``start`` at first and moves the range linearly to
 the task's own over the first ``steps`` steps (``num_timesteps``: drone steps in mode
 ``shared``), where it then stays. The range is set at every rollout's start from the step
 count alone, so a resumed run draws what an uninterrupted one would. Only the training
 envs follow it: the tuning evaluations, ``best/`` and every evaluation after training run
-the task as it is. Why ``gap`` needs one: ``docs/learning.md``, "`gap`: the budget".
+the task as it is. Why ``gap`` trains with one: ``docs/learning.md``, "`gap`: a
+curriculum from wide windows".
 """
 
 from __future__ import annotations
@@ -106,8 +107,9 @@ class CurriculumStep(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         apply_curriculum(self.venv, self.curriculum, self.num_timesteps)
-        self.logger.record("curriculum/low", self.curriculum.bounds(self.num_timesteps)[0])
-        self.logger.record("curriculum/high", self.curriculum.bounds(self.num_timesteps)[1])
+        low, high = self.curriculum.bounds(self.num_timesteps)
+        self.logger.record("curriculum/low", low)
+        self.logger.record("curriculum/high", high)
 
     def _on_step(self) -> bool:
         return True
