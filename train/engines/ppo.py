@@ -154,7 +154,13 @@ def training_logger(run_dir: Path, echo: bool = True) -> Logger:
     return Logger(folder=str(folder), output_formats=formats)
 
 
-def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bool) -> CallbackList:
+def _callbacks(
+    cfg: TrainConfig,
+    run_dir: Path,
+    venv: VecEnv,
+    model_is_fresh: bool,
+    curriculum: Curriculum | None,
+) -> CallbackList:
     from rcdpr_train.report.evaluate import evaluation_during_training
 
     callbacks = [
@@ -167,7 +173,6 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
         from rcdpr_train.engines.pretrain import FrozenActor
 
         callbacks.append(FrozenActor(critic_rollouts))
-    curriculum = training_curriculum(cfg)
     if curriculum is not None:
         callbacks.append(CurriculumStep(curriculum, venv))
     if cfg.eval_episodes > 0:
@@ -175,11 +180,6 @@ def _callbacks(cfg: TrainConfig, run_dir: Path, venv: VecEnv, model_is_fresh: bo
             PeriodicEvaluation(cfg.eval_every, evaluation_during_training(cfg, run_dir, venv))
         )
     return CallbackList(callbacks)
-
-
-def training_curriculum(cfg: TrainConfig) -> Curriculum | None:
-    """The run's curriculum (``train.curriculum``; None without one)."""
-    return curriculum_of(cfg.curriculum, cfg.task, cfg.env, cfg.total_timesteps)
 
 
 def _learn(
@@ -194,13 +194,13 @@ def _learn(
     """Train for ``remaining`` steps; False if interrupted (a checkpoint is saved either way)."""
     model.set_logger(training_logger(run_dir, echo))
     target = model.num_timesteps + remaining
-    curriculum = training_curriculum(cfg)
+    curriculum = curriculum_of(cfg.curriculum, cfg.task, cfg.env, cfg.total_timesteps)
     if curriculum is not None:  # the episodes the first reset draws follow it too
         apply_curriculum(venv, curriculum, model.num_timesteps)
     try:
         model.learn(
             total_timesteps=remaining,
-            callback=_callbacks(cfg, run_dir, venv, model.num_timesteps == 0),
+            callback=_callbacks(cfg, run_dir, venv, model.num_timesteps == 0, curriculum),
             reset_num_timesteps=False,
             progress_bar=progress_bar,
             tb_log_name=cfg.algo,
