@@ -2,6 +2,7 @@
 # a payload whose mass and centre of mass it cannot see, from its tensions and the
 # payload's motion. (Warm-started from balance_mappo, which keeps fewer episodes whole on
 # this task than eq. (29), it did worse: docs/learning.md, robust transport.)
+# The shipped policy is the run's best/ on 16 tuning episodes (policies/unknown_load_mappo).
 # Run: rcdpr-train --config unknown_load_mappo --run-dir runs/unknown_load_mappo
 train:
   task: unknown_load
@@ -12,12 +13,12 @@ train:
   total_timesteps: 2400000            # drone steps (8 per env step): 300k env steps
   n_envs: 4
   vec_env: batched
-  seed: 0
+  seed: 100000                       # the benchmark's first training seed
   normalize_obs: false
   normalize_reward: true
   checkpoint_every: 400000
   eval_every: 400000
-  eval_episodes: 4
+  eval_episodes: 16                   # best/ is chosen on these: 4 did not tell checkpoints apart
   eval_seed: 10000                    # tuning seeds; the evaluation seeds are 6000 on
   eval_baselines: [fixed-frame, tension-feedback]
   ppo:

@@ -12,7 +12,7 @@ train:
   normalize_reward: true
   checkpoint_every: 400000
   eval_every: 400000
-  eval_episodes: 4
+  eval_episodes: 16
   eval_seed: 10000
   eval_baselines:
   - fixed-frame
@@ -38,6 +38,7 @@ train:
   pretrain: {}
   init_from: policies/balance_mappo
   lr_schedule: constant
+  curriculum: {}
   residual: null
   engine: sb3
   rllib: {}
