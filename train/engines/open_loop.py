@@ -11,8 +11,9 @@ the 10000–10009 that the training configs tune on); the ``elites`` best set th
 and spread (with a floor, so that the search does not freeze early). The mean starts at
 zero (the task's zero action: eq. (29) in the payload action frame, cables held still in
 the world one), so the search starts from a baseline and keeps it among its candidates.
-The result is the final mean, or the iteration's mean that scored best if it does better
-on :data:`FINAL_SEEDS` further tuning seeds (its score there is kept for the record).
+The result is whichever of the final mean, the iteration's mean that scored best and the
+start does best on :data:`FINAL_SEEDS` further tuning seeds (its score there is kept for
+the record): a search whose noisy scores walk it below its start returns the start.
 
 Run (writes ``configs/open_loop/<task>.yaml``, the file the baseline loads)::
 
@@ -74,6 +75,21 @@ def episode_reward(
     return stats.total_reward
 
 
+def finalists(
+    final: NDArray[np.float64], means: Sequence[NDArray[np.float64]], history: Sequence[float]
+) -> dict[str, NDArray[np.float64]]:
+    """What the search's result is chosen from on the final seeds, by name: the final
+    mean, the iteration mean that scored best on its own seeds (the iterations' seeds
+    differ, so scores are noisy) and the start ``means[0]``, each once."""
+    best = int(np.argmax(history))
+    named = {"final mean": final, f"mean of iteration {best}": means[best], "start": means[0]}
+    chosen: dict[str, NDArray[np.float64]] = {}
+    for name, candidate in named.items():
+        if not any(np.array_equal(candidate, c) for c in chosen.values()):
+            chosen[name] = candidate
+    return chosen
+
+
 def search(
     task: str, settings: SearchSettings, processes: int = 2, progress: bool = True
 ) -> Schedule:
@@ -121,22 +137,22 @@ def search(
             bar.set_postfix(mean_reward=f"{score[0]:.1f}", best=f"{score.max():.1f}")
         first_final = SEED_BASE + settings.iterations * settings.seeds_per_iteration
         final_seeds = list(range(first_final, first_final + FINAL_SEEDS))
-        # The final mean, or the mean that scored best on its iteration's seeds if it
-        # does better on the final ones (the iterations' seeds differ: scores are noisy).
-        finalists = [mean, means[int(np.argmax(history))]]
-        final_scores = scores(finalists, final_seeds)
-        mean, final = finalists[int(np.argmax(final_scores))], float(final_scores.max())
+        chosen_from = finalists(mean, means, history)
+        final_scores = scores(list(chosen_from.values()), final_seeds)
+        result = list(chosen_from)[int(np.argmax(final_scores))]
+        mean, final = chosen_from[result], float(final_scores.max())
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
     record: dict[str, Any] = {
         "method": "cross-entropy method (rcdpr_train.engines.open_loop)",
         **{k: v for k, v in vars(settings).items()},
         "episodes": settings.iterations * settings.population * settings.seeds_per_iteration
-        + 2 * FINAL_SEEDS,
+        + len(chosen_from) * FINAL_SEEDS,
         "seeds": f"{SEED_BASE}-{first_final - 1} (tuning)",
         "mean_reward_per_iteration": [round(h, 2) for h in history],
         "final_seeds": f"{final_seeds[0]}-{final_seeds[-1]} (tuning)",
         "final_mean_reward": round(final, 2),
+        "result": result,
         "wall_s": round(time.monotonic() - started, 1),
     }
     return Schedule(times, mean, record)
