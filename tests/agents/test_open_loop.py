@@ -11,9 +11,6 @@ from rcdpr_agents.open_loop import OpenLoop, Schedule, schedule_path
 from rcdpr_env.envs.core import TransportCore
 from rcdpr_env.envs.scenes import task_names
 
-TASKS = ("balance", "formation", "gap", "unknown_load", "drone_fault", "gusts")
-"""Every registered task: each has a searched schedule."""
-
 
 def _schedule(m: int = 2) -> Schedule:
     actions = np.zeros((3, m, 2))
@@ -80,7 +77,7 @@ def test_actions_depend_on_time_only() -> None:
         policy.reset(small, 0)
 
 
-@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task", task_names())
 def test_every_task_has_a_searched_schedule(task: str) -> None:
     """A committed file per task, for its team, found on tuning seeds (its record says so)."""
     assert "open-loop" in baselines_for(task)
@@ -106,4 +103,3 @@ def test_a_task_without_a_schedule_does_not_run_it(
 def test_the_committed_schedule_plays_an_episode() -> None:
     stats = run_episode(TransportCore("gap"), make_baseline("open-loop", "gap"), 1000, max_steps=40)
     assert stats.steps == 40 or stats.termination_reason is not None
-    assert set(task_names()) == set(TASKS)
