@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import inspect
 import json
 import re
@@ -605,6 +606,111 @@ def robust_block() -> str:
     return "\n".join(parts).rstrip()
 
 
+# ---------------------------------------------------------------------------- open loop
+OPEN_LOOP, REFERENCE = "open-loop", "fixed-frame"
+"""The time-only baseline of the open-loop table, and eq. (29), the motion it starts from."""
+
+
+def results_path(task: str) -> Path:
+    """Where a task's committed evaluation lives: the robust-transport seeds' for a robust
+    task, the held-out seeds' otherwise."""
+    return (ROBUST_DIR if task in ROBUST_TASKS else RESULTS_DIR) / f"{task}.json"
+
+
+def results_of(task: str) -> tuple[Path, dict[str, Any]]:
+    """A task's committed evaluation: the path of its ``episodes.csv`` and its
+    ``results.json``."""
+    path = results_path(task)
+    return path.with_suffix(".episodes.csv"), json.loads(path.read_text())
+
+
+def episode_rewards(episodes_csv: Path) -> dict[str, dict[int, float]]:
+    """Policy -> evaluation seed -> episode reward, from an ``rcdpr-eval`` ``episodes.csv``."""
+    rewards: dict[str, dict[int, float]] = {}
+    with episodes_csv.open(newline="") as file:
+        for row in csv.DictReader(file):
+            rewards.setdefault(row["policy"], {})[int(row["seed"])] = float(row["episode_reward"])
+    return rewards
+
+
+def paired_gain(ours: Mapping[int, float], theirs: Mapping[int, float]) -> str:
+    """On how many of the seeds both played ``ours`` scored more, and by how much at least
+    and at most (negative where it scored less); "equal" where it scored the same on each."""
+    seeds = sorted(ours.keys() & theirs.keys())
+    if not seeds:
+        raise ValueError("the two policies share no evaluation seed")
+    gains = [ours[s] - theirs[s] for s in seeds]
+    if not any(gains):
+        return f"equal on all {len(seeds)}"
+    return (
+        f"more on {sum(g > 0 for g in gains)} of {len(seeds)} "
+        f"(by {min(gains):.1f} to {max(gains):.1f})"
+    )
+
+
+def _reward_and_whole(stats: Mapping[str, Any]) -> str:
+    whole = stats["terminations"].get("time_limit", 0)
+    reward = _cell(stats, "episode_reward", 1.0, "{:.1f}", True)
+    return f"{reward}, {whole}/{stats['episodes']} whole"
+
+
+def open_loop_block() -> str:
+    """Per task with results: the open-loop search's final score, then, on the task's committed
+    evaluation (held-out or robust-transport seeds), the schedule against eq. (29) and the
+    shipped policy (or, where none is, the best other baseline) against the schedule,
+    episode by episode."""
+    from rcdpr_agents.baselines import baselines_for
+    from rcdpr_agents.open_loop import Schedule
+    from rcdpr_env.envs.scenes import task_names
+
+    rows = []
+    for task in filter(lambda t: results_path(t).is_file(), task_names()):
+        record = Schedule.load(task).search
+        episodes_csv, data = results_of(task)
+        policies, rewards = data["policies"], episode_rewards(episodes_csv)
+        meta = data["meta"]
+        shipped = (ROBUST_SHIPPED if task in ROBUST_TASKS else SHIPPED).get(task)
+        if shipped:
+            rival = Path(shipped[-1]).name
+            label = f"`{rival}`"
+        else:
+            others = [b for b in baselines_for(task) if b not in (OPEN_LOOP, REFERENCE)]
+            rival = max(others, key=lambda b: policies[b]["episode_reward_mean"])
+            label = f"none shipped; `{rival}`"
+        result = record.get("result")
+        rows.append(
+            (
+                f"`{task}`",
+                f"{record['final_mean_reward']:.1f}" + (f" ({result})" if result else ""),
+                f"{meta['seed']}–{meta['seed'] + meta['episodes'] - 1}",
+                _reward_and_whole(policies[OPEN_LOOP]),
+                _reward_and_whole(policies[REFERENCE]),
+                paired_gain(rewards[OPEN_LOOP], rewards[REFERENCE]),
+                f"{label} {_reward_and_whole(policies[rival])}",
+                paired_gain(rewards[rival], rewards[OPEN_LOOP]),
+            )
+        )
+    header = (
+        "task",
+        "search's final score (tuning seeds 11016–11020)",
+        "evaluation seeds",
+        "`open-loop`",
+        "eq. (29) (`fixed-frame`)",
+        "`open-loop` against eq. (29), per episode",
+        "the shipped policy",
+        "it against `open-loop`, per episode",
+    )
+    return "\n".join(
+        [
+            markdown_table(header, rows),
+            "",
+            "Episode reward (mean ± standard deviation) and whole episodes, from each task's "
+            "committed evaluation (`docs/results/TASK.json`, `docs/results/robust/TASK.json`); "
+            "the search's score from its record in `configs/open_loop/TASK.yaml`.",
+        ]
+    )
+
+
 # ---------------------------------------------------------------------------- blocks
 BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
     "README.md": {
@@ -612,7 +718,7 @@ BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
         "results": lambda: results_block(headline=True),
     },
     "docs/results.md": {"results": lambda: results_block(headline=False)},
-    "docs/learning.md": {"robust": robust_block},
+    "docs/learning.md": {"robust": robust_block, "open_loop": open_loop_block},
 }
 """File -> block name -> what goes between its markers."""
 

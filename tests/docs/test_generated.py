@@ -103,3 +103,34 @@ def test_the_readme_is_a_front_door() -> None:
     readme = (ROOT / "README.md").read_text()
     assert len(readme.splitlines()) <= 200
     assert "make demo" in readme and "make test" in readme
+
+
+def test_paired_gain_counts_the_episodes_won_and_the_spread_of_the_gains() -> None:
+    ours, theirs = {1: 10.0, 2: 5.0, 3: 7.5, 9: 1.0}, {1: 4.0, 2: 6.0, 3: 7.5}
+    # seed 9 is only ours; gains 6.0, -1.0 and 0.0: one of three more
+    assert tool.paired_gain(ours, theirs) == "more on 1 of 3 (by -1.0 to 6.0)"
+    assert tool.paired_gain(theirs, theirs) == "equal on all 3"
+    with pytest.raises(ValueError, match="no evaluation seed"):
+        tool.paired_gain({1: 1.0}, {2: 1.0})
+
+
+def test_episode_rewards_reads_each_policys_episodes_by_seed(tmp_path: Path) -> None:
+    episodes = tmp_path / "episodes.csv"
+    episodes.write_text(
+        "policy,seed,episode_reward,steps\nzero,1000,-2.5,40\nzero,1001,3,400\na,1000,7.25,400\n"
+    )
+    assert tool.episode_rewards(episodes) == {"zero": {1000: -2.5, 1001: 3.0}, "a": {1000: 7.25}}
+
+
+@pytest.mark.parametrize("task", task_names())
+def test_each_shipped_policy_beats_the_open_loop_schedule_on_every_episode(task: str) -> None:
+    """Issue 33's bar, on the committed evaluation the open-loop table is made from."""
+    shipped = {**tool.SHIPPED, **tool.ROBUST_SHIPPED}.get(task)
+    if not shipped:
+        pytest.skip(f"no policy shipped for {task}")
+    episodes_csv, results = tool.results_of(task)
+    rewards = tool.episode_rewards(episodes_csv)
+    ours, schedule = rewards[Path(shipped[-1]).name], rewards[tool.OPEN_LOOP]
+    assert ours.keys() == schedule.keys() and len(ours) == results["meta"]["episodes"]
+    assert all(ours[seed] > schedule[seed] for seed in ours)
+    assert f"| `{task}` |" in tool.open_loop_block()
