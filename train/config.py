@@ -31,6 +31,7 @@ from rcdpr_env.validation import (
     load_yaml,
     number,
     parse_override,
+    positive,
     store,
 )
 
@@ -245,6 +246,9 @@ class TrainConfig:
     eval_episodes: int = 3
     eval_seed: int = 10_000  # evaluation seeds are eval_seed, eval_seed + 1, ...
     eval_baselines: tuple[str, ...] = ("fixed-frame",)
+    # best/ only among evaluations whose payload error is within this multiple of the first
+    # eval baseline's on the same tuning episodes (a tracking bar the reward prices weakly)
+    best_payload_err_ratio: float | None = None
     device: str = "cpu"
     torch_threads: int = 1  # PyTorch's CPU threads (the envs use the other cores)
     ppo: Mapping[str, Any] = field(default_factory=dict)
@@ -299,6 +303,21 @@ class TrainConfig:
                 raise ConfigError(
                     "train.eval_baselines", f"{name!r} is not one of {self.task}'s {allowed}"
                 )
+        self._check_best_rule()
+
+    def _check_best_rule(self) -> None:
+        """``best_payload_err_ratio``: a positive finite multiple, for a run that evaluates
+        checkpoints against a reference baseline and keeps a ``best/`` (not ars, rllib)."""
+        if self.best_payload_err_ratio is None:
+            return
+        path = "train.best_payload_err_ratio"
+        store(self, "best_payload_err_ratio", positive(self.best_payload_err_ratio, path))
+        if not self.eval_baselines or self.eval_episodes == 0:
+            raise ConfigError(
+                path, "needs eval_episodes > 0 and eval_baselines (the first is the reference)"
+            )
+        if self.algo == "ars" or self.engine != "sb3":
+            raise ConfigError(path, "only runs of the sb3 engine with ppo, mappo or sac keep best/")
 
     def _check_algorithm(self) -> None:
         """``algo``, the mapping sections, the algorithm settings and the warm start."""

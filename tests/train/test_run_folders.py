@@ -8,6 +8,7 @@ import json
 import shutil
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import pytest
 import yaml
@@ -35,6 +36,7 @@ def _eval_config() -> SimpleNamespace:
         eval_seed=0,
         eval_baselines=(),
         residual=None,
+        best_payload_err_ratio=None,
     )
 
 
@@ -148,6 +150,68 @@ def test_the_best_evaluated_policy_is_kept_in_best(
     assert best == {"num_timesteps": 300, "episode_reward_mean": 150.0}
     assert (tmp_path / "best" / "config.yaml").read_text() == "train: {task: balance}\n"
     assert (tmp_path / "best" / "obs_norm.npz").is_file()
+
+
+def _entry(reward: float, ours: float, reference: float) -> dict[str, Any]:
+    return {
+        "num_timesteps": 0,
+        "policies": {
+            "ppo": {"episode_reward_mean": reward, "payload_pos_err_mean": ours},
+            "fixed-frame": {"payload_pos_err_mean": reference},
+        },
+    }
+
+
+def test_a_payload_error_bar_keeps_off_best_what_tracks_worse_than_it_allows() -> None:
+    cfg = SimpleNamespace(best_payload_err_ratio=1.5, eval_baselines=("fixed-frame",))
+    assert evaluate_module.may_be_best(_entry(1.0, 0.0150, 0.010), cfg)  # 1.5x: on the bar
+    assert not evaluate_module.may_be_best(_entry(1.0, 0.0151, 0.010), cfg)
+    assert not evaluate_module.may_be_best({"policies": {"ppo": {}}}, cfg)  # nothing to compare
+    free = SimpleNamespace(best_payload_err_ratio=None, eval_baselines=())
+    assert evaluate_module.may_be_best(_entry(1.0, 1.0, 0.001), free)
+
+
+def test_best_is_the_highest_reward_within_the_payload_error_bar(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A later, higher-reward evaluation beyond the bar leaves ``best/`` where it was, and
+    one beyond the bar before a resume sets no reward to beat."""
+    (tmp_path / "eval.json").write_text(
+        json.dumps([{**_entry(500.0, 0.03, 0.01), "num_timesteps": 100}])
+    )
+    summaries = iter(  # in call order: the policy at 200, the reference once, then 300, 400
+        [
+            {"episode_reward_mean": 100.0, "payload_pos_err_mean": 0.012},
+            {"payload_pos_err_mean": 0.010},
+            {"episode_reward_mean": 200.0, "payload_pos_err_mean": 0.016},
+            {"episode_reward_mean": 150.0, "payload_pos_err_mean": 0.014},
+        ]
+    )
+    monkeypatch.setattr(evaluate_module, "evaluate", lambda *args, **kwargs: [])
+    monkeypatch.setattr(evaluate_module, "summarize", lambda stats: next(summaries))
+    cfg = SimpleNamespace(
+        **{
+            **vars(_eval_config()),
+            "eval_baselines": ("fixed-frame",),
+            "best_payload_err_ratio": 1.5,
+        }
+    )
+    run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
+    saved: list[int] = []
+
+    class Model:
+        def __init__(self, step: int) -> None:
+            self.num_timesteps = step
+
+        def save(self, path: Path) -> None:
+            saved.append(self.num_timesteps)
+            Path(path).write_bytes(b"model")
+
+    for step in (200, 300, 400):
+        run(Model(step))
+    # 500 (3x the reference's error) and 200 (1.6x) are beyond the bar: 100, then 150
+    assert saved == [200, 400]
+    assert json.loads((tmp_path / "best" / "best.json").read_text())["num_timesteps"] == 400
 
 
 @pytest.mark.slow

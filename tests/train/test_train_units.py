@@ -153,6 +153,26 @@ def test_parse_overrides_values() -> None:
         ),
         (["engine=rllib", "rllib.policies=all"], "train.rllib.policies", "per_drone"),
         (["lr_schedule=cosine"], "train.lr_schedule", "'linear'"),
+        (["best_payload_err_ratio=0"], "train.best_payload_err_ratio", "> 0"),
+        (["best_payload_err_ratio=nan"], "train.best_payload_err_ratio", "finite"),
+        (
+            ["best_payload_err_ratio=1.5", "eval_baselines=[]"],
+            "train.best_payload_err_ratio",
+            "the first is the reference",
+        ),
+        (
+            ["best_payload_err_ratio=1.5", "eval_episodes=0"],
+            "train.best_payload_err_ratio",
+            "eval_episodes > 0",
+        ),
+        (
+            [
+                *["best_payload_err_ratio=1.5", "algo=ars", "mode=shared"],
+                *["eval_baselines=[fixed-frame]", "eval_episodes=2"],
+            ],
+            "train.best_payload_err_ratio",
+            "keep best/",
+        ),
         (
             ["algo=sac", "sac.use_sde_at_warmup=maybe"],
             "train.sac.use_sde_at_warmup",

@@ -136,6 +136,23 @@ def _reward(entry: Mapping[str, Any]) -> float:
     return float(value) if isinstance(value, (int, float)) else -math.inf
 
 
+def may_be_best(entry: Mapping[str, Any], cfg: Any) -> bool:
+    """Whether an ``eval.json`` entry may become ``best/``: always, unless the run sets
+    ``best_payload_err_ratio``; then only if the learned policy's mean payload position
+    error is within that multiple of the reference's (the first of ``eval_baselines``) on
+    the same tuning episodes."""
+    ratio = cfg.best_payload_err_ratio
+    if ratio is None:
+        return True
+    policies = entry.get("policies", {})
+    try:
+        ours = float(policies["ppo"]["payload_pos_err_mean"])
+        reference = float(policies[cfg.eval_baselines[0]]["payload_pos_err_mean"])
+    except (KeyError, TypeError, ValueError):
+        return False
+    return ours <= ratio * reference
+
+
 def _save_best(
     run_dir: Path, model: Any, vecnorm: Any, step: int, reward: float, algo: str
 ) -> None:
@@ -346,11 +363,12 @@ def evaluation_during_training(
     held-out seeds; every call rewrites ``run_dir/eval.json`` atomically. A resumed run keeps the
     evaluations of the steps before its checkpoint (later ones belong to the lost part).
 
-    The policy with the highest mean episode reward so far on these (tuning) seeds is kept
-    in ``run_dir/best/`` (``model.zip``, ``obs_norm.npz``, ``config.yaml``, ``best.json``),
-    a run folder of its own for ``rcdpr-eval --policy RUN/best``: training can lose what
-    it learned (a policy that passed the gap window, then stopped passing it), and
-    choosing by the tuning seeds leaves the evaluation seeds untouched."""
+    The policy with the highest mean episode reward so far on these (tuning) seeds, among
+    those :func:`may_be_best` admits, is kept in ``run_dir/best/`` (``model.zip``,
+    ``obs_norm.npz``, ``config.yaml``, ``best.json``), a run folder of its own for
+    ``rcdpr-eval --policy RUN/best``: training can lose what it learned (a policy that
+    passed the gap window, then stopped passing it), and choosing by the tuning seeds
+    leaves the evaluation seeds untouched."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     baseline_results: dict[str, dict[str, Any]] = {}
@@ -373,9 +391,10 @@ def evaluation_during_training(
         results.update(baseline_results)
         step = int(model.num_timesteps)
         history[:] = [entry for entry in history if entry["num_timesteps"] < step]
-        best = max((_reward(entry) for entry in history), default=-math.inf)
+        eligible = [entry for entry in history if may_be_best(entry, cfg)]
+        best = max((_reward(entry) for entry in eligible), default=-math.inf)
         history.append({"num_timesteps": step, "policies": results})
-        if _reward(history[-1]) > best:
+        if may_be_best(history[-1], cfg) and _reward(history[-1]) > best:
             _save_best(run_dir, model, vecnorm, step, _reward(history[-1]), cfg.algo)
         atomic_write_text(run_dir / "eval.json", json.dumps(history, indent=2) + "\n")
         return results
