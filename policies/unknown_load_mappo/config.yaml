@@ -17,6 +17,7 @@ train:
   eval_baselines:
   - fixed-frame
   - tension-feedback
+  best_payload_err_ratio: 1.5
   device: cpu
   torch_threads: 1
   ppo:
