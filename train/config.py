@@ -269,6 +269,7 @@ class TrainConfig:
         self._check_residual()
         self._check_engine()
         self._check_curriculum()
+        self._check_best_rule()
 
     def _check_logistics(self) -> None:
         """Task, mode, counts, seeds, switches, device and evaluation baselines."""
@@ -303,11 +304,12 @@ class TrainConfig:
                 raise ConfigError(
                     "train.eval_baselines", f"{name!r} is not one of {self.task}'s {allowed}"
                 )
-        self._check_best_rule()
 
     def _check_best_rule(self) -> None:
         """``best_payload_err_ratio``: a positive finite multiple, for a run that evaluates
-        checkpoints against a reference baseline and keeps a ``best/`` (not ars, rllib)."""
+        checkpoints against a reference baseline and so keeps a ``best/`` (any algorithm of
+        the sb3 engine, ars too; rllib, which must not evaluate, is refused by the first
+        condition)."""
         if self.best_payload_err_ratio is None:
             return
         path = "train.best_payload_err_ratio"
@@ -316,8 +318,6 @@ class TrainConfig:
             raise ConfigError(
                 path, "needs eval_episodes > 0 and eval_baselines (the first is the reference)"
             )
-        if self.algo == "ars" or self.engine != "sb3":
-            raise ConfigError(path, "only runs of the sb3 engine with ppo, mappo or sac keep best/")
 
     def _check_algorithm(self) -> None:
         """``algo``, the mapping sections, the algorithm settings and the warm start."""

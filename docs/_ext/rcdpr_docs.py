@@ -618,7 +618,7 @@ def results_path(task: str) -> Path:
 
 
 def results_of(task: str) -> tuple[Path, dict[str, Any]]:
-    """A task's committed evaluation: the path of its ``episodes.csv`` and its
+    """A task's committed evaluation: the path of its ``episodes.csv`` and the parsed
     ``results.json``."""
     path = results_path(task)
     return path.with_suffix(".episodes.csv"), json.loads(path.read_text())
@@ -648,7 +648,15 @@ def paired_gain(ours: Mapping[int, float], theirs: Mapping[int, float]) -> str:
     )
 
 
+def shipped_policy(task: str) -> str | None:
+    """The name of a task's shipped policy (the last of :data:`SHIPPED`, or of
+    :data:`ROBUST_SHIPPED` for a robust task), None where none is shipped."""
+    shipped = (ROBUST_SHIPPED if task in ROBUST_TASKS else SHIPPED).get(task)
+    return Path(shipped[-1]).name if shipped else None
+
+
 def _reward_and_whole(stats: Mapping[str, Any]) -> str:
+    """A table cell: mean episode reward ± its standard deviation, and the whole episodes."""
     whole = stats["terminations"].get("time_limit", 0)
     reward = _cell(stats, "episode_reward", 1.0, "{:.1f}", True)
     return f"{reward}, {whole}/{stats['episodes']} whole"
@@ -663,15 +671,15 @@ def open_loop_block() -> str:
     from rcdpr_agents.open_loop import Schedule
     from rcdpr_env.envs.scenes import task_names
 
-    rows = []
-    for task in filter(lambda t: results_path(t).is_file(), task_names()):
+    rows, final_seeds = [], set()
+    for task in [t for t in task_names() if results_path(t).is_file()]:
         record = Schedule.load(task).search
+        final_seeds.add(record["final_seeds"])
         episodes_csv, data = results_of(task)
         policies, rewards = data["policies"], episode_rewards(episodes_csv)
         meta = data["meta"]
-        shipped = (ROBUST_SHIPPED if task in ROBUST_TASKS else SHIPPED).get(task)
-        if shipped:
-            rival = Path(shipped[-1]).name
+        rival = shipped_policy(task)
+        if rival:
             label = f"`{rival}`"
         else:
             others = [b for b in baselines_for(task) if b not in (OPEN_LOOP, REFERENCE)]
@@ -690,9 +698,11 @@ def open_loop_block() -> str:
                 paired_gain(rewards[rival], rewards[OPEN_LOOP]),
             )
         )
+    if len(final_seeds) != 1:
+        raise ValueError(f"the searches scored their results on different seeds: {final_seeds}")
     header = (
         "task",
-        "search's final score (tuning seeds 11016–11020)",
+        f"search's final score (seeds {final_seeds.pop()})",
         "evaluation seeds",
         "`open-loop`",
         "eq. (29) (`fixed-frame`)",

@@ -125,12 +125,20 @@ def test_episode_rewards_reads_each_policys_episodes_by_seed(tmp_path: Path) -> 
 @pytest.mark.parametrize("task", task_names())
 def test_each_shipped_policy_beats_the_open_loop_schedule_on_every_episode(task: str) -> None:
     """Issue 33's bar, on the committed evaluation the open-loop table is made from."""
-    shipped = {**tool.SHIPPED, **tool.ROBUST_SHIPPED}.get(task)
-    if not shipped:
+    shipped = tool.shipped_policy(task)
+    if shipped is None:
         pytest.skip(f"no policy shipped for {task}")
     episodes_csv, results = tool.results_of(task)
     rewards = tool.episode_rewards(episodes_csv)
-    ours, schedule = rewards[Path(shipped[-1]).name], rewards[tool.OPEN_LOOP]
+    ours, schedule = rewards[shipped], rewards[tool.OPEN_LOOP]
     assert ours.keys() == schedule.keys() and len(ours) == results["meta"]["episodes"]
     assert all(ours[seed] > schedule[seed] for seed in ours)
-    assert f"| `{task}` |" in tool.open_loop_block()
+
+
+@pytest.mark.parametrize("task", task_names())
+def test_the_open_loop_table_has_a_row_for_every_task(task: str) -> None:
+    """Shipped or not (drone_fault: the best other baseline), each task has its row."""
+    assert tool.results_path(task).is_file(), f"no committed evaluation of {task}"
+    (row,) = [line for line in tool.open_loop_block().splitlines() if f"| `{task}` |" in line]
+    shipped = tool.shipped_policy(task)
+    assert (f"| `{shipped}` " if shipped else "| none shipped; `") in row

@@ -163,12 +163,13 @@ def _entry(reward: float, ours: float, reference: float) -> dict[str, Any]:
 
 
 def test_a_payload_error_bar_keeps_off_best_what_tracks_worse_than_it_allows() -> None:
-    cfg = SimpleNamespace(best_payload_err_ratio=1.5, eval_baselines=("fixed-frame",))
-    assert evaluate_module.may_be_best(_entry(1.0, 0.0150, 0.010), cfg)  # 1.5x: on the bar
-    assert not evaluate_module.may_be_best(_entry(1.0, 0.0151, 0.010), cfg)
-    assert not evaluate_module.may_be_best({"policies": {"ppo": {}}}, cfg)  # nothing to compare
-    free = SimpleNamespace(best_payload_err_ratio=None, eval_baselines=())
-    assert evaluate_module.may_be_best(_entry(1.0, 1.0, 0.001), free)
+    may_be_best = evaluate_module.may_be_best
+    assert may_be_best(_entry(1.0, 0.0150, 0.010), 1.5, 0.010)  # 1.5x: on the bar
+    assert not may_be_best(_entry(1.0, 0.0151, 0.010), 1.5, 0.010)
+    # judged against the run's reference, not the one an entry recorded
+    assert not may_be_best(_entry(1.0, 0.0151, 0.020), 1.5, 0.010)
+    assert not may_be_best({"policies": {"ppo": {}}}, 1.5, 0.010)  # nothing to compare
+    assert may_be_best(_entry(1.0, 1.0, 0.001), None, None)  # no bar
 
 
 def test_best_is_the_highest_reward_within_the_payload_error_bar(
@@ -176,9 +177,9 @@ def test_best_is_the_highest_reward_within_the_payload_error_bar(
 ) -> None:
     """A later, higher-reward evaluation beyond the bar leaves ``best/`` where it was, and
     one beyond the bar before a resume sets no reward to beat."""
-    (tmp_path / "eval.json").write_text(
-        json.dumps([{**_entry(500.0, 0.03, 0.01), "num_timesteps": 100}])
-    )
+    # before the resume: 500 at 3x the run's reference error (it recorded a laxer one)
+    before = {**_entry(500.0, 0.03, 0.05), "num_timesteps": 100}
+    (tmp_path / "eval.json").write_text(json.dumps([before]))
     summaries = iter(  # in call order: the policy at 200, the reference once, then 300, 400
         [
             {"episode_reward_mean": 100.0, "payload_pos_err_mean": 0.012},

@@ -165,14 +165,7 @@ def test_parse_overrides_values() -> None:
             "train.best_payload_err_ratio",
             "eval_episodes > 0",
         ),
-        (
-            [
-                *["best_payload_err_ratio=1.5", "algo=ars", "mode=shared"],
-                *["eval_baselines=[fixed-frame]", "eval_episodes=2"],
-            ],
-            "train.best_payload_err_ratio",
-            "keep best/",
-        ),
+        (["engine=rlib", "best_payload_err_ratio=1.5"], "train.engine", "'rllib'"),
         (
             ["algo=sac", "sac.use_sde_at_warmup=maybe"],
             "train.sac.use_sde_at_warmup",
@@ -199,6 +192,19 @@ def test_bad_overrides_name_the_field(overrides, path, message) -> None:
     assert info.value.path == path
     assert message in str(info.value)
     assert isinstance(info.value, ValueError)  # the CLI turns it into exit status 2
+
+
+def test_a_payload_error_bar_is_for_every_algorithm_that_keeps_best() -> None:
+    """ars keeps best/ as the sb3 algorithms do (train/engines/ars.py evaluates during
+    training); rllib evaluates nothing during training, so the bar is refused there."""
+    judged = ["best_payload_err_ratio=1.5", "eval_baselines=[fixed-frame]", "eval_episodes=2"]
+    for algo in ("ppo", "sac", "ars"):
+        overrides = [*judged, f"algo={algo}", "mode=shared"]
+        overrides += ["normalize_reward=false"] if algo == "ars" else []
+        assert load_train_config("demo", overrides).best_payload_err_ratio == 1.5
+    rllib = ["engine=rllib", "mode=shared", "normalize_reward=false", "eval_episodes=0"]
+    with pytest.raises(ConfigError, match="needs eval_episodes > 0"):
+        load_train_config("demo", [*judged, *rllib])
 
 
 def test_shipped_rllib_configs_resolve() -> None:

@@ -358,7 +358,10 @@ def trained_identity(folder: Path, cfg: TrainConfig) -> dict[str, Any]:
     """What a trained policy's episodes depend on: its model file's content."""
     model = folder / model_file(cfg.algo)
     if not model.is_file():
-        raise BenchError(f"{model} is missing: the run evaluated no checkpoint to keep")
+        raise BenchError(
+            f"{model} is missing: the run evaluated no checkpoint to keep (or none within "
+            "its best_payload_err_ratio)"
+        )
     return {"policy": "trained", "model_sha256": _sha256(model)}
 
 

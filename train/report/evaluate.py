@@ -136,21 +136,26 @@ def _reward(entry: Mapping[str, Any]) -> float:
     return float(value) if isinstance(value, (int, float)) else -math.inf
 
 
-def may_be_best(entry: Mapping[str, Any], cfg: Any) -> bool:
-    """Whether an ``eval.json`` entry may become ``best/``: always, unless the run sets
-    ``best_payload_err_ratio``; then only if the learned policy's mean payload position
-    error is within that multiple of the reference's (the first of ``eval_baselines``) on
-    the same tuning episodes."""
-    ratio = cfg.best_payload_err_ratio
+def may_be_best(entry: Mapping[str, Any], ratio: float | None, reference: float | None) -> bool:
+    """Whether an ``eval.json`` entry may become ``best/``: always without a bar
+    (``ratio`` None); with one, only if the learned policy's mean payload position error is
+    at most ``ratio`` times ``reference``, the reference baseline's on the same tuning
+    episodes (the run's own, not what an entry recorded before a resume)."""
     if ratio is None:
         return True
-    policies = entry.get("policies", {})
     try:
-        ours = float(policies["ppo"]["payload_pos_err_mean"])
-        reference = float(policies[cfg.eval_baselines[0]]["payload_pos_err_mean"])
+        ours = float(entry["policies"]["ppo"]["payload_pos_err_mean"])
     except (KeyError, TypeError, ValueError):
         return False
-    return ours <= ratio * reference
+    return reference is not None and ours <= ratio * reference
+
+
+def _reference_err(cfg: Any, baseline_results: Mapping[str, Mapping[str, Any]]) -> float | None:
+    """The payload error the bar of ``best_payload_err_ratio`` multiplies: that of the first
+    of ``eval_baselines`` (None without a bar)."""
+    if cfg.best_payload_err_ratio is None:
+        return None
+    return float(baseline_results[cfg.eval_baselines[0]]["payload_pos_err_mean"])
 
 
 def _save_best(
@@ -391,10 +396,11 @@ def evaluation_during_training(
         results.update(baseline_results)
         step = int(model.num_timesteps)
         history[:] = [entry for entry in history if entry["num_timesteps"] < step]
-        eligible = [entry for entry in history if may_be_best(entry, cfg)]
+        ratio, reference = cfg.best_payload_err_ratio, _reference_err(cfg, baseline_results)
+        eligible = [entry for entry in history if may_be_best(entry, ratio, reference)]
         best = max((_reward(entry) for entry in eligible), default=-math.inf)
         history.append({"num_timesteps": step, "policies": results})
-        if may_be_best(history[-1], cfg) and _reward(history[-1]) > best:
+        if may_be_best(history[-1], ratio, reference) and _reward(history[-1]) > best:
             _save_best(run_dir, model, vecnorm, step, _reward(history[-1]), cfg.algo)
         atomic_write_text(run_dir / "eval.json", json.dumps(history, indent=2) + "\n")
         return results
