@@ -118,6 +118,17 @@ def test_evaluations_before_the_resumed_checkpoint_are_kept(
     assert steps == [100, 199, 250]
 
 
+class _SavedModel:
+    """A model that notes the step at which it was saved (as best/) in ``saved``."""
+
+    def __init__(self, step: int, saved: list[int]) -> None:
+        self.num_timesteps, self.saved = step, saved
+
+    def save(self, path: Path) -> None:
+        self.saved.append(self.num_timesteps)
+        Path(path).write_bytes(b"model")
+
+
 def test_the_best_evaluated_policy_is_kept_in_best(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -133,18 +144,10 @@ def test_the_best_evaluated_policy_is_kept_in_best(
     )
     saved: list[int] = []
 
-    class Model:
-        def __init__(self, step: int) -> None:
-            self.num_timesteps = step
-
-        def save(self, path: Path) -> None:
-            saved.append(self.num_timesteps)
-            Path(path).write_bytes(b"model")
-
     cfg = _eval_config()
     run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
     for step in (200, 300, 400):
-        run(Model(step))
+        run(_SavedModel(step, saved))
     assert saved == [300]  # 50 < 100 (before the resume), 150 is best, 120 is not
     best = json.loads((tmp_path / "best" / "best.json").read_text())
     assert best == {"num_timesteps": 300, "episode_reward_mean": 150.0}
@@ -200,16 +203,8 @@ def test_best_is_the_highest_reward_within_the_payload_error_bar(
     run = evaluate_module.evaluation_during_training(cfg, tmp_path, venv=None)
     saved: list[int] = []
 
-    class Model:
-        def __init__(self, step: int) -> None:
-            self.num_timesteps = step
-
-        def save(self, path: Path) -> None:
-            saved.append(self.num_timesteps)
-            Path(path).write_bytes(b"model")
-
     for step in (200, 300, 400):
-        run(Model(step))
+        run(_SavedModel(step, saved))
     # 500 (3x the reference's error) and 200 (1.6x) are beyond the bar: 100, then 150
     assert saved == [200, 400]
     assert json.loads((tmp_path / "best" / "best.json").read_text())["num_timesteps"] == 400
