@@ -496,7 +496,7 @@ def results_table(task: str, best: bool = True) -> str:
     data = json.loads((RESULTS_DIR / f"{task}.json").read_text())
     policies: Mapping[str, Mapping[str, Any]] = data["policies"]
     top = max(policies, key=lambda p: policies[p]["episode_reward_mean"])
-    shipped = Path(SHIPPED[task][-1]).name if task in SHIPPED else None
+    shipped = shipped_policy(task)
     columns = [c for c in RESULT_COLUMNS if f"{c[1]}_mean" in policies[top]]
     rows = []
     for name, stats in policies.items():
@@ -518,7 +518,7 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
     for task in result_tasks():
         policies = json.loads((RESULTS_DIR / f"{task}.json").read_text())["policies"]
         reward = {name: stats["episode_reward_mean"] for name, stats in policies.items()}
-        shipped = Path(SHIPPED[task][-1]).name if task in SHIPPED else None
+        shipped = shipped_policy(task)
         baseline = max((n for n in reward if n in BASELINES), key=reward.__getitem__)
         rows.append(
             (
@@ -572,7 +572,7 @@ def robust_block() -> str:
     parts = []
     for task in ROBUST_TASKS:
         shipped = {Path(p).name for p in ROBUST_SHIPPED.get(task, ())}
-        path = ROBUST_DIR / f"{task}.json"
+        path = results_path(task)
         if not path.is_file():
             continue
         data = json.loads(path.read_text())
