@@ -12,6 +12,7 @@ task:
     changes: 8
     fine_error_scale: null          # m; set (e.g. 0.01): goal[2] = radius error / it
     feasible_targets: true          # raise a target the team cannot hold along the reference
+    target_tension_margin: 0.0      # N: the check keeps every tension this far inside its bounds
   reward_weights:
     alive: 3.0                      # eq. 29 (radius error ~0.2 m) still earns > 0 per step
     formation: 1.0                  # the task: −(radius error / 0.1 m)

@@ -39,6 +39,8 @@ EVAL_EPISODES, EVAL_SEED = 5, 1000
 tuning (``docs/learning.md``)."""
 
 ROBUST_DIR = RESULTS_DIR / "robust"
+MARGIN_DIR = RESULTS_DIR / "formation_margin"
+"""``rcdpr-eval`` of ``formation`` at each ``goal.target_tension_margin`` measured."""
 ROBUST_TASKS = ("unknown_load", "drone_fault", "gusts")
 ROBUST_EPISODES, ROBUST_SEED = 20, 6000
 """The robust-transport tasks' evaluation: 20 episodes on seeds 6000-6019, never used in
@@ -721,6 +723,44 @@ def open_loop_block() -> str:
     )
 
 
+# ----------------------------------------------------------------- formation's target margin
+def margin_results() -> list[dict[str, Any]]:
+    """The committed ``formation`` evaluations at each target tension margin, ordered by
+    their seeds, then the margin."""
+    runs = [json.loads(path.read_text()) for path in sorted(MARGIN_DIR.glob("*.json"))]
+
+    def margin(run: Mapping[str, Any]) -> float:
+        return float(run["meta"]["env_overrides"]["goal"]["target_tension_margin"])
+
+    return sorted(runs, key=lambda run: (run["meta"]["seed"], margin(run)))
+
+
+def formation_margin_block() -> str:
+    """Per ``formation`` evaluation in :data:`MARGIN_DIR`: its margin and seeds, and how
+    many episodes each policy keeps whole, with its mean episode reward."""
+    runs = margin_results()
+    policies = list(runs[0]["policies"])
+    rows = []
+    for run in runs:
+        meta = run["meta"]
+        first, count = meta["seed"], meta["episodes"]
+        cells = []
+        for name in policies:
+            stats = run["policies"][name]
+            whole = stats["terminations"].get("time_limit", 0)
+            cells.append(f"{whole}/{stats['episodes']}, {stats['episode_reward_mean']:.1f}")
+        margin = meta["env_overrides"]["goal"]["target_tension_margin"]
+        rows.append((f"{margin:g}", f"{first}–{first + count - 1}", *cells))
+    header = ("margin (N)", "seeds", *(f"`{name}`: whole, reward" for name in policies))
+    command = (
+        "`rcdpr-eval --task formation --episodes 100 --seed S "
+        + " ".join(f"--policy {p}" for p in ("radius-feedback", "shrink-bloom"))
+        + " --policy policies/formation_ars_gentle -e goal.target_tension_margin=M` "
+        "(`docs/results/formation_margin/`)"
+    )
+    return markdown_table(header, rows) + "\n\n" + command
+
+
 # ---------------------------------------------------------------------------- blocks
 BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
     "README.md": {
@@ -728,7 +768,11 @@ BLOCKS: dict[str, dict[str, Callable[[], str]]] = {
         "results": lambda: results_block(headline=True),
     },
     "docs/results.md": {"results": lambda: results_block(headline=False)},
-    "docs/learning.md": {"robust": robust_block, "open_loop": open_loop_block},
+    "docs/learning.md": {
+        "robust": robust_block,
+        "open_loop": open_loop_block,
+        "formation_margin": formation_margin_block,
+    },
 }
 """File -> block name -> what goes between its markers."""
 

@@ -27,7 +27,14 @@ EXPECTED_KEYS = {
     "balance": (SMOOTH_REFERENCE, set()),
     "formation": (
         SMOOTH_REFERENCE,
-        {"radius_range", "changes", "change_every", "fine_error_scale", "feasible_targets"},
+        {
+            "radius_range",
+            "changes",
+            "change_every",
+            "fine_error_scale",
+            "feasible_targets",
+            "target_tension_margin",
+        },
     ),
     "gap": (set(REFERENCE_KEYS), set(GOAL_KEYS)),
 }

@@ -6,9 +6,12 @@ team is carried rigidly by the reference rotation. At each sampled instant the d
 wrench is the reference's feed-forward part of eq. (23), ``B_L ẍ_d + C_L ẋ_d − g_L`` of the
 nominal payload, and the bounded tension distribution (eq. 26, the compiled dual Newton of
 :func:`rcdpr_env.core.tension_kernels.solve_tensions`, no warm start) must be feasible for
-that wrench map. Dynamics, tracking errors and the time a team takes
-to change its radius are left out: it is a necessary condition, cheap enough to run at
-every reset (``formation``'s goal generator, :mod:`rcdpr_env.envs.scenes.formation`).
+that wrench map, with every tension at least ``tension_margin`` inside its bounds. Dynamics,
+tracking errors, shapes other than the uniform shrink and the time a team takes to change
+its radius are left out: with no margin it is a necessary condition, and the margin is
+what the feedback part of the wrench and a policy's own shape have to work with. It is
+cheap enough to run at every reset (``formation``'s goal generator,
+:mod:`rcdpr_env.envs.scenes.formation`).
 """
 
 from __future__ import annotations
@@ -30,7 +33,13 @@ _SHRINKS = np.linspace(-1.0, 0.5, 301)
 class RadiusFeasibility:
     """The static check of one team (module docstring)."""
 
-    def __init__(self, system: SystemConfig) -> None:
+    def __init__(self, system: SystemConfig, tension_margin: float) -> None:
+        t_min, t_max = system.tension.t_min, system.tension.t_max
+        if not 0.0 <= tension_margin < 0.5 * (t_max - t_min):
+            raise ValueError(
+                f"tension_margin must be in [0, {0.5 * (t_max - t_min):g}) N (half the "
+                f"tension range), got {tension_margin:g}"
+            )
         self.system = system
         rest = np.asarray(system.cable_dirs, dtype=float)
         self.polar = np.arccos(np.clip(rest[:, 2], -1.0, 1.0))
@@ -42,7 +51,7 @@ class RadiusFeasibility:
         )
         self.selection = np.ascontiguousarray(system.selection, dtype=float)
         m = system.num_drones
-        self._bounds = np.full(m, system.tension.t_min), np.full(m, system.tension.t_max)
+        self._bounds = np.full(m, t_min + tension_margin), np.full(m, t_max - tension_margin)
         self._starts = np.zeros(system.num_task_dofs), 0.5 * (self._bounds[0] + self._bounds[1])
         radii = [
             formation_radius(np.zeros(3), self.attach + lengths * self.directions(s))

@@ -13,7 +13,10 @@ along its interval of the episode's reference, by the static check of
 :mod:`rcdpr_env.envs.scenes.feasibility`, is raised in 1 cm steps to the smallest radius
 it can (at most the resting one); the draws themselves are unchanged, so an episode whose
 targets all pass is the same as without the check. Those targets were what ended
-episodes early (``docs/learning.md``, robust transport).
+episodes early (``docs/learning.md``, robust transport). ``target_tension_margin`` (N)
+asks the check for every tension that far inside its bounds: with none, a target can sit
+at the edge where only the uniform shrink of the check survives, and a policy whose shape
+is not uniform (or overshoots the radius) loses the episode there.
 """
 
 from __future__ import annotations
@@ -30,13 +33,17 @@ from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import read_vector, required
 from rcdpr_env.envs.scenes.feasibility import RadiusFeasibility
 from rcdpr_env.sim.references import ReferenceSource
-from rcdpr_env.validation import boolean, check_keys, integer, positive
+from rcdpr_env.validation import ConfigError, boolean, check_keys, integer, positive
 
 TARGET_STEP = 0.01
 """m: how far at a time an infeasible target is raised."""
 
 SAMPLES_PER_INTERVAL = 21
 """Instants of an interval at which the static check runs (every 0.25 s of 5 s)."""
+
+MAX_TARGET_TENSION_MARGIN = 0.5
+"""N: the largest ``target_tension_margin`` measured (``docs/learning.md``); beyond it the
+task has not been looked at."""
 
 
 @dataclass(frozen=True)
@@ -49,20 +56,38 @@ class FormationGoalParams:
     change_every: float  # s
     fine_error_scale: float | None  # m per unit of the goal's third entry; None: 0
     feasible_targets: bool  # raise targets the team cannot hold along the reference
+    target_tension_margin: float  # N: how far inside its bounds the check keeps every tension
 
     @classmethod
     def parse(cls, spec: Mapping[str, Any], path: str = "task.goal") -> FormationGoalParams:
-        keys = ("radius_range", "changes", "change_every", "fine_error_scale", "feasible_targets")
+        keys = (
+            "radius_range",
+            "changes",
+            "change_every",
+            "fine_error_scale",
+            "feasible_targets",
+            "target_tension_margin",
+        )
         check_keys(spec, keys, path)
         scale = spec.get("fine_error_scale")
+        feasible = boolean(required(spec, "feasible_targets", path), f"{path}.feasible_targets")
+        where = f"{path}.target_tension_margin"
+        margin = positive(required(spec, "target_tension_margin", path), where, allow_zero=True)
+        if margin > MAX_TARGET_TENSION_MARGIN:
+            raise ConfigError(
+                where,
+                f"must be in [0, {MAX_TARGET_TENSION_MARGIN:g}] N (the range measured), "
+                f"got {margin:g}",
+            )
+        if margin > 0.0 and not feasible:
+            raise ConfigError(where, "needs feasible_targets: true (the check it narrows)")
         return cls(
             radius_range=read_vector(spec, "radius_range", 2, path, low=1e-3, ordered=True),
             changes=integer(required(spec, "changes", path), f"{path}.changes", 1),
             change_every=positive(required(spec, "change_every", path), f"{path}.change_every"),
             fine_error_scale=None if scale is None else positive(scale, f"{path}.fine_error_scale"),
-            feasible_targets=boolean(
-                required(spec, "feasible_targets", path), f"{path}.feasible_targets"
-            ),
+            feasible_targets=feasible,
+            target_tension_margin=margin,
         )
 
 
@@ -88,7 +113,11 @@ class FormationScene(BalanceScene):
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         super().parse(reference, {})
         self.goal = FormationGoalParams.parse(goal)
-        self.feasibility = RadiusFeasibility(self.system) if self.goal.feasible_targets else None
+        self.feasibility = (
+            RadiusFeasibility(self.system, self.goal.target_tension_margin)
+            if self.goal.feasible_targets
+            else None
+        )
 
     def draw_goal(self, rng: np.random.Generator) -> None:
         low, high = self.goal.radius_range
