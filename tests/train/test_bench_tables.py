@@ -230,3 +230,24 @@ def test_shipped_policies_are_the_benchmarked_ones() -> None:
             assert digest == s["model_sha256"], (
                 f"{name} seed {seed}: {path} is not what was evaluated"
             )
+
+
+def test_the_episode_cache_key_follows_the_task_yaml(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same settings give the same key; a changed task YAML (here formation's target
+    margin) another, with the same overrides, seeds and policy."""
+    from rcdpr_env.envs import tasks
+
+    evaluator = bench.Evaluator(Path("unused"), [1000, 1001])
+    identity = {"policy": "zero"}
+    key = evaluator.key("formation", {}, identity)
+    assert evaluator.key("formation", {}, identity) == key
+    assert evaluator.key("balance", {}, identity) != key
+    read = tasks.default_task_dict
+
+    def edited(task: str) -> dict:
+        settings = read(task)
+        settings["goal"]["target_tension_margin"] = 0.5
+        return settings
+
+    monkeypatch.setattr(tasks, "default_task_dict", edited)
+    assert evaluator.key("formation", {}, identity) != key

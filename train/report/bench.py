@@ -30,7 +30,8 @@ below a cost, with 95 % bands); with ``--ship DIR``, each seed's policy folder (
 of a shipped one) in ``DIR/RECIPE-seedK``. Recipes not named on the command line are kept
 from an existing ``benchmark.json``, so adding a recipe is one command. Each evaluated
 policy's episodes are cached in ``OUT/cache/`` (atomically, keyed by what they depend on:
-the model file's hash, the task settings, the seeds), so a stopped run (Ctrl-C) keeps
+the model file's hash, the task settings as resolved from its YAML and system file, the
+seeds), so a stopped run (Ctrl-C) keeps
 what finished and the same command picks up from there. ``rcdpr-bench --tables`` writes
 the tables of a ``benchmark.json`` into README.md and docs/benchmark.md between the
 markers :data:`START` and :data:`END`.
@@ -40,6 +41,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import hashlib
 import importlib.util
 import json
@@ -62,6 +64,7 @@ from rcdpr_agents.baselines import baselines_for
 from rcdpr_agents.learned import LearnedPolicy, model_file
 from rcdpr_agents.open_loop import schedule_path
 from rcdpr_env.envs.scenes import task_spec
+from rcdpr_env.envs.tasks import make_task_config, task_system
 from rcdpr_train.checkpoints import (
     CheckpointError,
     RunState,
@@ -288,6 +291,27 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _plain(value: Any) -> Any:
+    """A numpy value as JSON, anything else as its text."""
+    if isinstance(value, np.ndarray | np.generic):
+        return value.tolist()
+    return str(value)
+
+
+def task_fingerprint(task: str, env: Mapping[str, Any]) -> str:
+    """A hash of the settings the task's episodes are drawn and run from: its YAML (with
+    the defaults and what it extends) under ``env``, and the system those build. A changed
+    task YAML or system file gives another key, so the cache never serves its old
+    episodes; a change to the code does not (delete the cache then)."""
+    config = make_task_config(task, env)
+    settings = {
+        "task": dataclasses.asdict(config),
+        "system": dataclasses.asdict(task_system(config)),
+    }
+    text = json.dumps(settings, sort_keys=True, default=_plain)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def episode_row(seed: int, stats: EpisodeStats) -> dict[str, Any]:
     """One episode's metrics (:data:`~rcdpr_train.report.evaluate.METRICS`) and its end."""
     row: dict[str, Any] = {"seed": seed}
@@ -309,6 +333,7 @@ class Evaluator:
     def key(self, task: str, env: Mapping[str, Any], identity: Mapping[str, Any]) -> str:
         """The cache file name of a policy's episodes: a hash of what they depend on."""
         data = {"task": task, "env": env, "seeds": list(self.seeds), **identity}
+        data["settings"] = task_fingerprint(task, env)
         text = json.dumps(data, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:20] + ".json"
 
