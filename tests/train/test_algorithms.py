@@ -9,6 +9,7 @@ import pytest
 from stable_baselines3 import SAC
 
 from rcdpr_env.validation import ConfigError
+from rcdpr_train.checkpoints import load_run_config
 from rcdpr_train.config import load_train_config
 from rcdpr_train.engines.ppo import resume, train
 from rcdpr_train.engines.vec import make_vec_env
@@ -42,6 +43,15 @@ def test_sac_shared_run_trains_saves_and_resumes(tmp_path: Path) -> None:
     )
     assert resume(run_dir, progress_bar=False)
     assert SAC.load(run_dir / "model.zip", device="cpu").num_timesteps == 480
+
+
+def test_a_sac_run_saves_the_config_it_was_given(tmp_path: Path) -> None:
+    """SB3 writes ``use_sde`` into the ``policy_kwargs`` it is handed; the run's config.yaml
+    must still be the recipe's, or rcdpr-bench takes the run for another recipe's."""
+    settings = {**SAC_TINY, "total_timesteps": 240}
+    settings["sac"] = {**SAC_TINY["sac"], "policy_kwargs": {"net_arch": [16, 16]}}
+    assert train(load_train_config(settings), tmp_path / "sac", progress_bar=False)
+    assert load_run_config(tmp_path / "sac").sac == load_train_config(settings).sac
 
 
 @pytest.mark.parametrize(

@@ -16,6 +16,7 @@ saves a checkpoint before returning.
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import sys
@@ -98,8 +99,11 @@ ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], dict[str, Any]]] = {
 
 def _settings(cfg: TrainConfig) -> dict[str, Any]:
     """The algorithm's constructor settings: defaults, the config's section, and the
-    learning rate as SB3's schedule when ``lr_schedule`` is ``linear``."""
-    settings = {**ALGORITHMS[cfg.algo][1], **dict(getattr(cfg, SECTIONS[cfg.algo]))}
+    learning rate as SB3's schedule when ``lr_schedule`` is ``linear``. A deep copy: SB3
+    writes into the ``policy_kwargs`` it is given (SAC adds ``use_sde``), which would
+    change the config the run then saves."""
+    section = copy.deepcopy(dict(getattr(cfg, SECTIONS[cfg.algo])))
+    settings = {**copy.deepcopy(ALGORITHMS[cfg.algo][1]), **section}
     if cfg.lr_schedule == "linear":
         # SB3 calls it with the progress remaining, 1 at the run's start and 0 at
         # total_timesteps (resumes included: it counts from the model's own step).
