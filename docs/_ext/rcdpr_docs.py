@@ -724,39 +724,41 @@ def open_loop_block() -> str:
 
 
 # ----------------------------------------------------------------- formation's target margin
+def margin_of(run: Mapping[str, Any]) -> float:
+    """The target tension margin (N) a committed ``formation`` evaluation ran at."""
+    return float(run["meta"]["env_overrides"]["goal"]["target_tension_margin"])
+
+
 def margin_results() -> list[dict[str, Any]]:
     """The committed ``formation`` evaluations at each target tension margin, ordered by
     their seeds, then the margin."""
     runs = [json.loads(path.read_text()) for path in sorted(MARGIN_DIR.glob("*.json"))]
-
-    def margin(run: Mapping[str, Any]) -> float:
-        return float(run["meta"]["env_overrides"]["goal"]["target_tension_margin"])
-
-    return sorted(runs, key=lambda run: (run["meta"]["seed"], margin(run)))
+    if not runs:
+        raise SystemExit(f"rcdpr_docs: no formation margin evaluations in {MARGIN_DIR}")
+    return sorted(runs, key=lambda run: (run["meta"]["seed"], margin_of(run)))
 
 
 def formation_margin_block() -> str:
     """Per ``formation`` evaluation in :data:`MARGIN_DIR`: its margin and seeds, and how
-    many episodes each policy keeps whole, with its mean episode reward."""
+    many episodes each policy keeps whole, with its mean episode reward; then the command
+    that wrote them (its policies and episode count read from the files)."""
     runs = margin_results()
     policies = list(runs[0]["policies"])
     rows = []
     for run in runs:
-        meta = run["meta"]
-        first, count = meta["seed"], meta["episodes"]
+        first, count = run["meta"]["seed"], run["meta"]["episodes"]
         cells = []
         for name in policies:
             stats = run["policies"][name]
             whole = stats["terminations"].get("time_limit", 0)
             cells.append(f"{whole}/{stats['episodes']}, {stats['episode_reward_mean']:.1f}")
-        margin = meta["env_overrides"]["goal"]["target_tension_margin"]
-        rows.append((f"{margin:g}", f"{first}–{first + count - 1}", *cells))
+        rows.append((f"{margin_of(run):g}", f"{first}–{first + count - 1}", *cells))
     header = ("margin (N)", "seeds", *(f"`{name}`: whole, reward" for name in policies))
+    shipped = {Path(p).name: p for paths in SHIPPED.values() for p in paths}
+    flags = " ".join(f"--policy {shipped.get(name, name)}" for name in policies)
     command = (
-        "`rcdpr-eval --task formation --episodes 100 --seed S "
-        + " ".join(f"--policy {p}" for p in ("radius-feedback", "shrink-bloom"))
-        + " --policy policies/formation_ars_gentle -e goal.target_tension_margin=M` "
-        "(`docs/results/formation_margin/`)"
+        f"`rcdpr-eval --task formation --episodes {runs[0]['meta']['episodes']} --seed S "
+        f"{flags} -e goal.target_tension_margin=M` (`docs/results/formation_margin/`)"
     )
     return markdown_table(header, rows) + "\n\n" + command
 

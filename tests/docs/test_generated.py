@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -144,11 +145,13 @@ def test_the_open_loop_table_has_a_row_for_every_task(task: str) -> None:
     assert (f"| `{shipped}` " if shipped else "| none shipped; `") in row
 
 
-def test_the_margin_table_reads_every_committed_formation_evaluation(tmp_path: Path) -> None:
+def test_the_margin_table_reads_every_committed_formation_evaluation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """One row per evaluation file, ordered by seeds then margin, each policy's whole
     episodes counted from its terminations (written here, not the committed files)."""
 
-    def run(seed: int, margin: float, whole: int) -> dict:
+    def run(seed: int, margin: float, whole: int) -> dict[str, Any]:
         stats = {"episodes": 4, "episode_reward_mean": 10.0 * whole}
         stats["terminations"] = {"time_limit": whole, "td_infeasible": 4 - whole}
         meta = {"seed": seed, "episodes": 4, "env_overrides": {"goal": {}}}
@@ -158,12 +161,8 @@ def test_the_margin_table_reads_every_committed_formation_evaluation(tmp_path: P
     files = {"a": (7, 0.5, 4), "b": (3, 0.5, 2), "c": (3, 0.0, 1)}
     for name, (seed, margin, whole) in files.items():
         (tmp_path / f"{name}.json").write_text(json.dumps(run(seed, margin, whole)))
-    old = tool.MARGIN_DIR
-    tool.MARGIN_DIR = tmp_path
-    try:
-        rows = [line for line in tool.formation_margin_block().splitlines() if line[:3] == "| 0"]
-    finally:
-        tool.MARGIN_DIR = old
+    monkeypatch.setattr(tool, "MARGIN_DIR", tmp_path)
+    rows = [line for line in tool.formation_margin_block().splitlines() if line[:3] == "| 0"]
     assert rows == [
         "| 0 | 3–6 | 1/4, 10.0 | 0/4, 10.0 |",
         "| 0.5 | 3–6 | 2/4, 20.0 | 0/4, 20.0 |",

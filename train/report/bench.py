@@ -31,8 +31,8 @@ of a shipped one) in ``DIR/RECIPE-seedK``. Recipes not named on the command line
 from an existing ``benchmark.json``, so adding a recipe is one command. Each evaluated
 policy's episodes are cached in ``OUT/cache/`` (atomically, keyed by what they depend on:
 the model file's hash, the task settings as resolved from its YAML and system file, the
-seeds), so a stopped run (Ctrl-C) keeps
-what finished and the same command picks up from there. ``rcdpr-bench --tables`` writes
+seeds), so a stopped run (Ctrl-C) keeps what finished and the same command picks up
+from there. ``rcdpr-bench --tables`` writes
 the tables of a ``benchmark.json`` into README.md and docs/benchmark.md between the
 markers :data:`START` and :data:`END`.
 """
@@ -292,10 +292,11 @@ def _sha256(path: Path) -> str:
 
 
 def _plain(value: Any) -> Any:
-    """A numpy value as JSON, anything else as its text."""
+    """A numpy value as JSON; any other type is refused, so that no object's default
+    text (its memory address) can make the key differ from run to run."""
     if isinstance(value, np.ndarray | np.generic):
         return value.tolist()
-    return str(value)
+    raise TypeError(f"task settings hold a {type(value).__name__}, which the cache key cannot hash")
 
 
 def task_fingerprint(task: str, env: Mapping[str, Any]) -> str:

@@ -33,7 +33,7 @@ from rcdpr_env.envs.scenes.balance import BalanceScene
 from rcdpr_env.envs.scenes.base import read_vector, required
 from rcdpr_env.envs.scenes.feasibility import RadiusFeasibility
 from rcdpr_env.sim.references import ReferenceSource
-from rcdpr_env.validation import ConfigError, boolean, check_keys, integer, positive
+from rcdpr_env.validation import ConfigError, boolean, check_keys, integer, number, positive
 
 TARGET_STEP = 0.01
 """m: how far at a time an infeasible target is raised."""
@@ -72,8 +72,8 @@ class FormationGoalParams:
         scale = spec.get("fine_error_scale")
         feasible = boolean(required(spec, "feasible_targets", path), f"{path}.feasible_targets")
         where = f"{path}.target_tension_margin"
-        margin = positive(required(spec, "target_tension_margin", path), where, allow_zero=True)
-        if margin > MAX_TARGET_TENSION_MARGIN:
+        margin = number(required(spec, "target_tension_margin", path), where)
+        if not 0.0 <= margin <= MAX_TARGET_TENSION_MARGIN:
             raise ConfigError(
                 where,
                 f"must be in [0, {MAX_TARGET_TENSION_MARGIN:g}] N (the range measured), "
@@ -113,10 +113,15 @@ class FormationScene(BalanceScene):
     def parse(self, reference: Mapping[str, Any], goal: Mapping[str, Any]) -> None:
         super().parse(reference, {})
         self.goal = FormationGoalParams.parse(goal)
+        margin = self.goal.target_tension_margin
+        half_range = 0.5 * (self.system.tension.t_max - self.system.tension.t_min)
+        if margin >= half_range:
+            raise ConfigError(
+                "task.goal.target_tension_margin",
+                f"must be below half the system's tension range, {half_range:g} N, got {margin:g}",
+            )
         self.feasibility = (
-            RadiusFeasibility(self.system, self.goal.target_tension_margin)
-            if self.goal.feasible_targets
-            else None
+            RadiusFeasibility(self.system, margin) if self.goal.feasible_targets else None
         )
 
     def draw_goal(self, rng: np.random.Generator) -> None:
